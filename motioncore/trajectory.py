@@ -210,12 +210,14 @@ def from_table(
     name: str = "trajectory",
     line_numbers: npt.NDArray[np.int64] | None = None,
     warnings: Iterable[str] = (),
+    rate_window_s: float = 0.05,
 ) -> Trajectory:
     """Build a :class:`Trajectory` from a canonical header and a numeric table.
 
     ``rows`` is (N, len(header)); ``line_numbers`` gives each row's line in the source file
     for error messages (default: row index + 2).  Applies the section-3 rules: duplicate rows,
-    time order, duration, channel presence, unit inference, resampling.
+    time order, duration, channel presence, unit inference, resampling.  Rate channels are
+    differentiated with :func:`differentiate_rate` over ``rate_window_s`` seconds.
     """
     warn = list(warnings)
     if line_numbers is None:
@@ -323,8 +325,8 @@ def from_table(
                 accepted = "rad/s^2 or deg/s^2" if kind == "angacc" else "rad/s or deg/s"
                 raise TrajectoryError(str(e), row=1, column=header[i], fix=f"use {accepted}") from None
             if kind == "rate":
-                accel[:, j] = differentiate_rate(t, col * f)
-                warn.append(f"{axis} given as a rate; differentiated (Savitzky-Golay, 0.05 s window)")
+                accel[:, j] = differentiate_rate(t, col * f, rate_window_s)
+                warn.append(f"{axis} given as a rate; differentiated (Savitzky-Golay, {rate_window_s:g} s window)")
             else:
                 accel[:, j] = col * f
     return Trajectory(t - 0.0, accel, name, tuple(warn))
