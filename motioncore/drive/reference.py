@@ -1,0 +1,238 @@
+"""Plain-Python reference implementation of the motion drive — the test oracle.
+
+Written for reading, not speed: numpy 3-vectors and 3x3 matrices, one small function per
+concept.  The compiled kernel (:mod:`motioncore.drive._kernel`) must agree with it to 1e-9 on
+every output.  Per step (docs/drive.md, domain reference section 2.4):
+
+1. scaled cue s = (Gx f*x, Gy f*y, Gz (f*z + g) - g); rotational cue G_j alpha*_j
+2. residual tilt: 2nd-order low-pass of s_x, s_y -> target tilt asin(lp/g) (clipped),
+   followed with bounded tilt rate and tilt angular acceleration
+3. rotational washout beta'' = G alpha* - 2 zeta Omega beta' - Omega^2 beta, on the total angle
+   beta + tilt, then the limiter
+4. Euler kinematics -> body rates and accelerations; pilot-offset term alpha x r + w x (w x r)
+5. translational demand in rail axes R_NB s + g_N (coordinated) or (s_x, s_y, s_z + g)
+   (uncoordinated), minus the offset term if compensation is on
+6. translational washout x'' = a_dem - 2 zeta Omega x' - Omega^2 x, then the limiter
+7. produced f_P = R_BN (a_cab + R_NB offset - g_N)
+8. semi-implicit Euler integration
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from ..params import AxisLimits, ParameterSet, Simulator, TiltChannel
+from ..trajectory import Trajectory
+from . import DriveResult
+from .config import FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY
+
+__all__ = ["reference_drive", "reference_limit"]
+
+G = 9.80665
+FloatArray = npt.NDArray[np.float64]
+
+
+def rot_body_to_rail(phi: float, theta: float, psi: float) -> FloatArray:
+    """R_NB for 3-2-1 Euler angles: R_z(psi) R_y(theta) R_x(phi)."""
+    cx, sx = math.cos(phi), math.sin(phi)
+    cy, sy = math.cos(theta), math.sin(theta)
+    cz, sz = math.cos(psi), math.sin(psi)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return np.asarray(rz @ ry @ rx, dtype=np.float64)
+
+
+def euler_rate_matrix(phi: float, theta: float) -> FloatArray:
+    """E with omega_B = E (phi', theta', psi')."""
+    return np.array([[1.0, 0.0, -math.sin(theta)],
+                     [0.0, math.cos(phi), math.sin(phi) * math.cos(theta)],
+                     [0.0, -math.sin(phi), math.cos(phi) * math.cos(theta)]])
+
+
+def euler_rate_matrix_dot(phi: float, theta: float, phid: float, thetad: float) -> FloatArray:
+    """dE/dt."""
+    sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    return np.array([[0.0, 0.0, -ct * thetad],
+                     [0.0, -sp * phid, cp * ct * phid - sp * st * thetad],
+                     [0.0, -cp * phid, -sp * ct * phid - cp * st * thetad]])
+
+
+def reference_limit(x: float, v: float, a_cmd: float, a_prev: float, lim: AxisLimits, brake_frac: float,
+                    dt: float, position_limiting: bool) -> tuple[float, float, int]:
+    """One axis of the ALARMS-like limiter (domain reference section 3): returns (a, v, flags)."""
+    flags = 0
+    a = min(max(a_cmd, -lim.acceleration), lim.acceleration)
+    if a != a_cmd:
+        flags |= FLAG_ACCEL
+    if position_limiting:
+        if v != 0.0:
+            direction = math.copysign(1.0, v)
+            room = lim.position - direction * x
+            if room <= 0.0:
+                allowed = -direction * lim.acceleration
+            elif v * v / (2.0 * brake_frac * lim.acceleration) >= room:
+                allowed = -direction * min(lim.acceleration, v * v / (2.0 * room))
+            else:
+                allowed = None
+            if allowed is not None and direction * a > direction * allowed:
+                a = allowed
+                flags |= FLAG_POSITION
+        if abs(x) >= lim.position * (1.0 - 1e-6) and x * a > 0.0:
+            a = 0.0
+            if x * v > 0.0:
+                v = 0.0
+            flags |= FLAG_POSITION
+    jerk = lim.jerk if math.isfinite(lim.jerk) else 1e300
+    lo, hi = a_prev - jerk * dt, a_prev + jerk * dt
+    if not lo <= a <= hi:
+        a = min(max(a, lo), hi)
+        flags |= FLAG_JERK
+    if abs(v + a * dt) > lim.velocity:
+        a = (math.copysign(lim.velocity, v + a * dt) - v) / dt
+        flags |= FLAG_VELOCITY
+    return a, v, flags
+
+
+class _Tilt:
+    """Residual-tilt channel: low-pass state, tilt angle and rate."""
+
+    def __init__(self, tc: TiltChannel, cue0: float):
+        self.tc = tc
+        self.lp = cue0
+        self.lp_rate = 0.0
+        self.angle = 0.0
+        self.rate = 0.0
+        self.new_rate = 0.0
+        self.lp_acc = 0.0
+
+    def target(self, divisor: float) -> float:
+        smax = math.sin(self.tc.max_tilt_rad)
+        return math.asin(min(max(self.lp / divisor, -smax), smax))
+
+    def step(self, cue: float, target: float, dt: float) -> float:
+        """Advance the command for this step; returns the tilt angular acceleration."""
+        tc = self.tc
+        if not tc.enabled:
+            return 0.0
+        self.lp_acc = tc.lowpass_omega_rad_s ** 2 * (cue - self.lp) - 2 * tc.lowpass_damping * tc.lowpass_omega_rad_s * self.lp_rate
+        err = target - self.angle
+        wanted = math.copysign(min(abs(err) / dt, math.sqrt(2 * tc.accel_limit_rad_s2 * abs(err)),
+                                   tc.rate_limit_rad_s), err) if err != 0 else 0.0
+        dq = tc.accel_limit_rad_s2 * dt
+        self.new_rate = min(max(wanted, self.rate - dq), self.rate + dq)
+        return (self.new_rate - self.rate) / dt
+
+    def integrate(self, dt: float) -> None:
+        if not self.tc.enabled:
+            return
+        self.lp_rate += self.lp_acc * dt
+        self.lp += self.lp_rate * dt
+        self.rate = self.new_rate
+        self.angle += self.rate * dt
+
+
+def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult:
+    """The drive, step by step in plain Python (slow; the test oracle)."""
+    tr = traj.resampled(sim.rate_hz)
+    u = tr.accel
+    n = u.shape[0]
+    dt = 1.0 / sim.rate_hz
+    zeta = sim.damping
+    gain = np.array(params.gains)
+    om = np.array(params.washouts)
+    r_p = np.array(sim.pilot_offset_m, dtype=np.float64)
+    limiting = sim.limiter_mode != "off"
+    pos_on = sim.limiter_mode == "operational"
+    g_n = np.array([0.0, 0.0, G])
+
+    x = np.zeros(3)
+    v = np.zeros(3)
+    beta = np.zeros(3)
+    beta_d = np.zeros(3)
+    a_prev = np.zeros(6)
+    pitch_tilt = _Tilt(sim.tilt_surge, gain[0] * u[0, 0])
+    roll_tilt = _Tilt(sim.tilt_sway, gain[1] * u[0, 1])
+    if sim.tilt_surge.enabled:
+        pitch_tilt.angle = pitch_tilt.target(G)
+    if sim.tilt_sway.enabled:
+        roll_tilt.angle = -roll_tilt.target(G * math.cos(pitch_tilt.angle))
+
+    prod = np.zeros((n, 6))
+    pos = np.zeros((n, 6))
+    vel = np.zeros((n, 6))
+    acc = np.zeros((n, 6))
+    tilt = np.zeros((n, 2))
+    flags = np.zeros((n, 6), dtype=np.uint8)
+
+    for k in range(n):
+        s = np.array([gain[0] * u[k, 0], gain[1] * u[k, 1], gain[2] * (u[k, 2] + G) - G])
+        th_target = pitch_tilt.target(G) if sim.tilt_surge.enabled else 0.0
+        ph_target = -roll_tilt.target(G * math.cos(pitch_tilt.angle)) if sim.tilt_sway.enabled else 0.0
+        tilt_acc = np.array([roll_tilt.step(s[1], ph_target, dt), pitch_tilt.step(s[0], th_target, dt), 0.0])
+        tilt_ang = np.array([roll_tilt.angle, pitch_tilt.angle, 0.0])
+        tilt_rate = np.array([roll_tilt.rate, pitch_tilt.rate, 0.0])
+
+        eta = beta + tilt_ang
+        eta_d = beta_d + tilt_rate
+        beta_dd = gain[3:] * u[k, 3:] - 2 * zeta * om[3:] * beta_d - om[3:] ** 2 * beta
+        eta_dd = beta_dd + tilt_acc
+        for j in range(3):
+            if limiting:
+                a_lim, v_lim, fl = reference_limit(eta[j], eta_d[j], eta_dd[j], a_prev[3 + j], sim.limits[3 + j],
+                                                   sim.braking_fraction, dt, pos_on)
+                beta_d[j] += v_lim - eta_d[j]
+                eta_d[j] = v_lim
+                eta_dd[j] = a_lim
+                flags[k, 3 + j] = fl
+            a_prev[3 + j] = eta_dd[j]
+        beta_dd = eta_dd - tilt_acc
+
+        if sim.kinematics == "full":
+            e = euler_rate_matrix(eta[0], eta[1])
+            omega = e @ eta_d
+            alpha = euler_rate_matrix_dot(eta[0], eta[1], eta_d[0], eta_d[1]) @ eta_d + e @ eta_dd
+            r_nb = rot_body_to_rail(*eta)
+        else:
+            omega, alpha, r_nb = eta_d.copy(), eta_dd.copy(), np.eye(3)
+        offset_rail = r_nb @ (np.cross(alpha, r_p) + np.cross(omega, np.cross(omega, r_p)))
+
+        a_dem = r_nb @ s + g_n if sim.turn_coordination else s + g_n
+        if sim.offset_compensation:
+            a_dem = a_dem - offset_rail
+        a_cab = a_dem - 2 * zeta * om[:3] * v - om[:3] ** 2 * x
+        for i in range(3):
+            if limiting:
+                a_cab[i], v[i], flags[k, i] = reference_limit(x[i], v[i], a_cab[i], a_prev[i], sim.limits[i],
+                                                              sim.braking_fraction, dt, pos_on)
+            a_prev[i] = a_cab[i]
+
+        f_pilot = r_nb.T @ (a_cab + offset_rail - g_n)
+        prod[k, :3] = f_pilot
+        prod[k, 3:] = alpha
+        pos[k] = np.concatenate([x, eta])
+        vel[k] = np.concatenate([v, eta_d])
+        acc[k] = np.concatenate([a_cab, eta_dd])
+        tilt[k] = (pitch_tilt.angle, roll_tilt.angle)
+
+        v = v + a_cab * dt
+        x = x + v * dt
+        beta_d = beta_d + beta_dd * dt
+        beta = beta + beta_d * dt
+        if pos_on:
+            xm = np.array([lim.position for lim in sim.limits[:3]])
+            x = np.clip(x, -xm, xm)
+        pitch_tilt.integrate(dt)
+        roll_tilt.integrate(dt)
+        if pos_on:
+            for j in range(3):
+                xm_j = sim.limits[3 + j].position
+                tot = beta[j] + (roll_tilt.angle, pitch_tilt.angle, 0.0)[j]
+                if abs(tot) > xm_j:
+                    beta[j] += math.copysign(xm_j, tot) - tot
+
+    return DriveResult(tr.time, u.copy(), prod, pos, vel, acc, tilt[:, 0].copy(), tilt[:, 1].copy(), flags,
+                       params, sim, tr.name)
