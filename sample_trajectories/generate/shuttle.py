@@ -1,0 +1,284 @@
+"""Synthesise the Space Shuttle approach-and-landing trajectory of Bilimoria & Reardon (2015), Fig. 6.
+
+Run from the repository root::
+
+    python sample_trajectories/generate/shuttle.py            # writes sample_trajectories/shuttle_approach_landing.csv
+
+Why synthesised: JSBSim's shipped ``Shuttle`` model does not trim on the 20 deg outer glide slope
+at 300 KEAS (``do_simple_trim`` fails; left alone it pitches down to -38 deg in 10 s), it has no
+speed brake, and its flight control system is a copy of the X-15 SAS, so an autoland that hits
+the paper's timeline would be a project of its own.  Instead this script follows the recipe of
+domain.md section 6.4 (point-mass kinematics from prescribed gamma(t), V(t), alpha(t) from lift),
+6.6 (pilot-station specific force f_P = f_cg + alpha_B x r + omega x (omega x r)) and 6.7
+(Dryden-like turbulence, fixed seed).
+
+Timeline (paper): 10,000 ft at 0 s, 329 kt groundspeed; preflare at 1,900 ft at 42 s; inner
+glide slope 1.5 deg; main-gear touchdown 75 s; nose-gear touchdown 90 s; end 95 s.
+
+Modelling choices (all here, none hidden):
+
+- Still air plus a constant 20 kt headwind (airspeed = groundspeed + 20 kt) for the lift
+  computation; ISA density.  W = 200,000 lb, S = 2,690 ft^2, C_L = 0.062/deg (alpha + 0.7 deg),
+  which gives alpha ~ 3 deg on the outer glide slope and ~ 9 deg at touchdown.
+- V(t): the groundspeed bleeds from 329 kt as on a constant-EAS descent (-1.6 ft/s^2), the
+  deceleration grows through the preflare to reach 195 kt at touchdown; rollout -0.15 g on the
+  main gear and -0.3 g braking after nose-gear touchdown.
+- gamma(t): outer glide slope solved so that h(42 s) = 1,900 ft; preflare pull-up with a
+  quick-onset, held flight-path rate; inner glide slope -1.5 deg; final flare to a 2.5 ft/s sink;
+  the pull-up length is solved so that h(75 s) = 0.  Touchdown sink is arrested over 0.5 s.
+- alpha follows the lift requirement through a short-period lag (2 rad/s, zeta 0.7); theta =
+  gamma + alpha in the air; on the ground theta holds, then derotates at 1 deg/s from about
+  81 s to 0 deg at nose-gear touchdown (90 s).
+- Turbulence (seed 20150946): white noise through Dryden shaping filters (H_p for roll
+  acceleration, H_w for heave, H_v for sway, all at V = 500 ft/s, b = 78 ft, L_w = 875 ft,
+  L_v = 1,750 ft), scaled to light-turbulence RMS values: roll acceleration 0.7 deg/s^2,
+  pitch 0.25 deg/s^2, yaw 0.03 deg/s^2, heave 0.03 g, sway 0.002 g; reduced to 30 % once the
+  main gear is on the ground.  Roll and pitch disturbances act on a wing-leveller / attitude
+  hold (so the attitude does not drift); the yaw rate of the coordinated bank is included.
+- Gear contact: short damped transients (main gear at 75 s: heave 0.08 g, sway 0.045 g, roll
+  3 deg/s^2, pitch -1.5 deg/s^2, yaw 0.15 deg/s^2; nose gear at 90 s: heave 0.10 g, sway 0.03 g,
+  roll 1 deg/s^2), added to the rigid-body accelerations.
+- Pilot station r_p = (+47, -1.5, -7) ft from the c.g. (forward, left seat, above), as domain
+  6.5 recommends; JSBSim's Shuttle EYEPOINT/CG give (+48.5, -1.8, -8.0) ft, a cross-check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy import optimize, signal
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from motioncore.trajectory import Trajectory, write_trajectory  # noqa: E402
+from motioncore.units import DEG, FT, G0  # noqa: E402
+
+G_FT = G0 / FT  # ft/s^2
+KT = 1.6878098571  # ft/s per knot
+DT = 0.01
+T_END = 95.0
+T_PREFLARE, T_MGTD, T_NGTD = 42.0, 75.0, 90.0
+H0, H_PREFLARE = 10_000.0, 1_900.0
+W_LB, S_FT2, CLA_PER_DEG, ALPHA0_DEG = 200_000.0, 2_690.0, 0.062, -0.7
+HEADWIND_KT = 20.0
+T_PULL_END = 55.0
+TD_PAST_THRESHOLD_FT = 2_600.0
+R_PILOT_FT = np.array([47.0, -1.5, -7.0])
+SEED = 20150946
+
+
+def smoothstep(x: np.ndarray) -> np.ndarray:
+    """C2 quintic step, 0 for x <= 0 and 1 for x >= 1."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+
+
+def ramp(t: np.ndarray, t0: float, width: float) -> np.ndarray:
+    return smoothstep((t - t0) / width)
+
+
+def rho_slug_ft3(h_ft: np.ndarray) -> np.ndarray:
+    """ISA troposphere density, slug/ft^3."""
+    return 0.0023769 * (1.0 - 6.8756e-6 * np.maximum(h_ft, 0.0)) ** 4.2561
+
+
+def speed_profile(t: np.ndarray, vdot_ogs: float, k_decel: float) -> np.ndarray:
+    """Groundspeed V(t), ft/s: integral of a smooth deceleration schedule (ft/s^2)."""
+    vdot = (vdot_ogs
+            + (-k_decel - vdot_ogs) * ramp(t, 46.0, 8.0)      # drag builds through the preflare
+            + (k_decel - 5.0) * ramp(t, T_MGTD - 0.3, 0.6)    # rollout on the main gear, -0.15 g
+            + (-9.6 + 5.0) * ramp(t, T_NGTD + 0.2, 1.0))      # braking after nose-gear touchdown
+    v = 329.0 * KT + np.concatenate([[0.0], np.cumsum(0.5 * (vdot[1:] + vdot[:-1])) * DT])
+    return np.asarray(v)
+
+
+def headwind_ft_s(h_ft: np.ndarray) -> np.ndarray:
+    """20 kt at 10,000 ft with a 1/7 power-law profile towards the ground (7.5 kt at 10 ft)."""
+    return np.asarray(HEADWIND_KT * KT * (np.maximum(h_ft, 10.0) / H0) ** (1.0 / 7.0))
+
+
+def flight_path(t: np.ndarray, v: np.ndarray, gamma_ogs: float, gamma_mid: float) -> np.ndarray:
+    """gamma(t), rad: OGS; preflare pull-up 42-55 s to ``gamma_mid``; blend to the -1.5 deg IGS by 63 s;
+    final flare to a 2.5 ft/s sink; the gear arrests the sink at 75 s."""
+    g_igs = -1.5 * DEG
+    # pull-up: gamma-dot shaped as a 1.5 s onset, a plateau and a 3 s fade, normalised to the change
+    s = ramp(t, T_PREFLARE, 1.5) - ramp(t, T_PULL_END - 3.0, 3.0)
+    shape = np.concatenate([[0.0], np.cumsum(s[1:] + s[:-1]) * 0.5 * DT])
+    gamma = gamma_ogs + (gamma_mid - gamma_ogs) * shape / shape[-1]
+    gamma = gamma + (g_igs - gamma_mid) * ramp(t, T_PULL_END, 8.0)
+    v_td = float(np.interp(T_MGTD, t, v))
+    g_td = -np.arcsin(2.5 / v_td)
+    gamma = gamma + (g_td - g_igs) * ramp(t, 69.5, 5.5)
+    gamma = gamma * (1.0 - ramp(t, T_MGTD, 0.5))
+    return np.asarray(gamma)
+
+
+def altitude(t: np.ndarray, v: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    hdot = v * np.sin(gamma)
+    return np.asarray(H0 + np.concatenate([[0.0], np.cumsum(0.5 * (hdot[1:] + hdot[:-1])) * DT]))
+
+
+def _profile(t: np.ndarray, vdot_ogs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+    k = optimize.brentq(lambda k: float(np.interp(T_MGTD, t, speed_profile(t, vdot_ogs, k))) - 195.0 * KT,
+                        0.0, 30.0)
+    v = speed_profile(t, vdot_ogs, k)
+    i42 = int(round(T_PREFLARE / DT))
+    g_ogs = -optimize.brentq(
+        lambda g: H0 - float(np.sum(v[:i42] * np.sin(g))) * DT - H_PREFLARE, 5 * DEG, 40 * DEG)
+
+    def h_at_td(g_mid: float) -> float:
+        return float(np.interp(T_MGTD, t, altitude(t, v, flight_path(t, v, g_ogs, g_mid))))
+
+    g_mid = optimize.brentq(h_at_td, -15 * DEG, -1.5 * DEG)
+    gamma = flight_path(t, v, g_ogs, g_mid)
+    h = altitude(t, v, gamma)
+    x = np.concatenate([[0.0], np.cumsum(v[1:] * np.cos(gamma[1:])) * DT])
+    info = {"vdot_ogs_ft_s2": vdot_ogs, "decel_ft_s2": k, "gamma_ogs_deg": g_ogs / DEG,
+            "gamma_end_pullup_deg": g_mid / DEG,
+            "touchdown_past_threshold_ft": float(np.interp(T_MGTD, t, x)) - 5.8 * 6076.12}
+    return v, gamma, h, info
+
+
+def solve_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+    """V, gamma, h meeting the timeline: h = 1,900 ft at 42 s, 195 kt and h = 0 at 75 s,
+    touchdown 2,600 ft past the threshold (5.8 nmi from the start)."""
+    vdot_ogs = optimize.brentq(lambda a: _profile(t, a)[3]["touchdown_past_threshold_ft"] - TD_PAST_THRESHOLD_FT,
+                               -4.0, 3.0, xtol=1e-4)
+    return _profile(t, vdot_ogs)
+
+
+def lag2(t: np.ndarray, u: np.ndarray, wn: float, zeta: float) -> np.ndarray:
+    """Unity-gain 2nd-order lag, started at rest at u[0]."""
+    sys_ = signal.lti([wn * wn], [1.0, 2 * zeta * wn, wn * wn])
+    _, y, _ = signal.lsim(sys_, u - u[0], t)
+    return np.asarray(y + u[0])
+
+
+def dryden_noise(rng: np.random.Generator, t: np.ndarray, num: list[float], den: list[float]) -> np.ndarray:
+    """White noise (unit intensity) through the shaping filter num/den, normalised to unit RMS."""
+    w = rng.standard_normal(t.size) / np.sqrt(DT)
+    _, y, _ = signal.lsim(signal.lti(num, den), w, t)
+    y = np.asarray(y)
+    return y / float(np.sqrt(np.mean(y * y)))
+
+
+def regulated(t: np.ndarray, dist: np.ndarray, wn: float = 0.8, zeta: float = 0.8) -> tuple[np.ndarray, ...]:
+    """Attitude perturbation driven by an angular-acceleration disturbance under a hold loop.
+
+    Returns (angle, rate, acceleration) with acceleration = dist - wn^2 angle - 2 zeta wn rate.
+    """
+    ang = np.zeros_like(t)
+    rate = np.zeros_like(t)
+    acc = np.zeros_like(t)
+    for i in range(t.size):
+        acc[i] = dist[i] - wn * wn * ang[i] - 2 * zeta * wn * rate[i]
+        if i + 1 < t.size:
+            rate[i + 1] = rate[i] + acc[i] * DT
+            ang[i + 1] = ang[i] + rate[i + 1] * DT
+    return ang, rate, acc
+
+
+def damped(t: np.ndarray, t0: float, amp: float, f_hz: float, zeta: float, rise: float = 0.05) -> np.ndarray:
+    """A gear-contact transient: a damped sinusoid starting at t0 with a short smooth onset."""
+    tau = np.maximum(t - t0, 0.0)
+    wn = 2 * np.pi * f_hz
+    return np.asarray(amp * ramp(t, t0, rise) * np.exp(-zeta * wn * tau) * np.sin(wn * np.sqrt(1 - zeta**2) * tau))
+
+
+def synthesise() -> tuple[Trajectory, dict[str, float]]:
+    t = np.round(np.arange(0.0, T_END + DT / 2, DT), 10)
+    v, gamma, h, info = solve_profile(t)
+    vdot = np.gradient(v, DT)
+    gdot = np.gradient(gamma, DT)
+
+    # lift requirement -> alpha (air only), short-period lag; runway attitude afterwards
+    f_along = vdot + G_FT * np.sin(gamma)              # along the path, ft/s^2
+    f_up = v * gdot + G_FT * np.cos(gamma)             # normal to the path, up
+    q_bar = 0.5 * rho_slug_ft3(h) * (v + headwind_ft_s(h)) ** 2
+    n_lift = f_up / G_FT
+    alpha_req = (n_lift * W_LB / (q_bar * S_FT2)) / CLA_PER_DEG + ALPHA0_DEG
+    alpha_air = lag2(t, alpha_req, 2.0, 0.7) * DEG
+    theta_air = gamma + alpha_air
+    i_td = int(round(T_MGTD / DT))
+    theta_td = float(theta_air[i_td])
+    # on the ground: hold, derotate at about 1 deg/s, nose gear down at 90 s
+    rate = 1.0 * DEG
+    ramp_in, ramp_out = 0.6, 0.3
+    t_derot = T_NGTD - theta_td / rate - 0.5 * (ramp_in + ramp_out) + ramp_out
+    profile = ramp(t, t_derot, ramp_in) - ramp(t, T_NGTD - ramp_out, ramp_out)
+    area = float(np.sum(profile)) * DT
+    theta_dot_ground = -theta_td * profile / area
+    theta_ground = theta_td + np.concatenate([[0.0], np.cumsum(theta_dot_ground[1:]) * DT])
+    blend = ramp(t, T_MGTD - 0.2, 0.6)
+    theta_smooth = (1 - blend) * theta_air + blend * theta_ground
+
+    # turbulence (Dryden shaping at a representative V), fixed seed
+    rng = np.random.default_rng(SEED)
+    vt, b, lw, lv = 500.0, 78.0, 875.0, 1750.0
+    taper = 1.0 - 0.7 * ramp(t, T_MGTD, 1.0)
+    p_dist = dryden_noise(rng, t, [1.0], [4 * b / (np.pi * vt), 1.0])
+    q_dist = dryden_noise(rng, t, [1.0], [4 * b / (np.pi * vt), 1.0])
+    r_dist = dryden_noise(rng, t, [1.0], [3 * b / (np.pi * vt), 1.0])
+    w_turb = dryden_noise(rng, t, [np.sqrt(3) * lw / vt, 1.0], [(lw / vt) ** 2, 2 * lw / vt, 1.0])
+    v_turb = dryden_noise(rng, t, [np.sqrt(3) * lv / vt, 1.0], [(lv / vt) ** 2, 2 * lv / vt, 1.0])
+    phi, p, pdot = regulated(t, p_dist * taper)
+    dtheta, _, qdot_turb = regulated(t, q_dist * taper)
+    scale_p = 0.7 * DEG / float(np.sqrt(np.mean(pdot[: i_td] ** 2)))
+    scale_q = 0.25 * DEG / float(np.sqrt(np.mean(qdot_turb[: i_td] ** 2)))
+    phi, p, pdot = phi * scale_p, p * scale_p, pdot * scale_p
+    dtheta, qdot_turb = dtheta * scale_q, qdot_turb * scale_q
+
+    theta = theta_smooth + dtheta
+    alpha_eff = theta - gamma
+    # c.g. specific force, body axes (x fwd, z down), ft/s^2
+    fx = f_along * np.cos(alpha_eff) + f_up * np.sin(alpha_eff)
+    fz = -f_up * np.cos(alpha_eff) + f_along * np.sin(alpha_eff)
+    fz = fz + 0.03 * G_FT * w_turb * taper
+    fy = 0.002 * G_FT * v_turb * taper
+
+    # body rates: coordinated yaw from the small bank, theta-dot, roll from the wing leveller
+    psidot = G_FT * np.tan(phi) / v
+    thetadot = np.gradient(theta_smooth, DT) + np.gradient(dtheta, DT)
+    pb = p - psidot * np.sin(theta)
+    qb = thetadot * np.cos(phi) + psidot * np.cos(theta) * np.sin(phi)
+    rb = -thetadot * np.sin(phi) + psidot * np.cos(theta) * np.cos(phi)
+    ydot_dist = 0.03 * DEG * r_dist * taper
+    acc_rot = np.column_stack([np.gradient(pb, DT) + (pdot - np.gradient(p, DT)),
+                               np.gradient(np.gradient(theta_smooth, DT), DT) + qdot_turb,
+                               np.gradient(rb, DT) + ydot_dist])
+    # gear-contact transients (rad/s^2 and ft/s^2)
+    acc_rot[:, 0] += damped(t, T_MGTD, 3.0 * DEG, 1.2, 0.35) + damped(t, T_NGTD, 1.0 * DEG, 1.5, 0.4)
+    acc_rot[:, 1] += damped(t, T_MGTD, -1.5 * DEG, 1.0, 0.4)
+    acc_rot[:, 2] += damped(t, T_MGTD, 0.15 * DEG, 1.0, 0.4)
+    fz = fz - damped(t, T_MGTD, 0.08 * G_FT, 3.0, 0.3) - damped(t, T_NGTD, 0.10 * G_FT, 3.5, 0.3)
+    fy = fy + damped(t, T_MGTD, 0.045 * G_FT, 2.0, 0.3) + damped(t, T_NGTD, 0.03 * G_FT, 2.5, 0.3)
+
+    # pilot station: f_P = f_cg + alpha x r + omega x (omega x r)
+    omega = np.column_stack([pb, qb, rb])
+    r = np.broadcast_to(R_PILOT_FT, omega.shape)
+    f_cg = np.column_stack([fx, fy, fz])
+    f_p = f_cg + np.cross(acc_rot, r) + np.cross(omega, np.cross(omega, r))
+
+    accel = np.column_stack([f_p * FT, acc_rot])
+    info.update({"theta_td_deg": theta_td / DEG, "derotation_start_s": t_derot,
+                 "h_at_42s_ft": float(h[int(round(42 / DT))]), "v_at_90s_kt": float(v[int(round(90 / DT))] / KT)})
+    return Trajectory(t, accel, "shuttle_approach_landing"), info
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "sample_trajectories" / "shuttle_approach_landing.csv"))
+    args = ap.parse_args()
+    traj, info = synthesise()
+    write_trajectory(traj, args.out)
+    print(f"wrote {args.out}: {traj.n} samples, {traj.duration_s:g} s at {traj.rate_hz:g} Hz")
+    for k, v in info.items():
+        print(f"  {k} = {v:.4g}")
+
+
+if __name__ == "__main__":
+    main()
