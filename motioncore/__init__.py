@@ -47,3 +47,7 @@ __all__ = [
     "units",
     "write_trajectory",
 ]
+
+from .optimize import Bounds, OptimizationResult, optimize  # noqa: E402
+
+__all__ += ["Bounds", "OptimizationResult", "optimize"]

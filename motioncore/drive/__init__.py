@@ -19,7 +19,7 @@ import numpy.typing as npt
 from ..params import ParameterSet, Simulator
 from ..trajectory import Trajectory
 from . import _kernel
-from .config import FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY, pack_config
+from .config import CFG_SIZE, FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY, pack_config
 
 __all__ = ["DriveResult", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
            "FLAG_VELOCITY"]
@@ -107,14 +107,23 @@ class BatchSums:
     position_limited_steps: FloatArray
 
 
-def drive_batch(traj: Trajectory, vectors: FloatArray, sim: Simulator) -> BatchSums:
+def drive_batch(traj: Trajectory, vectors: FloatArray, sim: Simulator,
+                configs: FloatArray | None = None) -> BatchSums:
     """Drive M parameter vectors ``(G_surge..G_yaw, Omega_surge..Omega_yaw)`` (M, 12) in parallel.
 
     Only the sums the metric needs are kept (no time histories), so memory is O(M).
+    ``configs`` (M, CFG_SIZE), if given, replaces the packed ``sim`` per set (the optimiser's
+    extended mode varies the residual-tilt settings this way); the drive rate must stay ``sim``'s.
     """
     tr = _prepare(traj, sim)
     p = np.ascontiguousarray(np.atleast_2d(np.asarray(vectors, dtype=np.float64)))
     if p.shape[1] != 12:
         raise ValueError(f"vectors must be (M, 12), got {p.shape}")
-    out = _kernel.run_batch(np.ascontiguousarray(tr.accel), p, pack_config(sim))
+    if configs is None:
+        cfgs = np.ascontiguousarray(np.broadcast_to(pack_config(sim), (p.shape[0], CFG_SIZE)))
+    else:
+        cfgs = np.ascontiguousarray(configs, dtype=np.float64)
+        if cfgs.shape != (p.shape[0], CFG_SIZE):
+            raise ValueError(f"configs must be ({p.shape[0]}, {CFG_SIZE}), got {cfgs.shape}")
+    out = _kernel.run_batch(np.ascontiguousarray(tr.accel), p, cfgs)
     return BatchSums(out[:, 0:6], out[:, 6:12], out[:, 12:18])

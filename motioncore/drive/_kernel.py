@@ -345,8 +345,11 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
 
 
 @njit(cache=True, parallel=True)
-def run_batch(u: Any, params: Any, cfg: Any) -> Any:
-    """Metrics sums for M parameter sets at once: params (M, 12) -> (M, 19) (see :func:`run`)."""
+def run_batch(u: Any, params: Any, cfgs: Any) -> Any:
+    """Metrics sums for M parameter sets at once: params (M, 12), cfgs (M, CFG_SIZE) -> (M, 19).
+
+    See :func:`run` for the meaning of the 19 sums.
+    """
     m = params.shape[0]
     out = np.zeros((m, 19))
     for p in prange(m):
@@ -354,6 +357,6 @@ def run_batch(u: Any, params: Any, cfg: Any) -> Any:
         dummy2 = np.zeros((1, 2))
         dflags = np.zeros((1, 6), dtype=np.uint8)
         sums = np.zeros(19)
-        run(u, params[p, :6], params[p, 6:], cfg, False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags, sums)
+        run(u, params[p, :6], params[p, 6:], cfgs[p], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags, sums)
         out[p, :] = sums
     return out
