@@ -32,6 +32,9 @@ from .config import (
 
 G = 9.80665
 _EPS_FRAC = 1e-6
+# fastmath flags: inputs are validated finite (nnan/ninf), signed zeros do not matter (nsz), and
+# reciprocal approximations (arcp) keep the kernel within 1e-9 of the reference; reassociation and
+# FMA contraction are left off because they move results by ~1e-8 after the limiter's branches.
 
 
 @njit(cache=True, inline="always")
@@ -93,7 +96,7 @@ def _tilt_step(target: float, ang: float, rate: float, rmax: float, amax: float,
     return _clip(q_cmd, rate - amax * dt, rate + amax * dt)
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, error_model="numpy", fastmath={"nnan", "ninf", "nsz", "arcp"})
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any) -> None:
     """Drive the whole trajectory ``u`` (N, 6) with one parameter set.
