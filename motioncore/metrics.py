@@ -53,7 +53,7 @@ def denominators(desired: FloatArray, floors: tuple[float, ...] = DEFAULT_FLOORS
     d = desired.copy()
     d[:, 2] += G0
     n = d.shape[0]
-    return np.maximum(np.sum(d * d, axis=0), n * np.asarray(floors) ** 2)
+    return np.asarray(np.maximum(np.sum(d * d, axis=0), n * np.asarray(floors) ** 2), dtype=np.float64)
 
 
 def metrics_from_sums(sq_error: FloatArray, max_position: FloatArray, pos_limited_steps: FloatArray, n: int,

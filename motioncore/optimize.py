@@ -148,7 +148,7 @@ class Problem:
         y[:, 6:12] = np.exp(y[:, 6:12])
         if self.extended:
             y[:, 12:14] = np.exp(y[:, 12:14])
-        return y
+        return np.asarray(y, dtype=np.float64)
 
     def to_normalised(self, y: FloatArray) -> FloatArray:
         y = np.array(y, dtype=np.float64, ndmin=2)

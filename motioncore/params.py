@@ -418,10 +418,10 @@ def parse_weights(spec: str | Mapping[str, float] | None) -> FloatArray:
             except ValueError:
                 raise ValueError(f"weights: {v!r} for {k} is not a number") from None
     else:
-        for k, v in spec.items():
-            if k not in w:
-                raise ValueError(f"weights: unknown axis {k!r}; axes are {', '.join(AXES)}")
-            w[k] = float(v)
+        for key, val in spec.items():
+            if key not in w:
+                raise ValueError(f"weights: unknown axis {key!r}; axes are {', '.join(AXES)}")
+            w[key] = float(val)
     arr = np.array([w[a] for a in AXES], dtype=np.float64)
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ValueError("weights must be finite and >= 0")

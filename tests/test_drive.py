@@ -8,14 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from mt_testutil import rest, smooth_noise
 
 import motioncore as mc
 from motioncore.drive import FLAG_POSITION
 from motioncore.drive.reference import reference_drive
 from motioncore.signals import double_pulse_trajectory, sine_trajectory
 from motioncore.units import AXES, DEG, FT
-
-from mt_testutil import rest, smooth_noise
 
 VMS = mc.load_simulator("vms")
 OUTPUTS = ("produced", "position", "velocity", "acceleration", "tilt_pitch", "tilt_roll")

@@ -61,12 +61,12 @@ class DriveResult:
     @property
     def limiter_active(self) -> npt.NDArray[np.bool_]:
         """(N, 6) True where any limiting function acted (a false cue)."""
-        return self.limiter_flags != 0
+        return np.asarray(self.limiter_flags != 0)
 
     @property
     def position_limited(self) -> npt.NDArray[np.bool_]:
         """(N, 6) True where position limiting acted."""
-        return (self.limiter_flags & FLAG_POSITION) != 0
+        return np.asarray((self.limiter_flags & FLAG_POSITION) != 0)
 
 
 def _prepare(traj: Trajectory, sim: Simulator) -> Trajectory:
