@@ -1,0 +1,13 @@
+"""HTTP routes, one module per resource; every route is thin and delegates to services/jobs."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from . import drive, fidelity, health, jobs, parameter_sets, simulators, trajectories, viewer
+
+__all__ = ["api_router"]
+
+api_router = APIRouter(prefix="/api")
+for _m in (health, trajectories, parameter_sets, simulators, drive, fidelity, jobs, viewer):
+    api_router.include_router(_m.router)

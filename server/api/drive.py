@@ -1,0 +1,27 @@
+from __future__ import annotations
+
+import msgspec
+from fastapi import APIRouter
+from fastapi.responses import Response
+from starlette.concurrency import run_in_threadpool
+
+from ..models import DriveRequest
+from ..state import StateDep
+
+router = APIRouter(tags=["drive"])
+
+_EXAMPLE = {"time": [0.0, 0.01], "desired": {"surge": [0.0, 0.1]}, "produced": {"surge": [0.0, 0.07]},
+            "position": {"surge": [0.0, 0.0]}, "tilt": {"pitch": [0.0, 0.0], "roll": [0.0, 0.0]},
+            "limits": {"surge": 0.9144}, "compare": None,
+            "metrics": {"emc": 1.2, "rms": {"surge": 0.1}, "travel": {"surge": 0.5}, "feasible": True},
+            "fidelity": {"surge": "high"}}
+
+
+@router.post("/drive", response_class=Response,
+             responses={200: {"content": {"application/json": {"example": _EXAMPLE}},
+                              "description": "time histories (decimated, SI, heave as A+g) and full-resolution "
+                                             "metrics"}})
+async def drive(st: StateDep, req: DriveRequest) -> Response:
+    """Run the drive for one parameter set (and optionally a comparison set); the interactive path."""
+    out = await run_in_threadpool(st.services.drive, req.model_dump())
+    return Response(msgspec.json.encode(out), media_type="application/json")

@@ -1,0 +1,22 @@
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from fastapi import APIRouter
+from starlette.concurrency import run_in_threadpool
+
+from ..models import Health
+from ..state import StateDep
+
+router = APIRouter(tags=["health"])
+
+try:
+    VERSION = version("motiontune")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    VERSION = "0.0.0"
+
+
+@router.get("/health", response_model=Health)
+async def health(st: StateDep) -> Health:
+    n = await run_in_threadpool(st.store.count_trajectories)
+    return Health(version=VERSION, trajectories=n)

@@ -1,0 +1,131 @@
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+from typing import Any
+
+import msgspec
+from fastapi import APIRouter, HTTPException
+from sse_starlette import EventSourceResponse, ServerSentEvent
+from starlette.concurrency import run_in_threadpool
+
+from ..jobs import JobError, JobManager
+from ..models import JobCreate, JobPublic
+from ..services import job_payload
+from ..state import AppState, StateDep
+from ..store import TERMINAL_STATUSES, NotFound
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+def _jobs(st: AppState) -> JobManager:
+    if st.jobs is None:
+        raise HTTPException(503, "the job runner is not running")
+    return st.jobs
+
+
+def _public(job: dict[str, Any]) -> dict[str, Any]:
+    return job
+
+
+async def _get(st: AppState, jid: str) -> dict[str, Any]:
+    try:
+        return await run_in_threadpool(st.store.get_job, jid)
+    except NotFound:
+        raise HTTPException(404, f"job {jid!r} not found") from None
+
+
+def _raise(e: JobError) -> None:
+    raise HTTPException(e.status, e.detail) from None
+
+
+@router.post("", status_code=202, responses={429: {"description": "too many jobs queued or running"}})
+async def create_job(st: StateDep, body: JobCreate) -> dict[str, Any]:
+    """Queue an optimisation; returns ``{id, status}`` at once. Follow it with GET /{id} or /{id}/events."""
+    jobs = _jobs(st)
+    request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
+    try:
+        jid = await run_in_threadpool(jobs.submit, body.kind, request, payload)
+    except JobError as e:
+        _raise(e)
+    job = await _get(st, jid)
+    return {"id": jid, "status": job["status"]}
+
+
+@router.get("", response_model=list[JobPublic])
+async def list_jobs(st: StateDep) -> list[dict[str, Any]]:
+    return await run_in_threadpool(st.store.list_jobs)
+
+
+@router.get("/{jid}", response_model=JobPublic)
+async def get_job(st: StateDep, jid: str) -> dict[str, Any]:
+    return await _get(st, jid)
+
+
+@router.delete("/{jid}", response_model=JobPublic, responses={409: {"description": "job already finished"}})
+async def cancel_job(st: StateDep, jid: str) -> dict[str, Any]:
+    """Cancel a queued or running job (a running optimisation stops at its next iteration)."""
+    jobs = _jobs(st)
+    try:
+        return await run_in_threadpool(jobs.cancel, jid)
+    except NotFound:
+        raise HTTPException(404, f"job {jid!r} not found") from None
+    except JobError as e:
+        _raise(e)
+        raise
+
+
+@router.post("/{jid}/rerun", status_code=202)
+async def rerun_job(st: StateDep, jid: str) -> dict[str, Any]:
+    """Run a finished (e.g. 'interrupted') job's request again as a new job."""
+    old = await _get(st, jid)
+    if old["status"] not in TERMINAL_STATUSES:
+        raise HTTPException(409, f"job {jid} is still {old['status']}")
+    req = dict(old["request"])
+    req.pop("rerun_of", None)
+    body = JobCreate.model_validate(req)
+    request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
+    request["rerun_of"] = jid
+    try:
+        new = await run_in_threadpool(_jobs(st).submit, body.kind, request, payload)
+    except JobError as e:
+        _raise(e)
+    job = await _get(st, new)
+    return {"id": new, "status": job["status"], "rerun_of": jid}
+
+
+@router.get("/{jid}/events", response_class=EventSourceResponse,
+            responses={200: {"content": {"text/event-stream": {}},
+                             "description": "events 'progress' (progress JSON) and a final 'status' (job JSON)"}})
+async def job_events(st: StateDep, jid: str) -> EventSourceResponse:
+    """Server-Sent Events: ``progress`` while the job runs, then one ``status`` with the job; then it ends."""
+    jobs = _jobs(st)
+    await _get(st, jid)
+    q = jobs.subscribe(jid)
+
+    async def stream() -> AsyncIterator[ServerSentEvent]:
+        try:
+            job = await run_in_threadpool(st.store.get_job, jid)
+            if job["status"] in TERMINAL_STATUSES:
+                yield ServerSentEvent(msgspec.json.encode(job).decode(), event="status")
+                return
+            if job["progress"]:
+                yield ServerSentEvent(msgspec.json.encode(job["progress"]).decode(), event="progress")
+            while True:
+                try:
+                    typ, data = await asyncio.wait_for(q.get(), timeout=5.0)
+                except TimeoutError:
+                    job = await run_in_threadpool(st.store.get_job, jid)
+                    if job["status"] in TERMINAL_STATUSES:
+                        yield ServerSentEvent(msgspec.json.encode(job).decode(), event="status")
+                        return
+                    continue
+                if typ == "status" and data.get("status") in TERMINAL_STATUSES:
+                    yield ServerSentEvent(msgspec.json.encode(data).decode(), event="status")
+                    return
+                if typ == "progress":
+                    yield ServerSentEvent(msgspec.json.encode(data).decode(), event="progress")
+        finally:
+            jobs.unsubscribe(jid, q)
+
+    return EventSourceResponse(stream(), ping=15)

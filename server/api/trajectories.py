@@ -1,0 +1,67 @@
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
+from starlette.concurrency import run_in_threadpool
+
+from motioncore.trajectory import MAX_BYTES
+
+from ..models import TrajectoryDetail, TrajectoryPublic
+from ..services import parse_mapping, parse_upload
+from ..state import StateDep
+from ..store import NotFound
+
+router = APIRouter(tags=["trajectories"])
+
+UPLOAD_BODY_LIMIT = MAX_BYTES + 5 * 1024 * 1024
+"""Whole multipart body (the file plus the form overhead)."""
+_CHUNK = 1024 * 1024
+
+
+@router.get("/trajectories", response_model=list[TrajectoryPublic])
+async def list_trajectories(st: StateDep) -> list[dict[str, Any]]:
+    return [m.to_dict() for m in await run_in_threadpool(st.store.list_trajectories)]
+
+
+@router.post("/trajectories", status_code=201, response_model=TrajectoryPublic,
+             max_body_size=UPLOAD_BODY_LIMIT,
+             responses={413: {"description": "file larger than 50 MB"}, 422: {"description": "invalid trajectory"}})
+async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(description="trajectory CSV")],
+                            name: Annotated[str | None, Form(max_length=200)] = None,
+                            mapping: Annotated[str | None, Form(max_length=100_000,
+                                               description="preset (jsbsim, flightgear) or mapping JSON")] = None,
+                            ) -> dict[str, Any]:
+    """Upload a canonical CSV (or a foreign log with ``mapping``); nothing is stored if it fails."""
+    chunks: list[bytes] = []
+    size = 0
+    while chunk := await file.read(_CHUNK):
+        size += len(chunk)
+        if size > MAX_BYTES:
+            raise HTTPException(413, f"the file is larger than {MAX_BYTES // 2**20} MB (fix: decimate it or split it)")
+        chunks.append(chunk)
+    data = b"".join(chunks)
+    filename = (file.filename or "upload.csv")[-255:]
+    stem = filename.rsplit("/", 1)[-1].rsplit("\\", 1)[-1]
+    stem = stem[: -len(".csv")] if stem.lower().endswith(".csv") else stem
+    nm = (name or "").strip() or stem or "trajectory"
+    mp = parse_mapping(mapping)
+    traj = await run_in_threadpool(parse_upload, data, nm, mp)
+    meta = await run_in_threadpool(st.store.add_trajectory, traj, filename)
+    return meta.to_dict()
+
+
+@router.get("/trajectories/{tid}", response_model=TrajectoryDetail)
+async def get_trajectory(st: StateDep, tid: str,
+                         max_points: Annotated[int, Query(ge=10, le=2_000_000)] = 2000) -> dict[str, Any]:
+    """Metadata plus the desired channels (SI), min/max-decimated to at most ``max_points``."""
+    return await run_in_threadpool(st.services.trajectory_series, tid, max_points)
+
+
+@router.delete("/trajectories/{tid}", status_code=204)
+async def delete_trajectory(st: StateDep, tid: str) -> None:
+    try:
+        await run_in_threadpool(st.store.delete_trajectory, tid)
+    except NotFound:
+        raise HTTPException(404, f"trajectory {tid!r} not found") from None
+    st.services.trajectories.forget(tid)

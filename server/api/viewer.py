@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from starlette.concurrency import run_in_threadpool
+
+from ..models import ViewerInfo, ViewerScene, ViewerState, ViewerTime
+from ..state import AppState, StateDep
+from ..viewer import CabViewer
+
+router = APIRouter(prefix="/viewer", tags=["3D viewer"])
+
+
+def _viewer(st: AppState) -> CabViewer:
+    if st.viewer is None:
+        raise HTTPException(503, "the 3D viewer is not running")
+    return st.viewer
+
+
+@router.get("", response_model=ViewerInfo)
+async def viewer_info(st: StateDep) -> dict[str, Any]:
+    """Where the viser viewer listens (embed ``url`` in an iframe)."""
+    v = st.viewer
+    return {"url": v.url if v else None, "port": v.port if v else None, "enabled": v is not None}
+
+
+@router.post("/scene", response_model=ViewerState)
+async def viewer_scene(st: StateDep, body: ViewerScene) -> dict[str, Any]:
+    """Load the cab motion of (trajectory, params, simulator) into the viewer; the cab goes to t = 0."""
+    v = _viewer(st)
+
+    def load() -> dict[str, Any]:
+        traj = st.services.trajectories.get(body.trajectory)
+        params = st.services.parameter_set(body.params)
+        sim = st.services.simulator(body.simulator)
+        return v.load_scene(traj, params, sim, {"trajectory": body.trajectory, "params": params.name,
+                                                "simulator": sim.name})
+
+    return await run_in_threadpool(load)
+
+
+@router.post("/time", response_model=ViewerState)
+async def viewer_time(st: StateDep, body: ViewerTime) -> dict[str, Any]:
+    """Move the cab to ``t`` seconds from the start (clamped to the scene)."""
+    return await run_in_threadpool(_viewer(st).set_time, body.t)
+
+
+@router.post("/play", response_model=ViewerState)
+async def viewer_play(st: StateDep, body: dict[str, bool]) -> dict[str, Any]:
+    """``{"playing": true|false}``: start or pause the viewer's own playback."""
+    return await run_in_threadpool(_viewer(st).set_playing, bool(body.get("playing", True)))
+
+
+@router.get("/state", response_model=ViewerState)
+async def viewer_state(st: StateDep) -> dict[str, Any]:
+    """The viewer's time, playing flag and duration (poll it to follow viser's own slider/play button)."""
+    return _viewer(st).state()

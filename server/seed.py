@@ -1,0 +1,83 @@
+"""First-start seeding of the store: sample trajectories, parameter sets and simulators.
+
+Runs once per data dir (recorded in the ``meta`` table as ``seeded``):
+
+- every ``sample_trajectories/*.csv`` that parses as a canonical trajectory (others are
+  skipped with a log line saying why);
+- every ``sample_trajectories/*.json`` that parses as a parameter set (section 4), or else as a
+  simulator config; other JSON (column mappings, notes) is skipped;
+- the shipped simulators (``vms``, ``hexapod``) under their own names as ids;
+- the built-in parameter set ``paper-illustrative`` (G 0.75, Omega 0.3 rad/s on every axis).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import motioncore as mc
+
+from .store import Store
+
+__all__ = ["seed_store", "PAPER_ILLUSTRATIVE"]
+
+log = logging.getLogger("motiontune.seed")
+
+PAPER_ILLUSTRATIVE = mc.ParameterSet((0.75,) * 6, (0.3,) * 6, "paper-illustrative",
+                                     "Built in: G 0.75 and Omega 0.3 rad/s on all six axes.")
+
+
+def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
+    """Seed an empty store once; returns counts of what was added (all zero if already seeded)."""
+    counts = {"trajectories": 0, "parameter_sets": 0, "simulators": 0, "skipped": 0}
+    if store.get_meta("seeded") is not None:
+        return counts
+    for name in mc.shipped_simulators():
+        try:
+            store.add_simulator(mc.load_simulator(name), origin="builtin", doc_id=name)
+            counts["simulators"] += 1
+        except Exception as e:  # noqa: BLE001 - a broken shipped file must not stop the server
+            log.warning("seed: shipped simulator %s skipped: %s", name, e)
+    store.add_parameter_set(PAPER_ILLUSTRATIVE, origin="builtin", doc_id="paper-illustrative")
+    counts["parameter_sets"] += 1
+    if samples_dir is not None and samples_dir.is_dir():
+        for p in sorted(samples_dir.glob("*.csv")):
+            try:
+                traj = mc.parse_trajectory(p.read_bytes(), name=p.stem)
+            except (ValueError, OSError) as e:
+                log.warning("seed: %s skipped: %s", p.name, str(e).splitlines()[0] if str(e) else type(e).__name__)
+                counts["skipped"] += 1
+                continue
+            store.add_trajectory(traj, p.name)
+            counts["trajectories"] += 1
+        for p in sorted(samples_dir.glob("*.json")):
+            try:
+                d = json.loads(p.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+                log.warning("seed: %s skipped: not readable JSON (%s)", p.name, e)
+                counts["skipped"] += 1
+                continue
+            if not isinstance(d, dict):
+                counts["skipped"] += 1
+                continue
+            try:
+                ps = mc.ParameterSet.from_dict(d)
+                if "name" not in d:
+                    ps = mc.ParameterSet(ps.gains, ps.washouts, p.stem.removesuffix(".params"), ps.notes,
+                                         ps.allow_gain_above_one)
+                store.add_parameter_set(ps, origin="seed")
+                counts["parameter_sets"] += 1
+                continue
+            except ValueError:
+                pass
+            try:
+                sim = mc.Simulator.from_dict(d)
+                store.add_simulator(sim, origin="seed")
+                counts["simulators"] += 1
+            except ValueError as e:
+                log.info("seed: %s is neither a parameter set nor a simulator (%s); skipped", p.name, e)
+                counts["skipped"] += 1
+    store.set_meta("seeded", json.dumps(counts))
+    log.info("seeded the store: %s", counts)
+    return counts

@@ -1,0 +1,348 @@
+"""What the routes call: resolve references against the store, run the drive, shape results.
+
+Numerics stay in :mod:`motioncore`; this module only looks things up, calls the core and turns
+its typed results into JSON-ready dicts (SI, heave as A + g).  Everything here is synchronous
+and may be CPU-bound: routes call it through ``run_in_threadpool``.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections import OrderedDict
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+import motioncore as mc
+from motioncore import fidelity
+
+from .store import NotFound, Store
+
+__all__ = ["ServiceError", "TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
+
+FloatArray = npt.NDArray[np.float64]
+ROUND_DECIMALS = 6
+"""Series are rounded to 1e-6 SI units for the screen (metrics use full precision)."""
+
+
+class ServiceError(Exception):
+    """A request that cannot be served: ``status`` (404, 422, ...) and a one-line ``detail``."""
+
+    def __init__(self, status: int, detail: str) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+
+
+# --------------------------------------------------------------------------------------------
+def decimate_indices(n: int, max_points: int) -> tuple[npt.NDArray[np.int64], int]:
+    """Bucket layout for :func:`decimate_minmax`: (bucket start indices, bucket width)."""
+    buckets = max(1, max_points // 2)
+    width = int(np.ceil(n / buckets))
+    starts = np.arange(0, n, width, dtype=np.int64)
+    return starts, width
+
+
+def decimate_minmax(time_s: FloatArray, series: Mapping[str, FloatArray],
+                    max_points: int) -> tuple[FloatArray, dict[str, FloatArray]]:
+    """Min/max-preserving decimation of several series sharing one time axis.
+
+    The samples are cut into ``max_points // 2`` equal buckets; each bucket yields two points,
+    at the bucket's first and last sample times, holding that bucket's minimum and maximum of
+    each series in the order they occur.  Every peak and trough therefore survives exactly (its
+    time is moved by less than one bucket width).  Series shorter than ``max_points`` are
+    returned unchanged.
+
+    Parameters
+    ----------
+    time_s : (N,) s
+    series : name -> (N,) values
+    max_points : at most this many points per series in the result (>= 2)
+    """
+    n = int(time_s.size)
+    if n <= max_points:
+        return time_s, dict(series)
+    starts, width = decimate_indices(n, max_points)
+    b = starts.size
+    pad = b * width - n
+    t_out = np.empty(2 * b)
+    t_out[0::2] = time_s[starts]
+    t_out[1::2] = time_s[np.minimum(starts + width - 1, n - 1)]
+    out: dict[str, FloatArray] = {}
+    for k, v in series.items():
+        vv = np.concatenate([v, np.full(pad, v[-1])]) if pad else v
+        blk = vv.reshape(b, width)
+        imin = np.argmin(blk, axis=1)
+        imax = np.argmax(blk, axis=1)
+        vmin = blk[np.arange(b), imin]
+        vmax = blk[np.arange(b), imax]
+        min_first = imin <= imax
+        r = np.empty(2 * b)
+        r[0::2] = np.where(min_first, vmin, vmax)
+        r[1::2] = np.where(min_first, vmax, vmin)
+        out[k] = r
+    return t_out, out
+
+
+def _rounded(a: FloatArray) -> list[float]:
+    return list(np.round(a, ROUND_DECIMALS).tolist())
+
+
+def _axis_series(arr: FloatArray, heave_plus_g: bool = True) -> dict[str, FloatArray]:
+    out = {a: arr[:, i] for i, a in enumerate(mc.AXES)}
+    if heave_plus_g:
+        out["heave"] = arr[:, 2] + mc.G0
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+class TrajectoryCache:
+    """A small thread-safe LRU of parsed trajectories by id (the drag path reads it on every call)."""
+
+    def __init__(self, store: Store, size: int = 16) -> None:
+        self._store = store
+        self._size = size
+        self._lock = threading.Lock()
+        self._items: OrderedDict[str, mc.Trajectory] = OrderedDict()
+
+    def get(self, tid: str) -> mc.Trajectory:
+        with self._lock:
+            if tid in self._items:
+                self._items.move_to_end(tid)
+                return self._items[tid]
+        try:
+            traj = self._store.load_trajectory(tid)
+        except NotFound:
+            raise ServiceError(404, f"trajectory {tid!r} not found") from None
+        with self._lock:
+            self._items[tid] = traj
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        return traj
+
+    def forget(self, tid: str) -> None:
+        with self._lock:
+            self._items.pop(tid, None)
+
+
+class Services:
+    """Store lookups plus the drive, shared by the routes and the viewer."""
+
+    def __init__(self, store: Store) -> None:
+        self.store = store
+        self.trajectories = TrajectoryCache(store)
+
+    # references ------------------------------------------------------------------------
+    def parameter_set(self, ref: Any, what: str = "params") -> mc.ParameterSet:
+        """A parameter set from an id string, ``{"id": ...}`` or a full section 4 object."""
+        if isinstance(ref, Mapping) and set(ref) == {"id"}:
+            ref = ref["id"]
+        if isinstance(ref, str):
+            try:
+                body = self.store.get_parameter_set(ref)["body"]
+            except NotFound:
+                raise ServiceError(404, f"{what}: parameter set {ref!r} not found") from None
+            return mc.ParameterSet.from_dict(body)
+        if isinstance(ref, Mapping):
+            try:
+                return mc.ParameterSet.from_dict(ref)
+            except ValueError as e:
+                raise ServiceError(422, f"{what}: {e}") from None
+        raise ServiceError(422, f"{what}: give a parameter-set id or a parameter-set object")
+
+    def simulator(self, ref: Any) -> mc.Simulator:
+        """A simulator from a stored id, a stored name, a shipped name, ``{"id": ...}`` or an object."""
+        if ref is None:
+            ref = "vms"
+        if isinstance(ref, Mapping) and set(ref) == {"id"}:
+            ref = ref["id"]
+        if isinstance(ref, str):
+            doc: dict[str, Any] | None
+            try:
+                doc = self.store.get_simulator(ref)
+            except NotFound:
+                doc = self.store.find_simulator_by_name(ref)
+            if doc is not None:
+                return mc.Simulator.from_dict(doc["body"])
+            if ref in mc.shipped_simulators():
+                return mc.load_simulator(ref)
+            raise ServiceError(404, f"simulator {ref!r} not found")
+        if isinstance(ref, Mapping):
+            try:
+                return mc.Simulator.from_dict(ref)
+            except ValueError as e:
+                raise ServiceError(422, f"simulator: {e}") from None
+        raise ServiceError(422, "simulator: give a simulator id or a simulator object")
+
+    @staticmethod
+    def weights(w: Mapping[str, float] | None) -> FloatArray:
+        try:
+            return mc.parse_weights(w)
+        except ValueError as e:
+            raise ServiceError(422, str(e)) from None
+
+    # trajectories ----------------------------------------------------------------------
+    def trajectory_series(self, tid: str, max_points: int) -> dict[str, Any]:
+        meta = self._meta(tid)
+        traj = self.trajectories.get(tid)
+        t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
+        series: dict[str, Any] = {"time": _rounded(t)}
+        for a in mc.AXES:
+            if a == "heave":
+                series["heave_plus_g"] = _rounded(s["heave"] + mc.G0)
+            else:
+                series[a] = _rounded(s[a])
+        out = meta.to_dict()
+        out["series"] = series
+        out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
+                        "heave": "heave_plus_g is A_heave + g (0 at rest)"}
+        return out
+
+    def _meta(self, tid: str) -> Any:
+        try:
+            return self.store.trajectory_meta(tid)
+        except NotFound:
+            raise ServiceError(404, f"trajectory {tid!r} not found") from None
+
+    # drive -----------------------------------------------------------------------------
+    def drive(self, req: Mapping[str, Any]) -> dict[str, Any]:
+        """The interactive drive: series decimated for the screen, metrics at full resolution."""
+        traj = self.trajectories.get(str(req["trajectory"]))
+        params = self.parameter_set(req["params"])
+        sim = self.simulator(req.get("simulator"))
+        weights = self.weights(req.get("weights"))
+        margin = float(req.get("margin") or 1.0)
+        max_points = int(req.get("max_points") or 1500)
+        res = mc.drive(traj, params, sim)
+        metrics = mc.evaluate(res, weights, margin)
+        series: dict[str, FloatArray] = {}
+        for k, arr in (("desired", res.desired), ("produced", res.produced)):
+            for a, v in _axis_series(arr).items():
+                series[f"{k}.{a}"] = v
+        for i, a in enumerate(mc.AXES):
+            series[f"position.{a}"] = res.position[:, i]
+        series["tilt.pitch"] = res.tilt_pitch
+        series["tilt.roll"] = res.tilt_roll
+        compare = None
+        if req.get("compare") is not None:
+            cparams = self.parameter_set(req["compare"], "compare")
+            cres = mc.drive(traj, cparams, sim)
+            cmetrics = mc.evaluate(cres, weights, margin)
+            for a, v in _axis_series(cres.produced).items():
+                series[f"cproduced.{a}"] = v
+            for i, a in enumerate(mc.AXES):
+                series[f"cposition.{a}"] = cres.position[:, i]
+            compare = {"params": cparams.to_dict(), "metrics": metrics_dict(cmetrics),
+                       "fidelity": fidelity_classes(cparams, sim)}
+        t, dec = decimate_minmax(res.time, series, max_points)
+
+        def group(prefix: str) -> dict[str, list[float]]:
+            return {a: _rounded(dec[f"{prefix}.{a}"]) for a in mc.AXES}
+
+        out: dict[str, Any] = {
+            "time": _rounded(t),
+            "desired": group("desired"),
+            "produced": group("produced"),
+            "position": group("position"),
+            "tilt": {"pitch": _rounded(dec["tilt.pitch"]), "roll": _rounded(dec["tilt.roll"])},
+            "limits": {a: float(v) for a, v in zip(mc.AXES, sim.position_limits(), strict=True)},
+            "metrics": metrics_dict(metrics),
+            "fidelity": fidelity_classes(params, sim),
+            "params": params.to_dict(),
+            "simulator": sim.name,
+            "n": int(res.time.size),
+            "units": {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2", "position": "m | rad",
+                      "heave": "A_heave + g (0 at rest)"},
+            "compare": None,
+        }
+        if compare is not None:
+            compare["produced"] = group("cproduced")
+            compare["position"] = group("cposition")
+            out["compare"] = compare
+        return out
+
+
+def metrics_dict(m: mc.Metrics) -> dict[str, Any]:
+    d = m.to_dict()
+    return {k: d[k] for k in ("emc", "rms", "travel", "feasible", "normalized", "margin", "position_limited")}
+
+
+def fidelity_classes(params: mc.ParameterSet, sim: mc.Simulator) -> dict[str, str]:
+    return {a: fidelity.classify(g, w, axis="translation" if i < 3 else "rotation", zeta=sim.damping)
+            for i, (a, g, w) in enumerate(zip(mc.AXES, params.gains, params.washouts, strict=True))}
+
+
+def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
+    """A preset name or a JSON mapping object from an upload field; never a file path."""
+    if mapping is None or not mapping.strip():
+        return None
+    m = mapping.strip()
+    try:
+        from motioncore.importers import PRESETS
+    except ImportError:  # pragma: no cover - importer not shipped
+        raise ServiceError(422, "column mappings are not available in this build") from None
+    if m.lower() in PRESETS:
+        return m.lower()
+    try:
+        obj = json.loads(m)
+    except json.JSONDecodeError as e:
+        raise ServiceError(422, f"mapping: not a preset ({', '.join(PRESETS)}) and not valid JSON ({e.msg})") from None
+    if not isinstance(obj, dict):
+        raise ServiceError(422, "mapping: must be a preset name or a JSON object")
+    return obj
+
+
+def parse_upload(data: bytes, name: str, mapping: str | dict[str, Any] | None) -> mc.Trajectory:
+    """Parse uploaded bytes (canonical CSV, or a foreign log through ``mapping``)."""
+    try:
+        if mapping is not None:
+            from motioncore.importers import import_log
+
+            return import_log(data, mapping, name=name)
+        return mc.parse_trajectory(data, name=name)
+    except mc.TrajectoryError as e:
+        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+    except ValueError as e:
+        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+
+
+# --------------------------------------------------------------------------------------------
+# jobs
+def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(request as recorded, payload for the worker) of a job request; validates references."""
+    kind = str(req.get("kind", "optimize"))
+    request = {k: v for k, v in req.items() if v is not None}
+    if kind == "sleep":
+        return request, {"duration_s": float(req.get("duration_s") or 1.0)}
+    if not req.get("trajectory"):
+        raise ServiceError(422, "trajectory: required (a trajectory id)")
+    traj = services.trajectories.get(str(req["trajectory"]))
+    sim = services.simulator(req.get("simulator"))
+    start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
+    services.weights(req.get("weights"))
+    payload = {
+        "time": traj.time, "accel": traj.accel, "name": traj.name,
+        "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
+        "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
+        "extended": bool(req.get("extended", False)),
+    }
+    return request, payload
+
+
+def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, Any],
+                    result: dict[str, Any]) -> dict[str, Any]:
+    """When an optimise job finishes, its best set becomes a stored parameter set."""
+    if kind != "optimize" or "params" not in result:
+        return result
+    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
+    ps = mc.ParameterSet.from_dict(result["params"])
+    notes = (f"optimised by job {job_id}: seed {result.get('seed')}, margin {request.get('margin', 1.0)}, "
+             f"E_MC {result.get('metrics', {}).get('emc')}; {result.get('message', '')}").strip()
+    ps = mc.ParameterSet(ps.gains, ps.washouts, str(name), notes, ps.allow_gain_above_one)
+    result = dict(result)
+    result["params"] = ps.to_dict()
+    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer")
+    return result

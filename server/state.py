@@ -1,0 +1,52 @@
+"""The application's shared objects, hung on ``app.state.mt`` by the lifespan."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+from fastapi import Depends, Request
+
+from .services import Services
+from .store import Store
+
+if TYPE_CHECKING:
+    from .jobs import JobManager
+    from .viewer import CabViewer
+
+__all__ = ["AppState", "Settings", "get_state", "StateDep"]
+
+
+@dataclass
+class Settings:
+    data_dir: Path
+    token: str | None = None
+    viewer: bool = True
+    viewer_host: str = "127.0.0.1"
+    viewer_port: int = 0
+    public_host: str = "127.0.0.1"
+    web_dir: Path | None = None
+    samples_dir: Path | None = None
+    max_running: int = 2
+    max_queued: int = 16
+    test_jobs: bool = False
+    warm_up: bool = True
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class AppState:
+    settings: Settings
+    store: Store
+    services: Services
+    jobs: JobManager | None = None
+    viewer: CabViewer | None = None
+
+
+def get_state(request: Request) -> AppState:
+    st: AppState = request.app.state.mt
+    return st
+
+
+StateDep = Annotated[AppState, Depends(get_state)]

@@ -1,0 +1,332 @@
+"""SQLite persistence: trajectories, parameter sets, simulators and jobs, in one file.
+
+One database file (``motiontune.sqlite3``) in the data dir, WAL journal, ``synchronous=NORMAL``
+(a committed transaction survives a process kill; WAL makes readers never block the writer).
+One connection guarded by a lock: every call is a short transaction, so contention is low and
+any thread (route worker threads, the job runner's callback thread) may call in.
+
+Trajectories are stored parsed: their SI arrays (time (N,), accel (N, 6)) as a compressed
+``.npz`` blob, with metadata, warnings and the original filename.  Parameter sets and
+simulators are stored as their product-spec section 4 JSON.  IDs are short slugs made from
+the name (``shuttle-approach``, ``shuttle-approach-2``, ...); job IDs are integers as strings.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import sqlite3
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import motioncore as mc
+
+__all__ = ["Store", "NotFound", "DB_FILENAME", "slugify", "TERMINAL_STATUSES", "JOB_STATUSES"]
+
+DB_FILENAME = "motiontune.sqlite3"
+JOB_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+TERMINAL_STATUSES = frozenset({"done", "failed", "cancelled", "interrupted"})
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trajectories (
+    id TEXT PRIMARY KEY, name TEXT NOT NULL, filename TEXT NOT NULL, created REAL NOT NULL,
+    duration_s REAL NOT NULL, rate_hz REAL NOT NULL, n INTEGER NOT NULL,
+    warnings TEXT NOT NULL, data BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS parameter_sets (
+    id TEXT PRIMARY KEY, name TEXT NOT NULL, body TEXT NOT NULL, origin TEXT NOT NULL,
+    created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS simulators (
+    id TEXT PRIMARY KEY, name TEXT NOT NULL, body TEXT NOT NULL, origin TEXT NOT NULL,
+    created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, status TEXT NOT NULL,
+    request TEXT NOT NULL, progress TEXT, result TEXT, error TEXT,
+    created REAL NOT NULL, updated REAL NOT NULL);
+"""
+
+
+class NotFound(KeyError):
+    """No record with that id."""
+
+
+def slugify(name: str, fallback: str = "item") -> str:
+    """A short lower-case slug: letters, digits and single dashes, at most 48 characters."""
+    s = re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")[:48].strip("-")
+    return s or fallback
+
+
+def _arrays_to_blob(time_s: np.ndarray, accel: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, time=time_s, accel=accel)
+    return buf.getvalue()
+
+
+def _blob_to_arrays(blob: bytes) -> tuple[np.ndarray, np.ndarray]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        return np.asarray(z["time"], dtype=np.float64), np.asarray(z["accel"], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class TrajectoryMeta:
+    id: str
+    name: str
+    filename: str
+    created: float
+    duration_s: float
+    rate_hz: float
+    n: int
+    warnings: list[str]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "name": self.name, "filename": self.filename, "created": self.created,
+                "duration_s": self.duration_s, "rate_hz": self.rate_hz, "n": self.n,
+                "channels": list(mc.AXES), "warnings": list(self.warnings)}
+
+
+class Store:
+    """The SQLite store.  Thread-safe; open with :meth:`open`, close with :meth:`close`."""
+
+    def __init__(self, data_dir: str | Path) -> None:
+        self.data_dir = Path(data_dir)
+        self.path = self.data_dir / DB_FILENAME
+        self._lock = threading.RLock()
+        self._conn: sqlite3.Connection | None = None
+
+    # lifecycle -------------------------------------------------------------------------
+    def open(self) -> Store:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=10.0)
+        conn.row_factory = sqlite3.Row
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        conn.executescript(_SCHEMA)
+        self._conn = conn
+        return self
+
+    def close(self) -> None:
+        with self._lock:
+            if self._conn is not None:
+                self._conn.close()
+                self._conn = None
+
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        with self._lock:
+            if self._conn is None:
+                raise RuntimeError("store is not open")
+            c = self._conn
+            c.execute("BEGIN IMMEDIATE")
+            try:
+                yield c
+            except BaseException:
+                c.execute("ROLLBACK")
+                raise
+            c.execute("COMMIT")
+
+    def _query(self, sql: str, args: tuple[Any, ...] = ()) -> list[sqlite3.Row]:
+        with self._lock:
+            if self._conn is None:
+                raise RuntimeError("store is not open")
+            return list(self._conn.execute(sql, args).fetchall())
+
+    # meta ------------------------------------------------------------------------------
+    def get_meta(self, key: str) -> str | None:
+        rows = self._query("SELECT value FROM meta WHERE key=?", (key,))
+        return str(rows[0]["value"]) if rows else None
+
+    def set_meta(self, key: str, value: str) -> None:
+        with self._tx() as c:
+            c.execute("INSERT INTO meta(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value=excluded.value",
+                      (key, value))
+
+    @staticmethod
+    def _unique_id(c: sqlite3.Connection, table: str, name: str, fallback: str) -> str:
+        base = slugify(name, fallback)
+        cand, k = base, 2
+        while c.execute(f"SELECT 1 FROM {table} WHERE id=?", (cand,)).fetchone() is not None:  # noqa: S608
+            cand = f"{base}-{k}"
+            k += 1
+        return cand
+
+    # trajectories ----------------------------------------------------------------------
+    def add_trajectory(self, traj: mc.Trajectory, filename: str) -> TrajectoryMeta:
+        blob = _arrays_to_blob(traj.time, traj.accel)
+        now = time.time()
+        with self._tx() as c:
+            tid = self._unique_id(c, "trajectories", traj.name, "trajectory")
+            c.execute("INSERT INTO trajectories(id, name, filename, created, duration_s, rate_hz, n, warnings, data) "
+                      "VALUES(?,?,?,?,?,?,?,?,?)",
+                      (tid, traj.name, filename, now, traj.duration_s, traj.rate_hz, traj.n,
+                       json.dumps(list(traj.warnings)), blob))
+        return TrajectoryMeta(tid, traj.name, filename, now, traj.duration_s, traj.rate_hz, traj.n,
+                              list(traj.warnings))
+
+    @staticmethod
+    def _tmeta(r: sqlite3.Row) -> TrajectoryMeta:
+        return TrajectoryMeta(r["id"], r["name"], r["filename"], r["created"], r["duration_s"], r["rate_hz"],
+                              r["n"], json.loads(r["warnings"]))
+
+    def list_trajectories(self) -> list[TrajectoryMeta]:
+        rows = self._query("SELECT id, name, filename, created, duration_s, rate_hz, n, warnings "
+                           "FROM trajectories ORDER BY created, id")
+        return [self._tmeta(r) for r in rows]
+
+    def count_trajectories(self) -> int:
+        return int(self._query("SELECT COUNT(*) AS k FROM trajectories")[0]["k"])
+
+    def trajectory_meta(self, tid: str) -> TrajectoryMeta:
+        rows = self._query("SELECT id, name, filename, created, duration_s, rate_hz, n, warnings "
+                           "FROM trajectories WHERE id=?", (tid,))
+        if not rows:
+            raise NotFound(tid)
+        return self._tmeta(rows[0])
+
+    def load_trajectory(self, tid: str) -> mc.Trajectory:
+        rows = self._query("SELECT name, warnings, data FROM trajectories WHERE id=?", (tid,))
+        if not rows:
+            raise NotFound(tid)
+        t, a = _blob_to_arrays(rows[0]["data"])
+        return mc.Trajectory(t, a, rows[0]["name"], tuple(json.loads(rows[0]["warnings"])))
+
+    def delete_trajectory(self, tid: str) -> None:
+        with self._tx() as c:
+            if c.execute("DELETE FROM trajectories WHERE id=?", (tid,)).rowcount == 0:
+                raise NotFound(tid)
+
+    # parameter sets and simulators (same shape) ----------------------------------------
+    def _add_doc(self, table: str, body: dict[str, Any], origin: str, fallback: str,
+                 doc_id: str | None = None) -> str:
+        now = time.time()
+        with self._tx() as c:
+            did = doc_id if doc_id is not None else self._unique_id(c, table, str(body.get("name", "")), fallback)
+            c.execute(f"INSERT INTO {table}(id, name, body, origin, created, updated) VALUES(?,?,?,?,?,?)",  # noqa: S608
+                      (did, str(body.get("name", did)), json.dumps(body), origin, now, now))
+        return did
+
+    def _doc_row(self, r: sqlite3.Row) -> dict[str, Any]:
+        return {"id": r["id"], "name": r["name"], "origin": r["origin"], "created": r["created"],
+                "updated": r["updated"], "body": json.loads(r["body"])}
+
+    def _list_docs(self, table: str) -> list[dict[str, Any]]:
+        return [self._doc_row(r) for r in self._query(f"SELECT * FROM {table} ORDER BY created, id")]  # noqa: S608
+
+    def _get_doc(self, table: str, did: str) -> dict[str, Any]:
+        rows = self._query(f"SELECT * FROM {table} WHERE id=?", (did,))  # noqa: S608
+        if not rows:
+            raise NotFound(did)
+        return self._doc_row(rows[0])
+
+    def _put_doc(self, table: str, did: str, body: dict[str, Any]) -> None:
+        with self._tx() as c:
+            n = c.execute(f"UPDATE {table} SET body=?, name=?, updated=? WHERE id=?",  # noqa: S608
+                          (json.dumps(body), str(body.get("name", did)), time.time(), did)).rowcount
+            if n == 0:
+                raise NotFound(did)
+
+    def _delete_doc(self, table: str, did: str) -> None:
+        with self._tx() as c:
+            if c.execute(f"DELETE FROM {table} WHERE id=?", (did,)).rowcount == 0:  # noqa: S608
+                raise NotFound(did)
+
+    def add_parameter_set(self, ps: mc.ParameterSet, origin: str = "user", doc_id: str | None = None) -> str:
+        return self._add_doc("parameter_sets", ps.to_dict(), origin, "params", doc_id)
+
+    def list_parameter_sets(self) -> list[dict[str, Any]]:
+        return self._list_docs("parameter_sets")
+
+    def get_parameter_set(self, did: str) -> dict[str, Any]:
+        return self._get_doc("parameter_sets", did)
+
+    def put_parameter_set(self, did: str, ps: mc.ParameterSet) -> None:
+        self._put_doc("parameter_sets", did, ps.to_dict())
+
+    def delete_parameter_set(self, did: str) -> None:
+        self._delete_doc("parameter_sets", did)
+
+    def add_simulator(self, sim: mc.Simulator, origin: str = "user", doc_id: str | None = None) -> str:
+        return self._add_doc("simulators", sim.to_dict(), origin, "simulator", doc_id)
+
+    def list_simulators(self) -> list[dict[str, Any]]:
+        return self._list_docs("simulators")
+
+    def get_simulator(self, did: str) -> dict[str, Any]:
+        return self._get_doc("simulators", did)
+
+    def find_simulator_by_name(self, name: str) -> dict[str, Any] | None:
+        rows = self._query("SELECT * FROM simulators WHERE name=? ORDER BY created LIMIT 1", (name,))
+        return self._doc_row(rows[0]) if rows else None
+
+    def put_simulator(self, did: str, sim: mc.Simulator) -> None:
+        self._put_doc("simulators", did, sim.to_dict())
+
+    def delete_simulator(self, did: str) -> None:
+        self._delete_doc("simulators", did)
+
+    # jobs --------------------------------------------------------------------------------
+    def add_job(self, kind: str, request: dict[str, Any]) -> str:
+        now = time.time()
+        with self._tx() as c:
+            cur = c.execute("INSERT INTO jobs(kind, status, request, progress, created, updated) "
+                            "VALUES(?, 'queued', ?, ?, ?, ?)", (kind, json.dumps(request), "{}", now, now))
+            return str(cur.lastrowid)
+
+    @staticmethod
+    def _job_row(r: sqlite3.Row) -> dict[str, Any]:
+        return {"id": str(r["id"]), "kind": r["kind"], "status": r["status"],
+                "request": json.loads(r["request"]),
+                "progress": json.loads(r["progress"]) if r["progress"] else {},
+                "result": json.loads(r["result"]) if r["result"] else None,
+                "error": r["error"], "created": r["created"], "updated": r["updated"]}
+
+    def get_job(self, jid: str) -> dict[str, Any]:
+        if not jid.isdigit():
+            raise NotFound(jid)
+        rows = self._query("SELECT * FROM jobs WHERE id=?", (int(jid),))
+        if not rows:
+            raise NotFound(jid)
+        return self._job_row(rows[0])
+
+    def list_jobs(self, limit: int = 200) -> list[dict[str, Any]]:
+        return [self._job_row(r) for r in self._query("SELECT * FROM jobs ORDER BY id DESC LIMIT ?", (limit,))]
+
+    def update_job(self, jid: str, *, status: str | None = None, progress: dict[str, Any] | None = None,
+                   result: dict[str, Any] | None = None, error: str | None = None,
+                   only_if: tuple[str, ...] | None = None) -> bool:
+        """Update fields of a job; with ``only_if`` only when its status is one of those. True if updated."""
+        sets, args = ["updated=?"], [time.time()]
+        if status is not None:
+            sets.append("status=?")
+            args.append(status)
+        if progress is not None:
+            sets.append("progress=?")
+            args.append(json.dumps(progress))
+        if result is not None:
+            sets.append("result=?")
+            args.append(json.dumps(result))
+        if error is not None:
+            sets.append("error=?")
+            args.append(error)
+        sql = f"UPDATE jobs SET {', '.join(sets)} WHERE id=?"  # noqa: S608
+        args.append(int(jid))
+        if only_if:
+            sql += f" AND status IN ({','.join('?' * len(only_if))})"
+            args.extend(only_if)
+        with self._tx() as c:
+            return c.execute(sql, tuple(args)).rowcount > 0
+
+    def mark_unfinished_interrupted(self) -> int:
+        """At startup: jobs left queued or running by a previous process become 'interrupted'."""
+        with self._tx() as c:
+            return c.execute("UPDATE jobs SET status='interrupted', updated=?, "
+                             "error=COALESCE(error, 'the server stopped while this job was queued or running') "
+                             "WHERE status IN ('queued', 'running')", (time.time(),)).rowcount

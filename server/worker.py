@@ -1,0 +1,157 @@
+"""What runs inside a job-runner worker process.
+
+Kept import-light (no FastAPI, no viser): a spawned worker imports this module and
+:mod:`motioncore` only.  Every job function takes ``(job_id, kind, payload, channel, cancel)``:
+``channel.put((job_id, type, data))`` reports (``type`` is ``"started"`` or ``"progress"``) and
+``cancel.is_set()`` asks whether to stop.  It returns ``{"status": "done"|"cancelled", "result":
+{...}}``; an exception marks the job failed with the exception's one-line message.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from typing import Any, Protocol
+
+__all__ = ["run_job", "watch_parent", "jsonable", "JOB_KINDS", "TEST_JOB_KINDS"]
+
+JOB_KINDS = ("optimize",)
+TEST_JOB_KINDS = ("sleep",)
+PROGRESS_INTERVAL_S = 0.2
+CANCEL_POLL_S = 0.05
+HISTORY_KEEP = 400
+
+
+class Channel(Protocol):
+    def put(self, item: Any) -> None: ...
+
+
+class Flag(Protocol):
+    def is_set(self) -> bool: ...
+
+
+def watch_parent(parent_pid: int) -> None:
+    """Exit this process when its parent goes away (a kill -9 of the server must not leave
+    orphan workers burning CPU).  Used as the pool's and the manager's initializer."""
+
+    def loop() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent_pid:
+                os._exit(3)
+
+    threading.Thread(target=loop, name="motiontune-parent-watch", daemon=True).start()
+
+
+def jsonable(x: Any) -> Any:
+    """Plain JSON types (numpy scalars and arrays included); non-finite floats become None."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if x is None or isinstance(x, bool | str | int):
+        return x
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if hasattr(x, "tolist"):
+        return jsonable(x.tolist())
+    return str(x)
+
+
+class _Reporter:
+    def __init__(self, job_id: str, channel: Channel, cancel: Flag) -> None:
+        self.job_id = job_id
+        self.channel = channel
+        self.cancel_flag = cancel
+        self._last = 0.0
+        self._last_poll = 0.0
+        self._cancelled = False
+
+    def put(self, typ: str, data: dict[str, Any]) -> None:
+        self.channel.put((self.job_id, typ, jsonable(data)))
+
+    def progress(self, p: dict[str, Any]) -> None:
+        now = time.monotonic()
+        if p.get("final") or now - self._last >= PROGRESS_INTERVAL_S:
+            self._last = now
+            self.put("progress", dict(p))
+
+    def cancelled(self) -> bool:
+        if self._cancelled:
+            return True
+        now = time.monotonic()
+        if now - self._last_poll >= CANCEL_POLL_S:
+            self._last_poll = now
+            self._cancelled = bool(self.cancel_flag.is_set())
+        return self._cancelled
+
+
+def run_job(job_id: str, kind: str, payload: dict[str, Any], channel: Channel, cancel: Flag) -> dict[str, Any]:
+    rep = _Reporter(job_id, channel, cancel)
+    if cancel.is_set():
+        return {"status": "cancelled", "result": None, "message": "cancelled before it started"}
+    rep.put("started", {"pid": os.getpid()})
+    if kind == "optimize":
+        return _optimize(payload, rep)
+    if kind == "sleep":
+        return _sleep(payload, rep)
+    raise ValueError(f"unknown job kind {kind!r}")
+
+
+def _sleep(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
+    """Test job: sleeps ``duration_s`` in 50 ms steps, reporting progress and honouring cancel."""
+    total = float(payload.get("duration_s") or 1.0)
+    t0 = time.monotonic()
+    i = 0
+    while True:
+        el = time.monotonic() - t0
+        frac = min(1.0, el / total) if total > 0 else 1.0
+        done = frac >= 1.0
+        rep.progress({"iteration": i, "evaluations": i, "best_emc": None, "worst_constraint": None,
+                      "fraction": frac, "final": done})
+        if done:
+            return {"status": "done", "result": {"slept_s": el, "iterations": i}}
+        if rep.cancelled():
+            return {"status": "cancelled", "result": {"slept_s": el, "iterations": i}, "message": "cancelled"}
+        time.sleep(0.05)
+        i += 1
+
+
+def _optimize(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
+    import numpy as np
+
+    import motioncore as mc
+
+    optimize = getattr(mc, "optimize", None)
+    if optimize is None:
+        try:
+            from motioncore.optimize import optimize
+        except ImportError:
+            raise RuntimeError("the optimiser (motioncore.optimize) is not available in this build") from None
+    traj = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+    sim = mc.Simulator.from_dict(payload["simulator"])
+    start = mc.ParameterSet.from_dict(payload["start"]) if payload.get("start") else None
+    weights = payload.get("weights")
+    res = optimize(traj, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
+                   seed=int(payload["seed"]), progress=rep.progress, cancel=rep.cancelled,
+                   extended=bool(payload.get("extended", False)))
+    history = list(getattr(res, "history", []) or [])
+    if len(history) > HISTORY_KEEP:
+        step = math.ceil(len(history) / HISTORY_KEEP)
+        history = history[::step] + [history[-1]]
+    result = {
+        "params": res.params.to_dict(),
+        "metrics": res.metrics.to_dict(),
+        "start_metrics": res.start_metrics.to_dict(),
+        "evaluations": res.evaluations,
+        "iterations": res.iterations,
+        "wall_s": res.wall_s,
+        "seed": res.seed,
+        "feasible": res.feasible,
+        "message": res.message,
+        "history": history,
+    }
+    status = "cancelled" if str(res.message).strip().lower() == "cancelled" else "done"
+    return {"status": status, "result": jsonable(result), "message": res.message}
