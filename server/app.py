@@ -22,8 +22,9 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .api import api_router
+from .api.trajectories import UPLOAD_BODY_LIMIT
 from .pages import pages_router, vendor_plotly
-from .security import TokenMiddleware
+from .security import BodyLimit, TokenMiddleware
 from .services import ServiceError, Services, save_job_result
 from .state import AppState, Settings
 from .store import Store
@@ -120,7 +121,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         samples_dir=Path(samples_dir) if samples_dir is not None else REPO_ROOT / "sample_trajectories",
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
-                  lifespan=_lifespan(settings), max_body_size=JSON_BODY_LIMIT)
+                  lifespan=_lifespan(settings))
     app.add_exception_handler(ServiceError, _service_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
@@ -128,8 +129,10 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     app.include_router(pages_router)
     if settings.web_dir is not None and settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")
+    app.add_middleware(BodyLimit, default=JSON_BODY_LIMIT,
+                       per_path={("POST", "/api/trajectories"): UPLOAD_BODY_LIMIT})
     if settings.token:
-        app.add_middleware(TokenMiddleware, token=settings.token)
+        app.add_middleware(TokenMiddleware, token=settings.token)  # outermost: nothing is read before auth
     return app
 
 

@@ -16,10 +16,11 @@ import hmac
 from urllib.parse import parse_qs
 
 from starlette.datastructures import Headers
+from starlette.exceptions import HTTPException
 from starlette.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
-from starlette.types import ASGIApp, Receive, Scope, Send
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-__all__ = ["TokenMiddleware", "COOKIE_NAME"]
+__all__ = ["TokenMiddleware", "BodyLimit", "COOKIE_NAME"]
 
 COOKIE_NAME = "motiontune_token"
 
@@ -71,3 +72,47 @@ def _cookie(header: str, name: str) -> str | None:
         if k == name:
             return v.strip().strip('"')
     return None
+
+
+class BodyLimit:
+    """Bound request bodies: a declared ``Content-Length`` past the route's bound gets a JSON 413
+    before any of the body is read, and the bytes actually received are counted too (chunked
+    uploads), raising a 413 ``HTTPException`` that the app renders as ``{"detail": ...}``."""
+
+    def __init__(self, app: ASGIApp, default: int, per_path: dict[tuple[str, str], int]) -> None:
+        self.app = app
+        self.default = default
+        self.per_path = per_path
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        limit = self.per_path.get((scope.get("method", "GET"), scope.get("path", "")), self.default)
+        detail = f"request body larger than the {limit / 2**20:.0f} MB allowed here"
+        raw = Headers(scope=scope).get("content-length")
+        if raw is not None:
+            try:
+                n = int(raw)
+            except ValueError:
+                n = -1
+            if n < 0:
+                await JSONResponse({"detail": "invalid Content-Length"}, status_code=400)(scope, receive, send)
+                return
+            if n > limit:
+                await JSONResponse({"detail": f"request body is {n / 2**20:.1f} MB, larger than the "
+                                              f"{limit / 2**20:.0f} MB allowed here"}, status_code=413)(
+                    scope, receive, send)
+                return
+        total = 0
+
+        async def counted() -> Message:
+            nonlocal total
+            msg = await receive()
+            if msg["type"] == "http.request":
+                total += len(msg.get("body", b""))
+                if total > limit:
+                    raise HTTPException(413, detail)
+            return msg
+
+        await self.app(scope, counted, send)

@@ -25,7 +25,6 @@ async def list_trajectories(st: StateDep) -> list[dict[str, Any]]:
 
 
 @router.post("/trajectories", status_code=201, response_model=TrajectoryPublic,
-             max_body_size=UPLOAD_BODY_LIMIT,
              responses={413: {"description": "file larger than 50 MB"}, 422: {"description": "invalid trajectory"}})
 async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(description="trajectory CSV")],
                             name: Annotated[str | None, Form(max_length=200)] = None,

@@ -1,0 +1,262 @@
+"""HTTP API against a real server (uvicorn subprocess, SQLite file in a temp dir, httpx)."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import httpx
+import numpy as np
+import pytest
+from mt_server import HEADER, ServerProcess, csv_bytes
+
+AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+
+
+@pytest.fixture(scope="module")
+def client(api_server: ServerProcess) -> httpx.Client:
+    with httpx.Client(base_url=api_server.url, timeout=30.0) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def traj_id(client: httpx.Client) -> str:
+    r = client.post("/api/trajectories", files={"file": ("api_test.csv", csv_bytes(20.0), "text/csv")})
+    assert r.status_code == 201, r.text
+    return str(r.json()["id"])
+
+
+def count(client: httpx.Client) -> int:
+    return len(client.get("/api/trajectories").json())
+
+
+def test_health(client: httpx.Client) -> None:
+    r = client.get("/api/health")
+    assert r.status_code == 200
+    body = r.json()
+    assert body["status"] == "ok" and isinstance(body["version"], str) and body["trajectories"] >= 0
+
+
+def test_seeded_at_first_start(client: httpx.Client) -> None:
+    sims = {s["id"] for s in client.get("/api/simulators").json()}
+    assert {"vms", "hexapod"} <= sims
+    ps = {p["id"]: p for p in client.get("/api/parameter-sets").json()}
+    pi = ps["paper-illustrative"]["body"]["axes"]
+    assert all(pi[a] == {"gain": 0.75, "washout": 0.3} for a in AXES)
+
+
+def test_upload_good_then_get_and_delete(client: httpx.Client) -> None:
+    r = client.post("/api/trajectories", files={"file": ("good.csv", csv_bytes(12.0), "text/csv")},
+                    data={"name": "Good One"})
+    assert r.status_code == 201, r.text
+    m = r.json()
+    assert m["name"] == "Good One" and m["id"] == "good-one"
+    assert m["channels"] == AXES and m["n"] == 1200 and abs(m["rate_hz"] - 100) < 1e-6
+    assert abs(m["duration_s"] - 11.99) < 1e-6 and m["warnings"] == []
+    assert any(t["id"] == m["id"] for t in client.get("/api/trajectories").json())
+    d = client.get(f"/api/trajectories/{m['id']}", params={"max_points": 100}).json()
+    s = d["series"]
+    assert set(s) == {"time", "surge", "sway", "heave_plus_g", "roll", "pitch", "yaw"}
+    assert len(s["time"]) <= 100 and all(len(v) == len(s["time"]) for v in s.values())
+    # heave is given as A + g: about 0 on average for this file (it oscillates around -1 g)
+    assert abs(np.mean(s["heave_plus_g"])) < 0.5
+    full = client.get(f"/api/trajectories/{m['id']}", params={"max_points": 100000}).json()["series"]
+    assert len(full["time"]) == 1200
+    # min/max decimation keeps the peaks exactly
+    for k in ("surge", "roll"):
+        assert max(s[k]) == pytest.approx(max(full[k]), abs=1e-6)
+        assert min(s[k]) == pytest.approx(min(full[k]), abs=1e-6)
+    assert client.delete(f"/api/trajectories/{m['id']}").status_code == 204
+    assert client.get(f"/api/trajectories/{m['id']}").status_code == 404
+
+
+def _bad(client: httpx.Client, content: bytes, pattern: str, status: int = 422) -> str:
+    before = count(client)
+    r = client.post("/api/trajectories", files={"file": ("bad.csv", content, "text/csv")})
+    assert r.status_code == status, r.text
+    detail = r.json()["detail"]
+    assert isinstance(detail, str) and "\n" not in detail
+    assert re.search(pattern, detail, re.I), detail
+    assert count(client) == before, "nothing may be stored on failure"
+    return detail
+
+
+def test_upload_non_numeric_cell(client: httpx.Client) -> None:
+    body = csv_bytes(5.0).decode().splitlines(keepends=True)
+    cells = body[7].split(",")
+    cells[3] = "abc"
+    body[7] = ",".join(cells)
+    d = _bad(client, "".join(body).encode(), r"row 8.*heave.*not a number")
+    assert "fix" in d
+
+
+def test_upload_missing_channel(client: httpx.Client) -> None:
+    text = csv_bytes(5.0).decode().splitlines()
+    cut = "\n".join(",".join(line.split(",")[:6]) for line in text) + "\n"  # drop yaw
+    _bad(client, cut.encode(), r"yaw")
+
+
+def test_upload_nan(client: httpx.Client) -> None:
+    body = csv_bytes(5.0).decode().splitlines(keepends=True)
+    cells = body[20].split(",")
+    cells[1] = "nan"
+    body[20] = ",".join(cells)
+    _bad(client, "".join(body).encode(), r"row 21.*surge.*not finite")
+
+
+def test_upload_not_utf8(client: httpx.Client) -> None:
+    _bad(client, HEADER.encode() + b"0.0,1,2,\xff\xfe,4,5,6\n", r"not UTF-8")
+
+
+def test_upload_empty_and_garbage(client: httpx.Client) -> None:
+    _bad(client, b"", r"empty")
+    _bad(client, b"\x00\x01\x02binary", r"NUL|not")
+
+
+def test_upload_too_large_413(client: httpx.Client) -> None:
+    before = count(client)
+    big = HEADER.encode() + b"0.0,1,2,3,4,5,6\n" * (51 * 1024 * 1024 // 16 + 10)
+    assert len(big) > 50 * 2**20
+    r = client.post("/api/trajectories", files={"file": ("big.csv", big, "text/csv")})
+    assert r.status_code == 413 and "50 MB" in r.json()["detail"]
+    huge = b"x" * (56 * 2**20)
+    r = client.post("/api/trajectories", files={"file": ("huge.csv", huge, "text/csv")})
+    assert r.status_code == 413 and "detail" in r.json()
+    assert count(client) == before
+    assert client.get("/api/health").status_code == 200
+
+
+def test_json_body_limit(client: httpx.Client) -> None:
+    r = client.post("/api/parameter-sets", content=b"{" + b" " * (2 * 2**20) + b"}",
+                    headers={"content-type": "application/json"})
+    assert r.status_code == 413
+
+
+def test_upload_with_mapping_preset(client: httpx.Client) -> None:
+    t = np.arange(0, 6, 0.01)
+    rows = ["Time,Acceleration_X,Acceleration_Y,Acceleration_Z,Roll_rate,Pitch_rate,Yaw_rate"]
+    rows += [f"{x:.2f},{np.sin(x):.5f},0,{-32.17 + 0.1 * np.sin(2 * x):.5f},{np.sin(x):.5f},0,0" for x in t]
+    r = client.post("/api/trajectories", files={"file": ("fg.csv", "\n".join(rows).encode(), "text/csv")},
+                    data={"mapping": "flightgear"})
+    assert r.status_code == 201, r.text
+    assert any("infer" in w.lower() or "ft/s" in w for w in r.json()["warnings"])
+    r = client.post("/api/trajectories", files={"file": ("fg.csv", b"a,b\n1,2\n", "text/csv")},
+                    data={"mapping": "/etc/passwd"})
+    assert r.status_code == 422 and "mapping" in r.json()["detail"]
+
+
+def test_parameter_set_crud_and_export(client: httpx.Client) -> None:
+    body = {"name": "My Set", "axes": {a: {"gain": 0.6, "washout": 0.5} for a in AXES}, "notes": "n"}
+    r = client.post("/api/parameter-sets", json=body)
+    assert r.status_code == 201, r.text
+    pid = r.json()["id"]
+    assert r.json()["body"]["axes"]["surge"] == {"gain": 0.6, "washout": 0.5}
+    body["axes"]["surge"]["gain"] = 0.8
+    r = client.put(f"/api/parameter-sets/{pid}", json=body)
+    assert r.status_code == 200 and r.json()["body"]["axes"]["surge"]["gain"] == 0.8
+    r = client.get(f"/api/parameter-sets/{pid}/export")
+    assert r.status_code == 200 and "attachment" in r.headers["content-disposition"]
+    assert json.loads(r.text)["axes"]["surge"]["gain"] == 0.8
+    bad = json.loads(json.dumps(body))
+    bad["axes"]["roll"]["gain"] = 1.5
+    r = client.post("/api/parameter-sets", json=bad)
+    assert r.status_code == 422 and "axes.roll.gain" in r.json()["detail"] and "outside" in r.json()["detail"]
+    del bad["axes"]["yaw"]
+    r = client.post("/api/parameter-sets", json=bad)
+    assert r.status_code == 422 and "yaw" in r.json()["detail"]
+    assert client.delete(f"/api/parameter-sets/{pid}").status_code == 204
+    assert client.get(f"/api/parameter-sets/{pid}").status_code == 404
+    assert client.put(f"/api/parameter-sets/{pid}", json=body).status_code == 404
+
+
+def test_simulator_crud(client: httpx.Client) -> None:
+    vms = client.get("/api/simulators/vms").json()["body"]
+    assert vms["limits"]["surge"]["position_m"] == pytest.approx(3 * 0.3048)
+    mine = dict(vms, name="narrow")
+    mine["limits"] = dict(vms["limits"], surge=dict(vms["limits"]["surge"], position_m=0.5))
+    r = client.post("/api/simulators", json=mine)
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    r = client.get(f"/api/simulators/{sid}/export")
+    assert r.status_code == 200 and json.loads(r.text)["limits"]["surge"]["position_m"] == 0.5
+    r = client.post("/api/simulators", json=dict(vms, limiter_mode="sometimes"))
+    assert r.status_code == 422 and "limiter_mode" in r.json()["detail"]
+    assert client.delete(f"/api/simulators/{sid}").status_code == 204
+
+
+def test_drive(client: httpx.Client, traj_id: str) -> None:
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "paper-illustrative",
+                                        "compare": {"id": "paper-illustrative"}, "max_points": 400})
+    assert r.status_code == 200, r.text
+    d = r.json()
+    n = len(d["time"])
+    assert 10 < n <= 400
+    for grp in ("desired", "produced", "position"):
+        assert set(d[grp]) == set(AXES) and all(len(v) == n for v in d[grp].values())
+    assert set(d["tilt"]) == {"pitch", "roll"}
+    assert d["limits"]["surge"] == pytest.approx(3 * 0.3048)
+    m = d["metrics"]
+    assert {"emc", "rms", "travel", "feasible", "normalized"} <= set(m) and m["emc"] > 0
+    assert set(d["fidelity"].values()) <= {"high", "medium", "low"}
+    # heave as A + g: about 0 around rest
+    assert abs(np.mean(d["desired"]["heave"])) < 1.0
+    # identical comparison set -> identical metrics
+    assert d["compare"]["metrics"]["emc"] == pytest.approx(m["emc"])
+    assert len(d["compare"]["produced"]["surge"]) == n
+    # inline parameter set and weights, simulator by name
+    obj = {"name": "x", "axes": {a: {"gain": 0.5, "washout": 1.0} for a in AXES}}
+    d2 = client.post("/api/drive", json={"trajectory": traj_id, "params": obj, "simulator": "hexapod",
+                                         "weights": {"surge": 1}, "margin": 0.85}).json()
+    assert d2["metrics"]["margin"] == 0.85 and d2["compare"] is None
+    assert d2["limits"]["surge"] < d["limits"]["surge"]
+
+
+def test_drive_errors(client: httpx.Client, traj_id: str) -> None:
+    r = client.post("/api/drive", json={"trajectory": "nope", "params": "paper-illustrative"})
+    assert r.status_code == 404 and "nope" in r.json()["detail"]
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "nope"})
+    assert r.status_code == 404
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "paper-illustrative", "simulator": "x"})
+    assert r.status_code == 404
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "paper-illustrative", "margin": 2})
+    assert r.status_code == 422 and isinstance(r.json()["detail"], str)
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "paper-illustrative",
+                                        "weights": {"bogus": 1}})
+    assert r.status_code == 422 and "bogus" in r.json()["detail"]
+    r = client.post("/api/drive", content=b"not json", headers={"content-type": "application/json"})
+    assert r.status_code == 422
+
+
+def test_fidelity_regions(client: httpx.Client) -> None:
+    d = client.get("/api/fidelity/regions").json()
+    assert d["zeta"] == 0.7
+    for axis in ("translation", "rotation"):
+        for level in ("high", "medium"):
+            c = d[axis][level]
+            assert len(c["omega"]) == len(c["gain"]) > 10
+
+
+def test_page_docs_and_plotly(client: httpx.Client) -> None:
+    r = client.get("/")
+    assert r.status_code == 200 and "<html" in r.text.lower()
+    assert client.get("/vendor/plotly.min.js").status_code == 200
+    assert client.get("/docs").status_code == 200
+    assert "/api/drive" in client.get("/openapi.json").json()["paths"]
+
+
+def test_viewer(client: httpx.Client, traj_id: str) -> None:
+    v = client.get("/api/viewer").json()
+    assert v["enabled"] and v["port"] > 0
+    page = httpx.get(v["url"], timeout=10)
+    assert page.status_code == 200 and "<title>Viser</title>" in page.text
+    s = client.post("/api/viewer/scene", json={"trajectory": traj_id, "params": "paper-illustrative"}).json()
+    assert s["loaded"] and s["duration"] == pytest.approx(19.99, abs=0.02) and s["t"] == 0
+    s = client.post("/api/viewer/time", json={"t": 5.0}).json()
+    assert s["t"] == pytest.approx(5.0)
+    s = client.post("/api/viewer/time", json={"t": 1e6}).json()
+    assert s["t"] == pytest.approx(s["duration"])
+    st = client.get("/api/viewer/state").json()
+    assert set(st) >= {"t", "playing", "duration"} and st["playing"] is False
+    s = client.post("/api/viewer/play", json={"playing": True}).json()
+    assert s["playing"] is True
+    client.post("/api/viewer/play", json={"playing": False})
