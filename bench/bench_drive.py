@@ -1,0 +1,92 @@
+"""Drive benchmark (issue: the motion core).  Prints and saves bench/results/drive.json.
+
+* full drive (tilt, coordination, limiter on; VMS config) on a 100 s trajectory at 100 Hz:
+  median ms after warm-up, and the ratio to the plain-Python reference implementation;
+* the compiled kernel alone (preallocated outputs), to separate compute from allocation;
+* time for 1k, 10k, 100k, 1M steps (cost linear in length?) and a 1 h trajectory at 100 Hz.
+Targets: <= 1 ms per 10k steps; linear; 1 h at 100 Hz <= 50 ms.
+
+Run: .venv/bin/python bench/bench_drive.py
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import motioncore as mc
+from motioncore.drive.reference import reference_drive
+
+
+def trajectory(n: int, seed: int = 0) -> mc.Trajectory:
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 100.0
+    a = np.zeros((n, 6))
+    a[:, 2] = -mc.G0
+    k = np.ones(50) / 50
+    for j, s in enumerate((3.0, 1.0, 3.0, 0.1, 0.1, 0.05)):
+        a[:, j] += s * np.convolve(rng.normal(size=n), k, "same") * 7
+    return mc.Trajectory(t, a, f"bench-{n}")
+
+
+def timed(fn, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
+def main() -> None:
+    sim = mc.load_simulator("vms")
+    ps = mc.ParameterSet.uniform(0.75, 0.3)
+    tr = trajectory(10_001)
+    mc.drive(tr, ps, sim)  # warm-up (JIT or cache load)
+    full = timed(lambda: mc.drive(tr, ps, sim), 50)
+    ref = timed(lambda: reference_drive(tr, ps, sim), 3)
+    from motioncore.drive import _kernel
+    from motioncore.drive.config import pack_config
+
+    n = tr.n
+    bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(19)]
+    g, w, cfg = np.array(ps.gains), np.array(ps.washouts), pack_config(sim)
+    kernel = timed(lambda: _kernel.run(tr.accel, g, w, cfg, True, *bufs), 50)
+    res: dict[str, object] = {
+        "kernel_only_100s_100Hz_median_ms": statistics.median(kernel),
+        "machine": platform.processor() or platform.machine(),
+        "full_drive_100s_100Hz_median_ms": statistics.median(full),
+        "full_drive_100s_100Hz_min_ms": min(full),
+        "reference_100s_100Hz_median_ms": statistics.median(ref),
+        "speedup_vs_reference": statistics.median(ref) / statistics.median(full),
+    }
+    scaling = {}
+    for n in (1_000, 10_000, 100_000, 1_000_000):
+        trn = trajectory(n)
+        mc.drive(trn, ps, sim)
+        scaling[str(n)] = statistics.median(timed(lambda trn=trn: mc.drive(trn, ps, sim), 7 if n < 1_000_000 else 3))
+    res["ms_by_steps"] = scaling
+    res["ms_per_10k_steps_at_1M"] = scaling["1000000"] / 100
+    hour = trajectory(360_001)
+    mc.drive(hour, ps, sim)
+    res["one_hour_100Hz_ms"] = statistics.median(timed(lambda: mc.drive(hour, ps, sim), 3))
+    from motioncore.drive import drive_batch
+
+    vecs = np.tile(ps.vector(), (64, 1))
+    drive_batch(tr, vecs, sim)
+    b = timed(lambda: drive_batch(tr, vecs, sim), 5)
+    res["batch_64_sets_100s_ms_per_set"] = statistics.median(b) / 64
+    res["targets"] = {"ms_per_10k_steps": 1.0, "one_hour_100Hz_ms": 50.0}
+    print(json.dumps(res, indent=2))
+    out = Path(__file__).parent / "results" / "drive.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(res, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Set up everything motiontune needs on a fresh machine: a local venv with the project installed.
+# With --test also the test tools, the optional jsbsim extra and Debian's chromium for browser tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+want_test=0
+[ "${1:-}" = "--test" ] && want_test=1
+
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+extras="."
+[ "$want_test" = 1 ] && extras=".[test,jsbsim]"
+stamp=".venv/.motiontune-installed-$(sha1sum pyproject.toml | cut -c1-12)-$want_test"
+if [ ! -f "$stamp" ]; then
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q -e "$extras"
+  touch "$stamp"
+fi
+if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    echo "browser tests need /usr/bin/chromium: run 'sudo apt-get update && sudo apt-get install -y chromium'" >&2
+    exit 1
+  fi
+fi
