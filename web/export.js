@@ -1,0 +1,154 @@
+// Exports: set A as a parameter-set JSON file, and the A-vs-B comparison as one
+// self-contained HTML report (inline CSS, inline SVG bar charts, the page's plots embedded as
+// PNG data URLs via Plotly.toImage) that opens offline with no script at all.
+
+import { AXES, fmt, label, toDisplay } from "./units.js";
+import { pctChange, rmsRows } from "./metrics.js";
+
+function esc(s) {
+  return String(s ?? "").replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+}
+
+export function download(filename, text, type) {
+  const blob = new Blob([text], { type });
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = filename;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 2000);
+}
+
+export function safeName(s) {
+  return String(s || "parameters").replace(/[^\w.-]+/g, "_").replace(/^_+|_+$/g, "") || "parameters";
+}
+
+/** The product-spec section 4 form of a parameter set. */
+export function paramSetJson(set) {
+  const axes = {};
+  for (const a of AXES) axes[a] = { gain: set.axes[a].gain, washout: set.axes[a].washout };
+  return { name: set.name, axes, notes: set.notes ?? "" };
+}
+
+function svgBars(rows, axes, unit, hasB) {
+  const sel = rows.filter((r) => axes.includes(r.axis));
+  const W = 360, H = 190, L = 50, B = 28, T = 14;
+  const max = Math.max(1e-12, ...sel.flatMap((r) => [r.a, r.b ?? 0])) * 1.15;
+  const gw = (W - L - 10) / sel.length, bw = hasB ? gw * 0.32 : gw * 0.5;
+  const y = (v) => T + (H - T - B) * (1 - v / max);
+  let s = `<svg xmlns="http://www.w3.org/2000/svg" width="${W}" height="${H}" viewBox="0 0 ${W} ${H}" font-family="sans-serif" font-size="10">`;
+  for (let k = 0; k <= 4; k++) {
+    const v = (max * k) / 4, yy = y(v);
+    s += `<line x1="${L}" x2="${W - 10}" y1="${yy}" y2="${yy}" stroke="#e5e9ef"/>`;
+    s += `<text x="${L - 4}" y="${yy + 3}" text-anchor="end" fill="#555">${fmt(v, 2)}</text>`;
+  }
+  sel.forEach((r, i) => {
+    const x0 = L + i * gw + gw * (hasB ? 0.16 : 0.25);
+    s += `<rect x="${x0}" y="${y(r.a)}" width="${bw}" height="${y(0) - y(r.a)}" fill="#1f5fbf"/>`;
+    if (hasB && r.b !== null) {
+      s += `<rect x="${x0 + bw + 2}" y="${y(r.b)}" width="${bw}" height="${y(0) - y(r.b)}" fill="#c8332b"/>`;
+      if (r.pct !== null) s += `<text x="${x0 + bw * 1.5 + 2}" y="${y(r.b) - 3}" text-anchor="middle" fill="#333">${r.pct > 0 ? "+" : ""}${r.pct.toFixed(0)}%</text>`;
+    }
+    s += `<text x="${L + (i + 0.5) * gw}" y="${H - B + 14}" text-anchor="middle" fill="#222">${r.axis}</text>`;
+  });
+  s += `<text x="12" y="${(H - B + T) / 2}" transform="rotate(-90 12 ${(H - B + T) / 2})" text-anchor="middle" fill="#333">RMS [${esc(unit)}]</text>`;
+  return s + "</svg>";
+}
+
+function svgTravel(ta, tb, margin) {
+  const W = 420, rowH = 26, L = 52, R = 64, H = AXES.length * rowH + 18;
+  const scale = Math.max(1.2, Math.min(3, Math.max(...AXES.flatMap((a) => [ta[a], tb ? tb[a] : 0])) * 1.05));
+  const x = (v) => L + (W - L - R) * Math.min(v, scale) / scale;
+  let s = `<svg xmlns="http://www.w3.org/2000/svg" width="${W}" height="${H}" viewBox="0 0 ${W} ${H}" font-family="sans-serif" font-size="10">`;
+  AXES.forEach((a, i) => {
+    const y0 = 6 + i * rowH;
+    s += `<text x="${L - 6}" y="${y0 + 14}" text-anchor="end" fill="#333">${a}</text>`;
+    s += `<rect x="${L}" y="${y0}" width="${W - L - R}" height="20" fill="#f0f3f7"/>`;
+    s += `<rect x="${L}" y="${y0 + 1}" width="${x(ta[a]) - L}" height="8" fill="#1f5fbf"/>`;
+    if (tb) s += `<rect x="${L}" y="${y0 + 11}" width="${x(tb[a]) - L}" height="8" fill="#c8332b"/>`;
+    s += `<text x="${W - R + 6}" y="${y0 + 9}" fill="#1f5fbf">${(ta[a] * 100).toFixed(0)}%</text>`;
+    if (tb) s += `<text x="${W - R + 6}" y="${y0 + 19}" fill="#c8332b">${(tb[a] * 100).toFixed(0)}%</text>`;
+  });
+  s += `<line x1="${x(1)}" x2="${x(1)}" y1="2" y2="${H - 10}" stroke="#111" stroke-width="1.5"/>`;
+  if (margin < 1) s += `<line x1="${x(margin)}" x2="${x(margin)}" y1="2" y2="${H - 10}" stroke="#777" stroke-dasharray="3,3"/>`;
+  s += `<text x="${x(1)}" y="${H - 1}" text-anchor="middle" fill="#111">limit</text>`;
+  return s + "</svg>";
+}
+
+async function plotImage(el, width, height) {
+  if (!el || !el._fullLayout) return null;
+  try {
+    return await Plotly.toImage(el, { format: "png", width, height, scale: 1 });
+  } catch {
+    return null;
+  }
+}
+
+/** Build the self-contained report; ctx = {drive, setA, setB, units, trajectory, simulator, margin, weights, classes, els}. */
+export async function buildReport(ctx) {
+  const { drive, setA, setB, units, trajectory, simulator, margin, weights, els, classify } = ctx;
+  const rows = rmsRows(drive, units);
+  const hasB = !!(drive.compare && setB);
+  const ma = drive.metrics, mb = drive.compare?.metrics;
+  const imgs = {
+    fidT: await plotImage(els.fidT, 560, 420),
+    fidR: await plotImage(els.fidR, 560, 420),
+    overlays: await plotImage(els.overlays, 1150, 620),
+    travel: await plotImage(els.travel, 1150, 520),
+  };
+  const img = (src, alt) => (src ? `<img src="${src}" alt="${esc(alt)}">` : `<p class="muted">(${esc(alt)} not available)</p>`);
+  const paramRows = AXES.map((a) => {
+    const ka = classify(a, setA.axes[a].gain, setA.axes[a].washout);
+    const kb = setB ? classify(a, setB.axes[a].gain, setB.axes[a].washout) : "";
+    return `<tr><td>${a}</td><td>${fmt(setA.axes[a].gain, 4)}</td><td>${fmt(setA.axes[a].washout, 4)}</td><td class="${ka}">${ka}</td>` +
+      (setB ? `<td>${fmt(setB.axes[a].gain, 4)}</td><td>${fmt(setB.axes[a].washout, 4)}</td><td class="${kb}">${kb}</td>` : "") + `</tr>`;
+  }).join("");
+  const rmsTable = rows.map((r) => `<tr><td>${r.axis}</td><td>${esc(r.unit)}</td><td>${fmt(r.a, 4)}</td>` +
+    (hasB ? `<td>${fmt(r.b, 4)}</td><td>${r.pct === null ? "–" : `${r.pct > 0 ? "+" : ""}${r.pct.toFixed(1)} %`}</td>` : "") + `</tr>`).join("");
+  const travelTable = AXES.map((a) => {
+    const lim = toDisplay(drive.limits?.[a], a, "position", units);
+    return `<tr><td>${a}</td><td>±${fmt(lim, 3)} ${esc(label(a, "position", units))}</td><td>${(ma.travel[a] * 100).toFixed(1)} %</td>` +
+      (hasB ? `<td>${(mb.travel[a] * 100).toFixed(1)} %</td>` : "") + `</tr>`;
+  }).join("");
+  const emcPct = hasB ? pctChange(ma.emc, mb.emc) : null;
+  const data = { generated: new Date().toISOString(), trajectory, simulator, margin, weights,
+                 setA: paramSetJson(setA), setB: setB ? paramSetJson(setB) : null,
+                 metricsA: ma, metricsB: mb ?? null };
+  const trajName = trajectory?.name ?? trajectory?.id ?? "";
+  return `<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>motiontune report — ${esc(trajName)}</title>
+<style>
+body{font-family:system-ui,"DejaVu Sans",Arial,sans-serif;color:#1c2430;margin:24px auto;max-width:1180px;font-size:13px;padding:0 16px}
+h1{font-size:20px;margin:0 0 4px}h2{font-size:15px;margin:22px 0 8px;border-bottom:1px solid #dde3ea;padding-bottom:4px}
+table{border-collapse:collapse;margin:6px 0}td,th{border:1px solid #dde3ea;padding:3px 8px;text-align:right}
+th{background:#f3f5f8}td:first-child{text-align:left}.muted{color:#5d6b7c}
+.high{background:#d9efdc}.medium{background:#fbf0c9}.low{background:#f7dcda}
+.row{display:flex;gap:18px;flex-wrap:wrap;align-items:flex-start}img{max-width:100%;border:1px solid #dde3ea}
+.a{color:#1f5fbf}.b{color:#c8332b}.kpi{font-size:16px;font-family:monospace}
+</style></head><body>
+<h1>Motion-cueing comparison report</h1>
+<div class="muted">Generated ${esc(data.generated)} by motiontune · trajectory <b>${esc(trajName)}</b> · simulator <b>${esc(simulator)}</b> ·
+travel margin ${esc(margin)} · weights ${esc(AXES.map((a) => `${a} ${weights[a]}`).join(", "))} · units ${esc(units.length)}, ${esc(units.angle)}</div>
+<h2>Parameter sets</h2>
+<p><span class="a">■</span> Set A: <b>${esc(setA.name)}</b>${hasB ? ` &nbsp; <span class="b">■</span> Set B: <b>${esc(setB.name)}</b>` : ""}</p>
+<table><tr><th>axis</th><th>G (A)</th><th>Ω (A) rad/s</th><th>fidelity (A)</th>${setB ? "<th>G (B)</th><th>Ω (B) rad/s</th><th>fidelity (B)</th>" : ""}</tr>${paramRows}</table>
+<div class="row">${img(imgs.fidT, "translational fidelity chart")}${img(imgs.fidR, "rotational fidelity chart")}</div>
+<h2>Error metric E<sub>MC</sub></h2>
+<p class="kpi"><span class="a">A ${fmt(ma.emc, 5)}</span>${hasB ? ` &nbsp; <span class="b">B ${fmt(mb.emc, 5)}</span> &nbsp; (${emcPct === null ? "–" : `${emcPct > 0 ? "+" : ""}${emcPct.toFixed(1)} %`})` : ""}</p>
+<p>Feasible (travel ≤ margin): A ${ma.feasible ? "yes" : "no"}${hasB ? `, B ${mb.feasible ? "yes" : "no"}` : ""}</p>
+<h2>RMS acceleration error per axis</h2>
+<div class="row"><div>${svgBars(rows, AXES.slice(0, 3), label("surge", "accel", units), hasB)}</div><div>${svgBars(rows, AXES.slice(3), label("roll", "accel", units), hasB)}</div>
+<table><tr><th>axis</th><th>unit</th><th>A</th>${hasB ? "<th>B</th><th>B vs A</th>" : ""}</tr>${rmsTable}</table></div>
+<h2>Travel used (max |position| / limit)</h2>
+<div class="row">${svgTravel(ma.travel, hasB ? mb.travel : null, margin)}
+<table><tr><th>axis</th><th>limit</th><th>A</th>${hasB ? "<th>B</th>" : ""}</tr>${travelTable}</table></div>
+<h2>Pilot-station accelerations (desired black, A blue, B red; heave as A+g)</h2>
+${img(imgs.overlays, "acceleration overlays")}
+<h2>Cab travel</h2>
+${img(imgs.travel, "cab travel histories")}
+<h2>Data</h2>
+<script type="application/json" id="motiontune-data">${JSON.stringify(data).replace(/</g, "\\u003c")}</script>
+<p class="muted">The parameter sets and metrics above are embedded in this file as JSON (element <code>#motiontune-data</code>).</p>
+</body></html>`;
+}

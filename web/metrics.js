@@ -1,0 +1,123 @@
+// Metrics: per-axis RMS error for sets A and B with % change (the paper's Fig. 12, as a
+// grouped bar chart and a table), E_MC of both, and travel used per axis against its limit.
+
+import { AXES, TRANSLATIONAL, ROTATIONAL, fmt, label, toDisplay } from "./units.js";
+import { COLORS, PLOT_CONFIG } from "./plots.js";
+
+export function pctChange(a, b) {
+  if (a === null || b === null || a === undefined || b === undefined || !Number.isFinite(a) || a === 0) return null;
+  return (100 * (b - a)) / a;
+}
+
+function pctText(p) {
+  if (p === null) return "–";
+  return `${p > 0 ? "+" : ""}${p.toFixed(1)} %`;
+}
+
+function esc(s) {
+  return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+}
+
+/** Rows of the comparison, shared by the page and the exported report. */
+export function rmsRows(drive, units) {
+  const ma = drive.metrics, mb = drive.compare?.metrics;
+  return AXES.map((axis) => {
+    const a = toDisplay(ma.rms[axis], axis, "accel", units);
+    const b = mb ? toDisplay(mb.rms[axis], axis, "accel", units) : null;
+    return { axis, unit: label(axis, "accel", units), a, b, pct: mb ? pctChange(a, b) : null };
+  });
+}
+
+export class MetricsPanel {
+  constructor({ chart, table, emc, bars }) {
+    this.chart = chart;
+    this.table = table;
+    this.emc = emc;
+    this.bars = bars;
+  }
+
+  render(drive, units, names, margin) {
+    const rows = rmsRows(drive, units);
+    this._table(rows, names);
+    this._emc(drive, names, margin);
+    this._bars(drive, margin, names);
+    return this._chart(rows, units, names, !!drive.compare);
+  }
+
+  _chart(rows, units, names, hasB) {
+    const data = [];
+    const groups = [[TRANSLATIONAL, "x", "y"], [ROTATIONAL, "x2", "y2"]];
+    for (const [axes, xa, ya] of groups) {
+      const showlegend = xa === "x";
+      const sel = rows.filter((r) => axes.includes(r.axis));
+      data.push({ type: "bar", name: `A: ${names.a}`, x: sel.map((r) => r.axis), y: sel.map((r) => r.a),
+                  marker: { color: COLORS.a }, xaxis: xa, yaxis: ya, offsetgroup: "a", showlegend,
+                  hovertemplate: "%{x}: %{y:.4g}<extra>A</extra>" });
+      if (hasB) {
+        data.push({ type: "bar", name: `B: ${names.b}`, x: sel.map((r) => r.axis), y: sel.map((r) => r.b),
+                    marker: { color: COLORS.b }, xaxis: xa, yaxis: ya, offsetgroup: "b", showlegend,
+                    text: sel.map((r) => pctText(r.pct)), textposition: "outside", cliponaxis: false,
+                    textfont: { size: 10, color: "#444" },
+                    hovertemplate: "%{x}: %{y:.4g}<extra>B</extra>" });
+      }
+    }
+    const maxOf = (axes) => Math.max(1e-9, ...rows.filter((r) => axes.includes(r.axis)).flatMap((r) => [r.a, r.b ?? 0]));
+    const layout = {
+      barmode: "group", bargap: 0.3, bargroupgap: 0.08, showlegend: true,
+      legend: { orientation: "h", x: 0, y: 1.16, font: { size: 11 } },
+      margin: { l: 52, r: 10, t: 30, b: 26 }, font: { size: 11, color: "#233042" },
+      xaxis: { domain: [0, 0.45], anchor: "y" },
+      yaxis: { title: { text: `RMS error [${label("surge", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
+               range: [0, maxOf(TRANSLATIONAL) * 1.22] },
+      xaxis2: { domain: [0.58, 1], anchor: "y2" },
+      yaxis2: { title: { text: `RMS error [${label("roll", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
+                anchor: "x2", range: [0, maxOf(ROTATIONAL) * 1.22] },
+      paper_bgcolor: "#fff", plot_bgcolor: "#fff",
+    };
+    return Plotly.react(this.chart, data, layout, PLOT_CONFIG);
+  }
+
+  _table(rows, names) {
+    const head = `<thead><tr><th>axis</th><th>unit</th><th style="color:${COLORS.a}">A</th>` +
+      `<th style="color:${COLORS.b}">B</th><th>B vs A</th></tr></thead>`;
+    const body = rows.map((r) => {
+      const cls = r.pct === null ? "" : r.pct < -0.05 ? "better" : r.pct > 0.05 ? "worse" : "";
+      return `<tr data-axis="${r.axis}"><td>${r.axis}</td><td>${esc(r.unit)}</td><td>${fmt(r.a, 4)}</td>` +
+        `<td>${r.b === null ? "–" : fmt(r.b, 4)}</td><td class="${cls}">${pctText(r.pct)}</td></tr>`;
+    }).join("");
+    this.table.innerHTML = head + `<tbody>${body}</tbody>`;
+    this.table.title = `A = ${names.a}; B = ${names.b}`;
+  }
+
+  _emc(drive, names, margin) {
+    const a = drive.metrics, b = drive.compare?.metrics;
+    const feas = (m) => m.feasible
+      ? `<span class="better">within travel (margin ${margin})</span>`
+      : `<span class="worse">exceeds travel</span>`;
+    const p = b ? pctChange(a.emc, b.emc) : null;
+    this.emc.innerHTML =
+      `<div class="kpi a"><div class="k">E<sub>MC</sub> set A · ${esc(names.a)}</div><div class="v" id="emc-a">${fmt(a.emc, 4)}</div><div class="s">${feas(a)}</div></div>` +
+      `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div></div>` +
+      `<div class="kpi"><div class="k">B vs A</div><div class="v ${p !== null && p < 0 ? "better" : p > 0 ? "worse" : ""}">${pctText(p)}</div><div class="s">lower is better</div></div>`;
+  }
+
+  _bars(drive, margin, names) {
+    const ta = drive.metrics.travel, tb = drive.compare?.metrics?.travel;
+    const all = AXES.flatMap((x) => [ta[x], tb ? tb[x] : 0]);
+    const scale = Math.max(1.2, Math.min(3, Math.max(...all) * 1.05));
+    const pos = (v) => `${(Math.min(v, scale) / scale) * 100}%`;
+    let html = `<div class="head"></div><div class="head">travel used (max |position| / limit); ` +
+      `black line = limit, dashed = margin</div><div class="head"></div>`;
+    for (const axis of AXES) {
+      const a = ta[axis], b = tb ? tb[axis] : null;
+      html += `<div class="axis">${axis}</div><div class="track" data-axis="${axis}">` +
+        `<div class="fill a ${a > 1 ? "over" : ""}" style="width:${pos(a)}" title="A ${esc(names.a)}: ${(a * 100).toFixed(0)} %"></div>` +
+        (b === null ? "" : `<div class="fill b ${b > 1 ? "over" : ""}" style="width:${pos(b)}" title="B ${esc(names.b)}: ${(b * 100).toFixed(0)} %"></div>`) +
+        (margin < 1 ? `<div class="margin" style="left:${pos(margin)}"></div>` : "") +
+        `<div class="limit" style="left:calc(${pos(1)} - 1px)"></div></div>` +
+        `<div class="pct"><span style="color:${COLORS.a}">${(a * 100).toFixed(0)}%</span>` +
+        (b === null ? "" : `<br><span style="color:${COLORS.b}">${(b * 100).toFixed(0)}%</span>`) + `</div>`;
+    }
+    this.bars.innerHTML = html;
+  }
+}

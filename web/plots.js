@@ -1,0 +1,72 @@
+// Shared plotly helpers: the 3 x 2 grid of time plots (translational axes on the left,
+// rotational on the right) with one shared, linked time axis and a time cursor per subplot.
+
+import { AXES } from "./units.js";
+
+export const COLORS = { desired: "#111111", a: "#1f5fbf", b: "#c8332b", limit: "#6b7785" };
+export const PLOT_CONFIG = { displayModeBar: false, responsive: true };
+
+/** Grid position of each axis: surge/sway/heave left column, roll/pitch/yaw right column. */
+export const GRID_ORDER = ["surge", "roll", "sway", "pitch", "heave", "yaw"];
+
+export function axisRefs(axis) {
+  const i = GRID_ORDER.indexOf(axis) + 1;
+  return i === 1 ? { x: "x", y: "y", xl: "xaxis", yl: "yaxis" }
+                 : { x: `x${i}`, y: `y${i}`, xl: `xaxis${i}`, yl: `yaxis${i}` };
+}
+
+/** Layout for the 3 x 2 grid; titles(axis) gives each subplot's heading. */
+export function gridLayout(titles, { tmax = 1, cursor = null, xtitle = "time [s]" } = {}) {
+  const layout = {
+    margin: { l: 56, r: 12, t: 22, b: 38 },
+    paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff",
+    showlegend: false, hovermode: "closest",
+    font: { size: 11, color: "#233042" },
+    annotations: [], shapes: [],
+  };
+  const gapY = 0.07, h = (1 - 2 * gapY) / 3;
+  GRID_ORDER.forEach((axis, k) => {
+    const row = Math.floor(k / 2), col = k % 2;
+    const r = axisRefs(axis);
+    const y1 = 1 - row * (h + gapY), y0 = y1 - h;
+    const x0 = col === 0 ? 0 : 0.54, x1 = col === 0 ? 0.46 : 1;
+    layout[r.xl] = {
+      domain: [x0, x1], anchor: r.y, range: [0, tmax], gridcolor: "#eef1f5", zeroline: false,
+      ticks: "outside", ticklen: 3, showticklabels: true,
+      title: row === 2 ? { text: xtitle, standoff: 4 } : undefined,
+    };
+    if (axis !== "surge") layout[r.xl].matches = "x";
+    layout[r.yl] = { domain: [y0, y1], anchor: r.x, gridcolor: "#eef1f5", zerolinecolor: "#c9d1db",
+                     ticks: "outside", ticklen: 3, automargin: false };
+    layout.annotations.push({
+      text: titles(axis), xref: `${r.x} domain`, yref: `${r.y} domain`, x: 0, y: 1.02,
+      xanchor: "left", yanchor: "bottom", showarrow: false, font: { size: 11.5, color: "#233042" },
+    });
+    layout.shapes.push({
+      type: "line", xref: r.x, yref: `${r.y} domain`, x0: cursor ?? 0, x1: cursor ?? 0, y0: 0, y1: 1,
+      line: { color: "#e08a00", width: 1.5 }, visible: cursor !== null,
+    });
+  });
+  return layout;
+}
+
+/** Move the vertical time cursor on every subplot of a grid figure. */
+export function moveCursor(el, t) {
+  if (!el._fullLayout) return Promise.resolve();
+  const upd = {};
+  GRID_ORDER.forEach((_, k) => {
+    upd[`shapes[${k}].x0`] = t;
+    upd[`shapes[${k}].x1`] = t;
+    upd[`shapes[${k}].visible`] = true;
+  });
+  return Plotly.relayout(el, upd);
+}
+
+export function line(x, y, color, { dash = "solid", width = 1.4, name = "", refs, hover = true } = {}) {
+  return {
+    type: "scatter", mode: "lines", x, y, name, xaxis: refs.x, yaxis: refs.y,
+    line: { color, width, dash }, hoverinfo: hover ? "x+y+name" : "skip",
+  };
+}
+
+export { AXES };

@@ -1,0 +1,86 @@
+// Trajectory panel: pick a stored trajectory, or upload a CSV by drag-and-drop or the file
+// picker.  Server errors (which name the row, the column and the fix) and warnings are shown
+// inline under the drop zone.
+
+import * as api from "./api.js";
+
+function esc(s) {
+  return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+}
+
+export class TrajectoryPanel {
+  constructor({ select, meta, dropzone, fileInput, fileButton, messages }, onSelect) {
+    Object.assign(this, { select, meta, dropzone, fileInput, fileButton, messages, onSelect });
+    this.items = [];
+    select.addEventListener("change", () => this._selected(true));
+    fileButton.addEventListener("click", () => fileInput.click());
+    dropzone.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") fileInput.click(); });
+    fileInput.addEventListener("change", () => {
+      if (fileInput.files.length) this.upload(fileInput.files[0]);
+      fileInput.value = "";
+    });
+    for (const ev of ["dragenter", "dragover"]) {
+      dropzone.addEventListener(ev, (e) => { e.preventDefault(); dropzone.classList.add("over"); });
+    }
+    for (const ev of ["dragleave", "drop"]) {
+      dropzone.addEventListener(ev, (e) => { e.preventDefault(); dropzone.classList.remove("over"); });
+    }
+    dropzone.addEventListener("drop", (e) => {
+      const f = e.dataTransfer?.files?.[0];
+      if (f) this.upload(f);
+    });
+    // a file dropped anywhere else must not navigate the page away
+    window.addEventListener("dragover", (e) => e.preventDefault());
+    window.addEventListener("drop", (e) => e.preventDefault());
+  }
+
+  get current() {
+    return this.items.find((t) => String(t.id) === this.select.value) ?? null;
+  }
+
+  async load(preferId = null) {
+    this.items = await api.get("api/trajectories");
+    this.select.innerHTML = this.items
+      .map((t) => `<option value="${esc(t.id)}">${esc(t.name)}</option>`).join("");
+    const pick = preferId !== null ? String(preferId)
+      : (this.items.find((t) => /shuttle/i.test(t.name)) ?? this.items[0])?.id;
+    if (pick !== undefined) this.select.value = String(pick);
+    this._selected(false);
+  }
+
+  _selected(notify) {
+    const t = this.current;
+    this.meta.textContent = t
+      ? `${Number(t.duration_s).toFixed(1)} s · ${Number(t.rate_hz).toFixed(0)} Hz · ${t.n} samples`
+      : "no trajectory";
+    if (notify && t) this.onSelect(t);
+  }
+
+  show(kind, html) {
+    const div = document.createElement("div");
+    div.className = `msg ${kind}`;
+    div.innerHTML = html;
+    this.messages.append(div);
+    return div;
+  }
+
+  async upload(file) {
+    this.messages.innerHTML = "";
+    const pending = this.show("ok", `Uploading <b>${esc(file.name)}</b>…`);
+    const form = new FormData();
+    form.append("file", file, file.name);
+    form.append("name", file.name.replace(/\.[^.]+$/, ""));
+    try {
+      const t = await api.request("api/trajectories", { method: "POST", form });
+      pending.remove();
+      this.show("ok", `Loaded <b>${esc(t.name)}</b>: ${Number(t.duration_s).toFixed(1)} s at ${Number(t.rate_hz).toFixed(0)} Hz.`);
+      for (const w of t.warnings ?? []) this.show("warning", `Warning: ${esc(w)}`);
+      await this.load(t.id);
+      this.onSelect(this.current);
+    } catch (e) {
+      pending.remove();
+      const status = e.status === 413 ? "File too large" : `Upload rejected${e.status ? ` (${e.status})` : ""}`;
+      this.show("error", `<b>${status}:</b> ${esc(e.detail ?? e.message)}`);
+    }
+  }
+}
