@@ -108,7 +108,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     data_dir : where the SQLite file lives (created if missing)
     token : when set, every route (the API, the page, /docs) requires it (see :mod:`server.security`)
     viewer : start the viser 3D viewer in the lifespan
-    web_dir, samples_dir : default to the repository's ``web/`` and ``sample_trajectories/``
+    web_dir, samples_dir : default to ``MOTIONTUNE_WEB_DIR`` / ``MOTIONTUNE_SAMPLES_DIR``, else the
+        repository's ``web/`` and ``sample_trajectories/``
     max_running, max_queued : job bounds (past them ``POST /api/jobs`` answers 429)
     test_jobs : enable the ``sleep`` job kind (tests only; default from ``MOTIONTUNE_TEST_JOBS=1``)
     """
@@ -117,8 +118,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     settings = Settings(
         data_dir=Path(data_dir), token=token or None, viewer=viewer, viewer_host=viewer_host,
         viewer_port=viewer_port, public_host=public_host,
-        web_dir=Path(web_dir) if web_dir is not None else REPO_ROOT / "web",
-        samples_dir=Path(samples_dir) if samples_dir is not None else REPO_ROOT / "sample_trajectories",
+        web_dir=Path(web_dir or os.environ.get("MOTIONTUNE_WEB_DIR") or REPO_ROOT / "web"),
+        samples_dir=Path(samples_dir or os.environ.get("MOTIONTUNE_SAMPLES_DIR") or REPO_ROOT / "sample_trajectories"),
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings))

@@ -22,6 +22,7 @@ end); every progress message is fanned out to the job's SSE listeners.
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import os
 import queue as queue_mod
@@ -122,11 +123,11 @@ class ProcessJobRunner:
         m = self._ensure_manager()
         with self._lock:
             if self._channel is None:
-                self._channel = m.Queue()  # type: ignore[attr-defined]
+                self._channel = m.Queue()
             return self._channel
 
     def event(self) -> EventLike:
-        ev: EventLike = self._ensure_manager().Event()  # type: ignore[attr-defined]
+        ev: EventLike = self._ensure_manager().Event()
         return ev
 
     def started(self) -> bool:
@@ -233,10 +234,10 @@ class JobManager:
             self._finish(job_id, "failed", None, f"could not start the job: {e}")
             raise JobError(503, f"could not start the job: {e}") from e
         with self._lock:
-            a = self._active.get(job_id)
-            if a is not None:
-                a.future = fut
-        fut.add_done_callback(lambda f, jid=job_id: self._done(jid, f))
+            act = self._active.get(job_id)
+            if act is not None:
+                act.future = fut
+        fut.add_done_callback(functools.partial(self._done, job_id))
         return job_id
 
     def cancel(self, job_id: str) -> dict[str, Any]:

@@ -195,7 +195,7 @@ class Services:
                 series["heave_plus_g"] = _rounded(s["heave"] + mc.G0)
             else:
                 series[a] = _rounded(s[a])
-        out = meta.to_dict()
+        out: dict[str, Any] = meta.to_dict()
         out["series"] = series
         out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
                         "heave": "heave_plus_g is A_heave + g (0 at rest)"}

@@ -303,7 +303,8 @@ class Store:
                    result: dict[str, Any] | None = None, error: str | None = None,
                    only_if: tuple[str, ...] | None = None) -> bool:
         """Update fields of a job; with ``only_if`` only when its status is one of those. True if updated."""
-        sets, args = ["updated=?"], [time.time()]
+        sets: list[str] = ["updated=?"]
+        args: list[Any] = [time.time()]
         if status is not None:
             sets.append("status=?")
             args.append(status)

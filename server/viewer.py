@@ -52,12 +52,14 @@ def euler321_to_wxyz(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> Fl
 
 def core_to_viser_position(p: FloatArray) -> FloatArray:
     """(..., 3) core (x fwd, y right, z down) -> viser (x fwd, y left, z up)."""
-    return np.asarray(p) * np.array([1.0, -1.0, -1.0])
+    out: FloatArray = np.asarray(p, dtype=np.float64) * np.array([1.0, -1.0, -1.0])
+    return out
 
 
 def core_to_viser_wxyz(q: FloatArray) -> FloatArray:
     """(..., 4) quaternion in core axes -> the same rotation seen in viser axes (w, x, -y, -z)."""
-    return np.asarray(q) * np.array([1.0, 1.0, -1.0, -1.0])
+    out: FloatArray = np.asarray(q, dtype=np.float64) * np.array([1.0, 1.0, -1.0, -1.0])
+    return out
 
 
 def envelope_segments(limits_m: FloatArray) -> FloatArray:
@@ -161,10 +163,10 @@ class CabViewer:
             i = int(np.clip(round(t * FPS), 0, self._frames_t.size - 1))
             p, q = self._frames_pos[i], self._frames_wxyz[i]
         with self.server.atomic():
-            self._cab.position = tuple(float(v) for v in p)
-            self._cab.wxyz = tuple(float(v) for v in q)
+            self._cab.position = np.asarray(p, dtype=np.float64)
+            self._cab.wxyz = np.asarray(q, dtype=np.float64)
             if update_slider:
-                self._slider.value = round(float(t), 2)
+                self._slider.value = round(float(t), 2)  # type: ignore[misc]
 
     def set_time(self, t: float) -> dict[str, Any]:
         with self._lock:

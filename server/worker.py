@@ -124,12 +124,10 @@ def _optimize(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
 
     import motioncore as mc
 
-    optimize = getattr(mc, "optimize", None)
-    if optimize is None:
-        try:
-            from motioncore.optimize import optimize
-        except ImportError:
-            raise RuntimeError("the optimiser (motioncore.optimize) is not available in this build") from None
+    try:
+        from motioncore import optimize
+    except ImportError:
+        raise RuntimeError("the optimiser (motioncore.optimize) is not available in this build") from None
     traj = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
     sim = mc.Simulator.from_dict(payload["simulator"])
     start = mc.ParameterSet.from_dict(payload["start"]) if payload.get("start") else None

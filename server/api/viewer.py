@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 from starlette.concurrency import run_in_threadpool
 
 from ..models import ViewerInfo, ViewerScene, ViewerState, ViewerTime
@@ -19,10 +19,18 @@ def _viewer(st: AppState) -> CabViewer:
 
 
 @router.get("", response_model=ViewerInfo)
-async def viewer_info(st: StateDep) -> dict[str, Any]:
-    """Where the viser viewer listens (embed ``url`` in an iframe)."""
+async def viewer_info(st: StateDep, request: Request) -> dict[str, Any]:
+    """Where the viser viewer listens (embed ``url`` in an iframe).
+
+    The host is the one the page used to reach this server (so it works from another machine
+    when the server binds a public interface); the port is the viewer's own."""
     v = st.viewer
-    return {"url": v.url if v else None, "port": v.port if v else None, "enabled": v is not None}
+    if v is None or v.port is None:
+        return {"url": None, "port": None, "enabled": False}
+    host = request.url.hostname or v.public_host
+    if ":" in host:
+        host = f"[{host}]"
+    return {"url": f"http://{host}:{v.port}/", "port": v.port, "enabled": True}
 
 
 @router.post("/scene", response_model=ViewerState)
