@@ -136,8 +136,8 @@ class ProcessJobRunner:
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False, timeout: float = 5.0) -> None:
         pool, self._pool = self._pool, None
         if pool is not None:
+            procs = list((getattr(pool, "_processes", None) or {}).values())
             pool.shutdown(wait=False, cancel_futures=cancel_futures)
-            procs = list(getattr(pool, "_processes", {}).values() or [])
             deadline = time.monotonic() + (timeout if wait else 0.0)
             for p in procs:
                 p.join(max(0.0, deadline - time.monotonic()))
@@ -352,6 +352,8 @@ class JobManager:
         self._finish(job_id, status, result, error)
 
     def _finish(self, job_id: str, status: str, result: dict[str, Any] | None, error: str | None) -> None:
+        if status == "interrupted" and error is None:
+            error = "the server stopped while this job was queued or running"
         with self._lock:
             a = self._active.pop(job_id, None)
         progress = dict(a.progress) if a is not None and a.progress else None
