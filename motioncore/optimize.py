@@ -250,7 +250,7 @@ def optimize(
     rng = np.random.default_rng(seed)
     d = prob.dim
     history: list[dict[str, Any]] = []
-    total_iters = generations + (12 if polish else 0)
+    total_iters = generations + (17 if polish else 0)
 
     start_metrics = evaluate(drive(traj, start, sim), w, margin)
 
@@ -393,7 +393,7 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
         res = minimize(lambda z: fg(z)[0], z0, jac=lambda z: fg(z)[2], method="SLSQP",
                        bounds=[(0.0, 1.0)] * d,
                        constraints=[{"type": "ineq", "fun": lambda z: -fg(z)[1], "jac": lambda z: -fg(z)[3]}],
-                       options={"maxiter": 30, "ftol": 1e-9})
+                       options={"maxiter": 10, "ftol": 1e-9})
         rounds += 1
         zr = np.clip(res.x, 0.0, 1.0)
         fr, cr = prob.evaluate(zr[None, :])
@@ -404,7 +404,7 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
 
     # compass search: +-delta on every coordinate in one batch, shrink when nothing improves
     delta = 0.02
-    for _ in range(40):
+    for _ in range(16):
         if delta < 1e-4:
             break
         cand = np.vstack([best_z + delta * np.eye(d), best_z - delta * np.eye(d)])
