@@ -49,7 +49,7 @@ class TokenMiddleware:
         qtok = query.get("token", [None])[0]
         response: Response
         if scope["type"] == "http" and self._ok(qtok):
-            response = RedirectResponse(path if not path.startswith("/api/") else path, status_code=303)
+            response = RedirectResponse(path, status_code=303)
             secure = scope.get("scheme") == "https"
             response.set_cookie(COOKIE_NAME, qtok or "", httponly=True, samesite="strict", secure=secure,
                                 max_age=30 * 24 * 3600)
