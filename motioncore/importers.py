@@ -69,7 +69,15 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from .trajectory import MAX_BYTES, MAX_ROWS, Trajectory, TrajectoryError, from_table
+from .trajectory import (
+    MAX_BYTES,
+    Trajectory,
+    TrajectoryError,
+    check_row_count,
+    check_table_present,
+    from_table,
+    parse_cell,
+)
 from .units import AXES, G0, ROTATIONAL, normalise_unit, unit_factor
 
 __all__ = ["PRESETS", "ChannelMap", "LogMapping", "load_mapping", "import_log"]
@@ -353,26 +361,15 @@ def _read_log(text: str, mapping: LogMapping) -> tuple[list[str], list[int], Flo
                 if not cell:
                     vals.append(math.nan)
                     continue
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise TrajectoryError(f"{cell[:40]!r} is not a number", row=line, column=names[k],
-                                          fix="write a plain decimal number such as -8.1") from None
-                if not math.isfinite(v):
-                    raise TrajectoryError(f"{cell!r} is not finite", row=line, column=names[k],
-                                          fix="replace NaN/inf with a measured value or remove the row")
                 filled[k] = True
-                vals.append(v)
+                vals.append(parse_cell(cell, line, names[k]))
             values.append(vals)
             lines.append(line)
-            if len(values) > MAX_ROWS:
-                raise TrajectoryError("more than 2 million data rows", row=line, fix="decimate the file")
+            check_row_count(len(values), line)
     except csv.Error as e:
         raise TrajectoryError(f"not valid CSV ({e})", row=reader.line_num, fix="save it as comma-separated text") from None
-    if header is None:
-        raise TrajectoryError("the file is empty", fix="upload a CSV with a header row and data rows")
-    if not values:
-        raise TrajectoryError("there are no data rows", row=2, fix="add data rows below the header")
+    check_table_present(header is not None, bool(values))
+    assert header is not None
     for k, ok in enumerate(filled):
         if not ok:
             raise TrajectoryError(f"the column mapped to {_CHANNELS[k]} is empty", row=lines[0], column=names[k],

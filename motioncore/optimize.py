@@ -39,7 +39,7 @@ import numpy.typing as npt
 from .drive import drive, drive_batch
 from .drive.config import CFG_SIZE, TILT_X, TILT_Y, pack_config
 from .metrics import DEFAULT_FLOORS, Metrics, denominators, evaluate
-from .params import ParameterSet, Simulator, TiltChannel, parse_weights
+from .params import ParameterSet, Simulator, parse_weights
 from .trajectory import Trajectory
 
 __all__ = ["OptimizationResult", "Bounds", "optimize", "Problem"]

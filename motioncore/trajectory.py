@@ -381,28 +381,39 @@ def _read_csv_table(text: str) -> tuple[list[str], FloatArray, npt.NDArray[np.in
             if len(row) != len(header):
                 raise TrajectoryError(f"has {len(row)} cells but the header has {len(header)}", row=line,
                                       fix="give every row one value per column")
-            vals = []
-            for c, cell in enumerate(row):
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise TrajectoryError(f"{cell.strip()[:40]!r} is not a number", row=line, column=header[c],
-                                          fix="write a plain decimal number such as -8.1") from None
-                if not math.isfinite(v):
-                    raise TrajectoryError(f"{cell.strip()!r} is not finite", row=line, column=header[c],
-                                          fix="replace NaN/inf with a measured value or remove the row")
-                vals.append(v)
-            values.append(vals)
+            values.append([parse_cell(cell, line, header[c]) for c, cell in enumerate(row)])
             lines.append(line)
-            if len(values) > MAX_ROWS:
-                raise TrajectoryError("more than 2 million data rows", row=line, fix="decimate the file")
+            check_row_count(len(values), line)
     except csv.Error as e:
         raise TrajectoryError(f"not valid CSV ({e})", row=reader.line_num, fix="save it as comma-separated text") from None
-    if header is None:
-        raise TrajectoryError("the file is empty", fix="upload a CSV with a header row and data rows")
-    if not values:
-        raise TrajectoryError("there are no data rows", row=2, fix="add data rows below the header")
+    check_table_present(header is not None, bool(values))
+    assert header is not None
     return header, np.asarray(values, dtype=np.float64), np.asarray(lines, dtype=np.int64)
+
+
+def parse_cell(cell: str, line: int, column: str) -> float:
+    """One numeric cell; a TrajectoryError naming row and column if it is not a finite number."""
+    try:
+        v = float(cell)
+    except ValueError:
+        raise TrajectoryError(f"{cell.strip()[:40]!r} is not a number", row=line, column=column,
+                              fix="write a plain decimal number such as -8.1") from None
+    if not math.isfinite(v):
+        raise TrajectoryError(f"{cell.strip()!r} is not finite", row=line, column=column,
+                              fix="replace NaN/inf with a measured value or remove the row")
+    return v
+
+
+def check_row_count(n: int, line: int) -> None:
+    if n > MAX_ROWS:
+        raise TrajectoryError("more than 2 million data rows", row=line, fix="decimate the file")
+
+
+def check_table_present(has_header: bool, has_rows: bool) -> None:
+    if not has_header:
+        raise TrajectoryError("the file is empty", fix="upload a CSV with a header row and data rows")
+    if not has_rows:
+        raise TrajectoryError("there are no data rows", row=2, fix="add data rows below the header")
 
 
 def _is_number(s: str) -> bool:
