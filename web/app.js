@@ -36,7 +36,7 @@ const S = {
 };
 
 // Exposed for the browser tests and the benchmark (read-only use).
-const MT = { ready: false, state: S, latencies: [], drives: 0, errors: [] };
+const MT = { ready: false, state: S, latencies: [], drives: 0, errors: [], viewer: null };
 window.__mt = MT;
 
 const clone = (set) => (set ? JSON.parse(JSON.stringify(set)) : null);
@@ -70,6 +70,7 @@ const trajPanel = new TrajectoryPanel({
 }, (t) => { S.traj = t; S.t = 0; requestDrive(); sceneSoon(0); });
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
                             slider: $("time-slider"), label: $("time-label") }, onTime);
+MT.viewer = viewer;
 const optimize = new OptimizePanel({
   weights: $("weights"), margin: $("margin"), seed: $("seed"), slot: $("result-slot"),
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
@@ -138,15 +139,15 @@ function chooseDefaults() {
   S.b = clone(other ?? null);
 }
 
-function refreshSets({ full = true } = {}) {
+function refreshSets({ full = true, axis = null } = {}) {
   table.update(S.a, S.b, classes(S.a));
-  return full ? fidelity.render(S.a, S.b) : fidelity.moveA(S.a);
+  return full ? fidelity.render(S.a, S.b) : fidelity.moveA(S.a, axis);
 }
 
 function applyEdit(axis, gain, omega) {
   S.a.axes[axis] = { gain, washout: omega };
   if (!S.a.modified) { S.a.modified = true; markModified(); }
-  refreshSets({ full: false });
+  refreshSets({ full: false, axis });
 }
 
 function onDrag(axis, gain, omega, phase) {

@@ -11,7 +11,7 @@ import { TRANSLATIONAL, ROTATIONAL } from "./units.js";
 const Y_TOP = 1.04;
 const HIT_PX = 14;
 const COLORS = { a: "#1f5fbf", b: "#c8332b", high: "#d9efdc", medium: "#fbf0c9", low: "#f7dcda" };
-const TEXTPOS = ["top right", "bottom right", "top left"];
+const TEXTPOS = { a: ["top right", "bottom right", "top left"], b: ["bottom left", "top left", "bottom right"] };
 
 function interp(xs, ys, x) {
   if (x <= xs[0]) return ys[0];
@@ -80,8 +80,8 @@ class FidelityChart {
     const isA = which === "a";
     return {
       type: "scatter", mode: "markers+text", name: isA ? "set A" : "set B", showlegend: false,
-      x: xs, y: ys, text: this.axes, textposition: TEXTPOS, cliponaxis: false,
-      textfont: { size: 11, color: isA ? "#173f7d" : "#8e2a24" },
+      x: xs, y: ys, text: this.axes, textposition: TEXTPOS[which], cliponaxis: false,
+      textfont: { size: isA ? 11 : 10, color: isA ? "#173f7d" : "#a5463f" },
       marker: isA
         ? { size: 13, color: COLORS.a, line: { color: "#ffffff", width: 1.5 } }
         : { size: 12, color: "rgba(0,0,0,0)", line: { color: COLORS.b, width: 2 } },
@@ -227,8 +227,12 @@ export class FidelityCharts {
     return Promise.all(this.charts.map((c) => { c.a = setA; c.b = setB; return c.render(); }));
   }
 
-  moveA(setA) {
-    return Promise.all(this.charts.map((c) => c.moveA(setA)));
+  /** Move set A's points; with `axis`, only on the chart that shows it. */
+  moveA(setA, axis = null) {
+    return Promise.all(this.charts.map((c) => {
+      if (axis && !c.axes.includes(axis)) { c.a = setA; return null; }
+      return c.moveA(setA);
+    }));
   }
 
   classify(axis, gain, omega) {

@@ -56,11 +56,13 @@ export class ParamsTable {
     }
     inp.classList.remove("invalid");
     inp.title = "";
+    if (this.current?.axes[axis][field] === v) return;   // Enter then change: commit once
     this.onEdit(axis, field, v);
   }
 
   /** Refresh cells from set A / set B; `classes` maps axis -> fidelity level of set A. */
   update(setA, setB, classes) {
+    this.current = setA;
     for (const axis of AXES) {
       for (const field of ["gain", "washout"]) {
         const inp = this.inputs[axis][field];

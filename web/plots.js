@@ -24,7 +24,7 @@ export function gridLayout(titles, { tmax = 1, cursor = null, xtitle = "time [s]
     font: { size: 11, color: "#233042" },
     annotations: [], shapes: [],
   };
-  const gapY = 0.07, h = (1 - 2 * gapY) / 3;
+  const gapY = 0.09, h = (1 - 2 * gapY) / 3;
   GRID_ORDER.forEach((axis, k) => {
     const row = Math.floor(k / 2), col = k % 2;
     const r = axisRefs(axis);

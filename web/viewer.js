@@ -23,6 +23,8 @@ export class Viewer {
     this.pendingT = null;
     this.pollTimer = null;
     this.polling = false;
+    this.scenes = 0;          // scenes loaded so far (tests wait on it)
+    this.wantPlay = false;    // play was pressed while a scene was loading
     play.addEventListener("click", () => this.setPlaying(!this.playing));
     slider.addEventListener("input", () => this.seek(Number(slider.value), true));
   }
@@ -45,20 +47,27 @@ export class Viewer {
   async loadScene(trajectory, params, simulator, duration) {
     this._setDuration(duration);
     if (!this.available) return;
+    const resume = this.playing || this.wantPlay;
+    this.loading = (this.loading ?? 0) + 1;
     try {
       const st = await api.post("api/viewer/scene", { trajectory, params, simulator });
       if (typeof st?.duration === "number" && st.duration > 0) this._setDuration(st.duration);
-      this._setPlayingUi(false);
-      this._send(this.t);
+      // a new scene starts paused at t = 0 on the server: put it back where the page is
+      await api.post("api/viewer/time", { t: this.t });
+      this.scenes += 1;
+      if (resume || this.wantPlay) await this.setPlaying(true);
     } catch (e) {
       this.statusEl.textContent = `scene not loaded: ${e.detail ?? e.message}`;
+    } finally {
+      this.loading -= 1;
+      this.wantPlay = false;
     }
   }
 
   _setDuration(d) {
     this.duration = d;
     this.slider.max = String(d);
-    this.slider.step = String(Math.max(d / 2000, 0.01));
+    this.slider.step = "any";
     if (this.t > d) this.seek(d, false);
   }
 
@@ -94,6 +103,7 @@ export class Viewer {
 
   async setPlaying(playing) {
     if (!this.available) return;
+    if (this.loading) { this.wantPlay = playing; this._setPlayingUi(playing); return; }
     try {
       const st = await api.post("api/viewer/play", { playing });
       this._apply(st);
@@ -104,7 +114,7 @@ export class Viewer {
   }
 
   _apply(st) {
-    if (!st) return;
+    if (!st || this.loading) return;
     if (typeof st.duration === "number" && st.duration > 0 && Math.abs(st.duration - this.duration) > 1e-6) {
       this._setDuration(st.duration);
     }

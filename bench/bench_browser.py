@@ -1,0 +1,207 @@
+"""Browser benchmark: drag-to-redraw latency and page load time of the dashboard.
+
+Starts a real motiontune server (subprocess, temporary data dir) and a real Chromium, opens
+the dashboard on the Shuttle sample (the default trajectory, sets A = shuttle-standard and
+B = paper-illustrative), then:
+
+- page load: navigation start -> ``mt-ready`` (first drive drawn: fidelity charts, overlays,
+  metrics, travel), over fresh browser contexts;
+- drag-to-redraw: a fidelity point is dragged with the mouse; the page marks ``mt-edit`` on
+  pointer-up and ``mt-redraw`` once the six overlays have been redrawn from the drive answer
+  for the released position (``performance.measure("mt-drag-to-redraw")``);
+- table edit: the same measure from a committed table cell.
+
+Target: median drag-to-redraw <= 150 ms.  Prints a summary and writes bench/results/browser.json.
+
+    .venv/bin/python bench/bench_browser.py [--drags 20] [--loads 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+from urllib.parse import urlsplit
+
+REPO = Path(__file__).resolve().parents[1]
+OUT = REPO / "bench" / "results" / "browser.json"
+CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
+        "--no-first-run", "--no-default-browser-check", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+TARGET_MS = 150.0
+
+POINT_JS = """([id, axis]) => {
+  const el = document.getElementById(id), fl = el._fullLayout, r = el.getBoundingClientRect();
+  const p = window.__mt.state.a.axes[axis], xr = fl.xaxis.range, yr = fl.yaxis.range;
+  return {x: r.left + fl._size.l + (p.washout - xr[0]) / (xr[1] - xr[0]) * fl._size.w,
+          y: r.top + fl._size.t + (1 - (p.gain - yr[0]) / (yr[1] - yr[0])) * fl._size.h};
+}"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], str]:
+    port = free_port()
+    env = dict(os.environ)
+    env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
+    env.pop("MOTIONTUNE_TOKEN", None)
+    fh = open(log, "wb")  # noqa: SIM115 - lives as long as the server
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port),
+                             "--data-dir", str(data_dir)], cwd=REPO, env=env, stdout=fh, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}/"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"server exited: {log.read_text()[-2000:]}")
+        try:
+            with urllib.request.urlopen(url + "api/health", timeout=2):
+                return proc, url
+        except OSError:
+            time.sleep(0.25)
+    proc.kill()
+    raise SystemExit("server did not start")
+
+
+def summary(xs: list[float]) -> dict[str, float]:
+    if not xs:
+        return {}
+    s = sorted(xs)
+    return {"n": len(s), "median": round(statistics.median(s), 1), "mean": round(statistics.fmean(s), 1),
+            "p90": round(s[min(len(s) - 1, int(0.9 * len(s)))], 1), "min": round(s[0], 1), "max": round(s[-1], 1)}
+
+
+def guard(blocked: list[str]):  # type: ignore[no-untyped-def]
+    def handler(route, request) -> None:  # type: ignore[no-untyped-def]
+        parts = urlsplit(request.url)
+        if parts.scheme in ("data", "blob") or parts.hostname == "127.0.0.1":
+            route.continue_()
+        else:
+            blocked.append(request.url)
+            route.abort()
+    return handler
+
+
+def wait_latency(page, n: int) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n, timeout=30_000)
+    page.wait_for_timeout(250)  # let the trailing metrics/travel redraw finish before the next edit
+    return page.evaluate("window.__mt.latencies.at(-1)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--drags", type=int, default=20)
+    ap.add_argument("--edits", type=int, default=10)
+    ap.add_argument("--loads", type=int, default=3)
+    args = ap.parse_args()
+
+    from playwright.sync_api import sync_playwright
+
+    blocked: list[str] = []
+    with tempfile.TemporaryDirectory(prefix="mt-bench-browser-") as tmp:
+        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log")
+        try:
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+                version = browser.version
+                loads = []
+                for _ in range(args.loads + 1):       # the first load warms the server's caches
+                    ctx = browser.new_context(viewport={"width": 1680, "height": 1050})
+                    ctx.route("**/*", guard(blocked))
+                    page = ctx.new_page()
+                    page.goto(url)
+                    page.wait_for_function("window.__mt && window.__mt.ready", timeout=120_000)
+                    loads.append(page.evaluate(
+                        """(() => { const n = performance.getEntriesByType('navigation')[0];
+                                    return {ready: performance.getEntriesByName('mt-ready')[0].startTime,
+                                            dom_content_loaded: n.domContentLoadedEventEnd, load: n.loadEventEnd}; })()"""))
+                    ctx.close()
+                cold, warm = loads[0], loads[1:]
+
+                ctx = browser.new_context(viewport={"width": 1680, "height": 1050})
+                ctx.route("**/*", guard(blocked))
+                page = ctx.new_page()
+                page.goto(url)
+                page.wait_for_function("window.__mt && window.__mt.ready", timeout=120_000)
+                page.wait_for_timeout(1500)
+                traj = page.evaluate("window.__mt.state.traj.name")
+                drags = []
+                plan = [("fid-translation", "surge"), ("fid-translation", "heave"), ("fid-rotation", "pitch"),
+                        ("fid-rotation", "roll")]
+                for k in range(args.drags):
+                    cid, axis = plan[k % len(plan)]
+                    n = page.evaluate("window.__mt.latencies.length")
+                    pt = page.evaluate(POINT_JS, [cid, axis])
+                    sign = 1 if (k // len(plan)) % 2 == 0 else -1
+                    page.mouse.move(pt["x"], pt["y"])
+                    page.mouse.down()
+                    for i in range(1, 6):
+                        page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
+                        page.wait_for_timeout(16)
+                    page.mouse.up()
+                    drags.append(wait_latency(page, n))
+                edits = []
+                for k in range(args.edits):
+                    n = page.evaluate("window.__mt.latencies.length")
+                    cell = page.locator("#ptable input[data-axis=yaw][data-field=gain]")
+                    cell.fill(f"{0.4 + 0.03 * k:.2f}")
+                    cell.press("Enter")
+                    edits.append(wait_latency(page, n))
+                drive_points = page.evaluate("window.__mt.state.drive.time.length")
+                ctx.close()
+                browser.close()
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+    res = {
+        "trajectory": traj,
+        "points_per_series": drive_points,
+        "target_ms": TARGET_MS,
+        "drag_to_redraw_ms": summary([d["total"] for d in drags]),
+        "drag_request_ms": summary([d["request"] for d in drags]),
+        "drag_overlay_render_ms": summary([d["render"] for d in drags]),
+        "table_edit_to_redraw_ms": summary([d["total"] for d in edits]),
+        "page_load_ready_ms": {"cold": round(cold["ready"], 1), **summary([x["ready"] for x in warm])},
+        "page_load_event_ms": summary([x["load"] for x in warm]),
+        "meets_target": bool(drags) and statistics.median([d["total"] for d in drags]) <= TARGET_MS,
+        "blocked_requests": blocked,
+        "environment": {"chromium": version, "cpus": os.cpu_count(), "loadavg_1m": round(os.getloadavg()[0], 2),
+                        "python": platform.python_version(), "rendering": "headless, SwiftShader (software)"},
+        "when": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
+    d = res["drag_to_redraw_ms"]
+    print(f"trajectory {traj}, {drive_points} points per series")
+    print(f"drag-to-redraw   median {d['median']} ms  p90 {d['p90']} ms  max {d['max']} ms  (target <= {TARGET_MS:.0f} ms: "
+          f"{'met' if res['meets_target'] else 'NOT met'})")
+    print(f"  of which drive request median {res['drag_request_ms']['median']} ms, overlay redraw median "
+          f"{res['drag_overlay_render_ms']['median']} ms")
+    e = res["table_edit_to_redraw_ms"]
+    print(f"table-edit-to-redraw median {e['median']} ms  p90 {e['p90']} ms")
+    pl = res["page_load_ready_ms"]
+    print(f"page load to first full draw: cold {pl['cold']} ms, warm median {pl.get('median')} ms; "
+          f"load event median {res['page_load_event_ms'].get('median')} ms")
+    print(f"external requests attempted: {len(blocked)}; load average {res['environment']['loadavg_1m']} "
+          f"on {res['environment']['cpus']} CPUs")
+    print(f"saved {OUT.relative_to(REPO)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""Helpers for the browser tests: the server subprocess, the offline guard, page utilities.
+
+Every request the page makes to anything but 127.0.0.1 is aborted and recorded in
+``BLOCKED``; ``test_no_request_left_the_machine`` asserts that list stays empty, which proves
+that the dashboard needs no CDN.  Screenshots go to ``test-artifacts/`` (git-ignored).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+from urllib.parse import urlsplit
+
+
+REPO = Path(__file__).resolve().parents[2]
+ARTIFACTS = REPO / "test-artifacts"
+CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
+    "--no-first-run", "--no-default-browser-check", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+VIEWPORT = {"width": 1680, "height": 1050}
+
+#: every URL the page tried to fetch from somewhere other than 127.0.0.1 (session-wide)
+BLOCKED: list[str] = []
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _local(url: str) -> bool:
+    parts = urlsplit(url)
+    if parts.scheme in ("data", "blob", "about"):
+        return True
+    return parts.hostname == "127.0.0.1"
+
+
+class Server:
+    """``python -m server.cli serve`` on a free port with its own data dir."""
+
+    def __init__(self, data_dir: Path, log_path: Path) -> None:
+        self.port = free_port()
+        self.data_dir = data_dir
+        self.log_path = log_path
+        self.url = f"http://127.0.0.1:{self.port}/"
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    def start(self, timeout: float = 120.0) -> Server:
+        env = dict(os.environ)
+        env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
+        env.pop("MOTIONTUNE_TOKEN", None)
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
+             "--data-dir", str(self.data_dir)],
+            cwd=REPO, env=env, stdout=self._log, stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited with {self.proc.returncode}: {self.log_path.read_text()[-2000:]}")
+            try:
+                with urllib.request.urlopen(self.url + "api/health", timeout=2) as r:
+                    if r.status == 200:
+                        return self
+            except OSError:
+                time.sleep(0.25)
+        self.stop()
+        raise RuntimeError(f"server did not come up in {timeout} s: {self.log_path.read_text()[-2000:]}")
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        self.proc = None
+        if getattr(self, "_log", None):
+            self._log.close()
+
+
+
+class PageLog:
+    def __init__(self) -> None:
+        self.console_errors: list[str] = []
+        self.page_errors: list[str] = []
+        self.failed: list[str] = []
+
+    def problems(self) -> list[str]:
+        return self.console_errors + self.page_errors
+
+
+
+def open_dashboard(page, server: Server, timeout_ms: int = 60_000) -> None:  # type: ignore[no-untyped-def]
+    """Load the page and wait until the first drive has been drawn."""
+    page.goto(server.url)
+    page.wait_for_function("window.__mt && window.__mt.ready === true", timeout=timeout_ms)
+
+
+def point_position(page, chart_id: str, axis: str) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Screen position (CSS px) of set A's point for ``axis`` on a fidelity chart."""
+    return page.evaluate(
+        """([id, axis]) => {
+             const el = document.getElementById(id), fl = el._fullLayout, r = el.getBoundingClientRect();
+             const p = window.__mt.state.a.axes[axis], xr = fl.xaxis.range, yr = fl.yaxis.range;
+             return {x: r.left + fl._size.l + (p.washout - xr[0]) / (xr[1] - xr[0]) * fl._size.w,
+                     y: r.top + fl._size.t + (1 - (p.gain - yr[0]) / (yr[1] - yr[0])) * fl._size.h};
+           }""", [chart_id, axis])
+
+
+def overlay_series(page, axis: str, name: str = "set A") -> list[float]:  # type: ignore[no-untyped-def]
+    """The y data currently plotted for one overlay trace (display units)."""
+    return page.evaluate(
+        """([axis, name]) => {
+             const order = ["surge", "roll", "sway", "pitch", "heave", "yaw"];
+             const i = order.indexOf(axis) + 1, ya = i === 1 ? "y" : "y" + i;
+             const tr = document.getElementById("overlays").data.find((t) => t.yaxis === ya && t.name === name);
+             return tr ? Array.from(tr.y) : null;
+           }""", [axis, name])
+
+
+def shot(page, name: str) -> Path:  # type: ignore[no-untyped-def]
+    ARTIFACTS.mkdir(exist_ok=True)
+    path = ARTIFACTS / f"{name}.png"
+    page.screenshot(path=str(path), full_page=True)
+    return path

@@ -1,0 +1,270 @@
+"""The dashboard in a real Chromium against a real motiontune server (product spec section 7).
+
+Run with ``pytest -m browser tests/browser``.  Screenshots land in ``test-artifacts/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import time
+from pathlib import Path
+
+import pytest
+from mt_browser import BLOCKED, open_dashboard, overlay_series, point_position, shot
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
+
+HEADER = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]"
+
+
+def small_pulse_csv(path: Path, seconds: float = 4.0) -> Path:
+    """A short surge double pulse with a little pitch: optimises in seconds."""
+    rows = [HEADER]
+    for i in range(int(seconds * 100) + 1):
+        t = i / 100
+        surge = 6.0 if 0.5 <= t < 1.5 else (-6.0 if 2.0 <= t < 3.0 else 0.0)
+        rows.append(f"{t:.2f},{surge},0,-32.174,0,{0.5 * math.sin(t):.5f},0")
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+def upload(page, path: Path) -> None:  # type: ignore[no-untyped-def]
+    page.set_input_files("#file-input", str(path))
+
+
+def select_trajectory(page, name: str) -> None:  # type: ignore[no-untyped-def]
+    value = page.evaluate(
+        "(n) => [...document.querySelectorAll('#traj-select option')].find((o) => o.textContent === n)?.value", name)
+    assert value is not None, f"trajectory {name} not in the picker"
+    before = page.evaluate("window.__mt.drives")
+    page.select_option("#traj-select", value)
+    page.wait_for_function("(n) => window.__mt.drives > n && window.__mt.state.drive", arg=before)
+
+
+def test_page_loads_without_console_errors(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    t0 = time.monotonic()
+    open_dashboard(page, mt_server)
+    load_s = time.monotonic() - t0
+    # the Shuttle sample and the standard set are the defaults
+    assert "shuttle" in page.locator("#traj-select option:checked").inner_text().lower()
+    assert "standard" in page.locator("#set-a option:checked").inner_text().lower()
+    assert page.locator("#set-b").input_value() != ""
+    # both fidelity charts: shaded regions + two sets of points
+    for cid in ("fid-translation", "fid-rotation"):
+        names = page.evaluate(f"document.getElementById('{cid}').data.map((t) => t.name)")
+        assert {"high", "medium", "set A", "set B"} <= set(names)
+    # six overlays with desired, A and B; heave plotted as A+g (about 0 at rest)
+    for axis in ("surge", "sway", "heave", "roll", "pitch", "yaw"):
+        for name in ("desired", "set A", "set B"):
+            assert overlay_series(page, axis, name), (axis, name)
+    heave = overlay_series(page, "heave", "desired")
+    assert abs(heave[0]) < 3.0, "heave should be shown as A+g (0 at rest)"
+    # metrics: RMS table, E_MC for A and B, travel bars for six axes
+    assert page.locator("#rms-table tbody tr").count() == 6
+    assert re.match(r"^[\d.]+", page.locator("#emc-a").inner_text())
+    assert re.match(r"^[\d.]+", page.locator("#emc-b").inner_text())
+    assert page.locator("#travel-bars .track").count() == 6
+    page.wait_for_timeout(1500)   # let the viewer iframe and the first polls settle
+    shot(page, "dashboard")
+    assert page.mt_log.problems() == [], page.mt_log.problems()
+    assert load_s < 60
+
+
+def test_upload_good_and_bad_csv(page, mt_server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    good = small_pulse_csv(tmp_path / "upload_good.csv")
+    upload(page, good)
+    page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
+    assert page.locator("#traj-select option:checked").inner_text() == "upload_good"
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
+
+    # a bad file, dropped on the drop zone: the server's message (row, column, fix) appears inline
+    bad = HEADER + "\n0,0,0,-32.17,0,0,0\n0.01,abc,0,-32.17,0,0,0\n"
+    page.evaluate(
+        """(text) => {
+             const dt = new DataTransfer();
+             dt.items.add(new File([text], "upload_bad.csv", {type: "text/csv"}));
+             const z = document.getElementById("dropzone");
+             z.dispatchEvent(new DragEvent("dragover", {dataTransfer: dt, bubbles: true, cancelable: true}));
+             z.dispatchEvent(new DragEvent("drop", {dataTransfer: dt, bubbles: true, cancelable: true}));
+           }""", bad)
+    err = page.wait_for_selector("#upload-messages .msg.error")
+    text = err.inner_text()
+    assert "row 3" in text and "surge" in text and "fix" in text, text
+    # nothing changed: the good upload is still selected
+    assert page.locator("#traj-select option:checked").inner_text() == "upload_good"
+    shot(page, "upload-error")
+    # the 4xx answer shows up as a failed resource load in Chromium's console; nothing else may
+    problems = [p for p in page.mt_log.problems() if "status of 422" not in p]
+    assert problems == [], problems
+
+
+def test_drag_fidelity_point_updates_table_and_overlay(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    before_cell = page.input_value("#ptable input[data-axis=surge][data-field=washout]")
+    before_gain = page.input_value("#ptable input[data-axis=surge][data-field=gain]")
+    before_curve = overlay_series(page, "surge", "set A")
+    n0 = page.evaluate("window.__mt.latencies.length")
+    p = point_position(page, "fid-translation", "surge")
+    page.mouse.move(p["x"], p["y"])
+    page.mouse.down()
+    for k in range(1, 9):
+        page.mouse.move(p["x"] - 12 * k, p["y"] + 6 * k)
+        page.wait_for_timeout(25)
+    page.mouse.up()
+    page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n0)
+    after_cell = page.input_value("#ptable input[data-axis=surge][data-field=washout]")
+    after_gain = page.input_value("#ptable input[data-axis=surge][data-field=gain]")
+    assert float(after_cell) < float(before_cell), (before_cell, after_cell)
+    assert float(after_gain) < float(before_gain), (before_gain, after_gain)
+    # the point sits where the table says
+    a = page.evaluate("window.__mt.state.a.axes.surge")
+    assert abs(a["washout"] - float(after_cell)) < 1e-9
+    xs = page.evaluate("(() => { const el = document.getElementById('fid-translation'); return el.data.find((t) => t.name === 'set A').x; })()")
+    assert abs(xs[0] - a["washout"]) < 1e-9
+    # the overlay was redrawn from a new drive
+    page.wait_for_function("(w) => window.__mt.state.drive && window.__mt.state.drive.params.axes.surge.washout === w",
+                           arg=a["washout"])
+    after_curve = overlay_series(page, "surge", "set A")
+    assert after_curve != before_curve
+    assert "(edited)" in page.locator("#set-a option:checked").inner_text()
+    shot(page, "after-drag")
+    assert page.mt_log.problems() == []
+
+
+def test_table_edit_moves_point_and_redrives(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    before = overlay_series(page, "pitch", "set A")
+    cell = page.locator("#ptable input[data-axis=pitch][data-field=gain]")
+    cell.fill("0.33")
+    cell.press("Enter")
+    page.wait_for_function(
+        "(() => { const t = document.getElementById('fid-rotation').data.find((t) => t.name === 'set A'); return Math.abs(t.y[1] - 0.33) < 1e-9; })()")
+    page.wait_for_function("window.__mt.state.drive.params.axes.pitch.gain === 0.33")
+    assert overlay_series(page, "pitch", "set A") != before
+    # an out-of-range value is refused inline, not sent
+    cell.fill("1.7")
+    cell.press("Enter")
+    assert "invalid" in (cell.get_attribute("class") or "")
+    assert page.evaluate("window.__mt.state.a.axes.pitch.gain") == 0.33
+    assert page.mt_log.problems() == []
+
+
+def test_units_toggle(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    ft = overlay_series(page, "surge", "desired")
+    assert page.locator("#rms-table tr[data-axis=surge] td").nth(1).inner_text() == "ft/s²"
+    page.click(".seg button[data-value=m]")
+    page.click(".seg button[data-value=rad]")
+    page.wait_for_function("document.querySelector('#rms-table tr[data-axis=roll] td:nth-child(2)').textContent === 'rad/s²'")
+    m = overlay_series(page, "surge", "desired")
+    i = max(range(len(ft)), key=lambda k: abs(ft[k]))
+    assert m[i] == pytest.approx(ft[i] * 0.3048, rel=1e-9)
+    titles = page.evaluate("document.getElementById('travel').layout.annotations.map((a) => a.text)")
+    assert any("[m]" in t for t in titles) and any("[rad]" in t for t in titles)
+
+
+def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    upload(page, small_pulse_csv(tmp_path / "opt_pulse.csv"))
+    page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
+    page.fill("#seed", "3")
+    page.click("#opt-start")
+    seen: list[float] = []
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        seen.append(float(page.get_attribute("#opt-progress", "aria-valuenow") or 0))
+        if page.locator("#opt-status").inner_text().startswith(("done", "failed", "cancelled", "interrupted")):
+            break
+        page.wait_for_timeout(150)
+    status = page.locator("#opt-status").inner_text()
+    assert status.startswith("done"), status
+    assert any(0 < v < 100 for v in seen), f"progress never moved between 0 and 100: {sorted(set(seen))}"
+    assert seen[-1] == 100 or float(page.get_attribute("#opt-progress", "aria-valuenow")) == 100
+    # the result is a stored set, now set B, and the comparison is drawn
+    b_name = page.locator("#set-b option:checked").inner_text()
+    assert "optim" in b_name.lower(), b_name
+    page.wait_for_function("(n) => window.__mt.state.drive.compare && window.__mt.state.b.name === n", arg=b_name)
+    assert overlay_series(page, "surge", "set B")
+    assert page.locator("#emc-b").inner_text() not in ("", "–")
+    pct = page.locator("#rms-table tr[data-axis=surge] td").nth(4).inner_text()
+    assert pct.endswith("%"), pct
+    shot(page, "optimised")
+    assert page.mt_log.problems() == []
+
+
+def test_viewer_iframe_and_time_cursor(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    src = page.get_attribute("#viewer-frame", "src")
+    assert src and src.startswith("http://127.0.0.1:"), src
+    canvas = page.frame_locator("#viewer-frame").locator("canvas").first
+    canvas.wait_for(state="visible", timeout=60_000)
+    box = canvas.bounding_box()
+    assert box and box["width"] > 100 and box["height"] > 100
+    # slider -> cursor on the plots and the viewer's time
+    page.wait_for_function("window.__mt.viewer.scenes > 0 && !window.__mt.viewer.loading", timeout=60_000)
+    assert float(page.get_attribute("#time-slider", "max")) > 50
+    page.evaluate("(() => { const s = document.getElementById('time-slider'); s.value = '40'; s.dispatchEvent(new Event('input')); })()")
+    page.wait_for_function("document.getElementById('overlays').layout.shapes[0].x0 === 40")
+    assert page.evaluate("document.getElementById('travel').layout.shapes[3].x0") == 40
+    state = None
+    for _ in range(50):
+        state = page.evaluate("fetch('api/viewer/state', {credentials: 'same-origin'}).then((r) => r.json())")
+        if abs(state["t"] - 40) < 0.05:
+            break
+        page.wait_for_timeout(100)
+    assert abs(state["t"] - 40) < 0.05, state
+    # play: the server's clock runs, the slider and the cursor follow; pause stops it
+    page.click("#play")
+    page.wait_for_function("Number(document.getElementById('time-slider').value) > 40.5", timeout=15_000)
+    page.wait_for_function("document.getElementById('overlays').layout.shapes[0].x0 > 40.5")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('play').getAttribute('aria-label') === 'Play'")
+    page.wait_for_timeout(1500)  # let the viewer draw a few frames for the screenshot
+    page.locator(".viewer-card").screenshot(path=str(Path(shot(page, "viewer")).with_name("viewer-card.png")))
+    assert page.mt_log.problems() == []
+
+
+def test_exports(page, mt_server, tmp_path, browser) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    with page.expect_download() as dl:
+        page.click("#export-json")
+    p = tmp_path / "a.json"
+    dl.value.save_as(p)
+    d = json.loads(p.read_text())
+    assert set(d) == {"name", "axes", "notes"}
+    assert set(d["axes"]) == {"surge", "sway", "heave", "roll", "pitch", "yaw"}
+    assert d["axes"]["surge"] == page.evaluate("window.__mt.state.a.axes.surge")
+
+    with page.expect_download(timeout=60_000) as dl:
+        page.click("#export-report")
+    rp = tmp_path / "report.html"
+    dl.value.save_as(rp)
+    html = rp.read_text(encoding="utf-8")
+    assert "<svg" in html and "data:image/png;base64," in html
+    assert "motiontune-data" in html and "shuttle" in html.lower()
+    assert not re.search(r"""<(script|link|img)[^>]+(src|href)=["']https?:""", html), "report must be self-contained"
+    # it opens with every network request refused
+    ctx = browser.new_context(offline=True)
+    requests: list[str] = []
+    ctx.on("request", lambda r: requests.append(r.url))
+    rpage = ctx.new_page()
+    rpage.goto(rp.as_uri())
+    assert rpage.locator("h1").inner_text().startswith("Motion-cueing comparison report")
+    assert rpage.locator("img").count() >= 3
+    widths = rpage.evaluate("[...document.images].map((i) => i.naturalWidth)")
+    assert all(w > 100 for w in widths), widths
+    rpage.screenshot(path=str(Path(shot(page, "exports")).with_name("report.png")), full_page=True)
+    assert [u for u in requests if not u.startswith(("file:", "data:"))] == []
+    ctx.close()
+
+
+def test_no_request_left_the_machine(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    """Runs last: across every test, nothing was fetched from anywhere but 127.0.0.1."""
+    open_dashboard(page, mt_server)
+    page.frame_locator("#viewer-frame").locator("canvas").first.wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(1000)
+    assert BLOCKED == [], BLOCKED
