@@ -408,7 +408,8 @@ $("export-report").addEventListener("click", async () => {
 
 async function main() {
   try {
-    const [regions, sims] = await Promise.all([api.get("api/fidelity/regions"), api.get("api/simulators"), loadSets()]);
+    const [regions, sims] = await Promise.all([api.get("api/fidelity/regions"), api.get("api/simulators"), loadSets(),
+                                               trajPanel.load()]);
     fidelity.setRegions(regions);
     S.simulators = sims;
     $("sim-select").innerHTML = sims.map((s) => `<option value="${s.id}">${escapeHtml(s.name ?? s.id)}</option>`).join("");
@@ -417,7 +418,6 @@ async function main() {
     chooseDefaults();
     fillSetPickers();
     refreshSets();
-    await trajPanel.load();
     S.traj = trajPanel.current;
     viewer.init().then(() => sceneSoon(0));
     if (!S.traj) { status("no trajectories stored yet: drop a CSV to begin"); return; }

@@ -137,7 +137,7 @@ export class OptimizePanel {
       this._status(text);
       await this.onDone(job, this.slotEl.value);
     } else {
-      this._progress(1, "failed");
+      this._progress(1, job.status === "cancelled" ? "cancelled" : "failed");
       this._status(`${job.status}${job.error ? `: ${job.error}` : ""}`);
     }
   }

@@ -16,7 +16,6 @@ import urllib.request
 from pathlib import Path
 from urllib.parse import urlsplit
 
-
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts"
 CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
@@ -46,7 +45,8 @@ def _local(url: str) -> bool:
 class Server:
     """``python -m server.cli serve`` on a free port with its own data dir."""
 
-    def __init__(self, data_dir: Path, log_path: Path) -> None:
+    def __init__(self, data_dir: Path, log_path: Path, token: str | None = None) -> None:
+        self.token = token
         self.port = free_port()
         self.data_dir = data_dir
         self.log_path = log_path
@@ -60,14 +60,17 @@ class Server:
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--data-dir", str(self.data_dir)],
+             "--data-dir", str(self.data_dir), *(["--token", self.token] if self.token else [])],
             cwd=REPO, env=env, stdout=self._log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited with {self.proc.returncode}: {self.log_path.read_text()[-2000:]}")
             try:
-                with urllib.request.urlopen(self.url + "api/health", timeout=2) as r:
+                req = urllib.request.Request(self.url + "api/health")
+                if self.token:
+                    req.add_header("Authorization", f"Bearer {self.token}")
+                with urllib.request.urlopen(req, timeout=2) as r:
                     if r.status == 200:
                         return self
             except OSError:

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from mt_browser import BLOCKED, open_dashboard, overlay_series, point_position, shot
+from mt_browser import ARTIFACTS, BLOCKED, Server, open_dashboard, overlay_series, point_position, shot
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
@@ -196,6 +196,48 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert page.mt_log.problems() == []
 
 
+def long_csv(path: Path, seconds: float = 400.0) -> Path:
+    """A long, busy trajectory: its optimisation runs long enough to be cancelled mid-run."""
+    rows = [HEADER]
+    for i in range(int(seconds * 100) + 1):
+        t = i / 100
+        rows.append(f"{t:.2f},{4 * math.sin(0.7 * t) + 2 * math.sin(3.1 * t):.4f},{math.sin(0.4 * t):.4f},"
+                    f"{-32.174 + 3 * math.sin(1.3 * t):.4f},{2 * math.sin(0.9 * t):.4f},{3 * math.sin(0.5 * t):.4f},"
+                    f"{math.sin(0.2 * t):.4f}")
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+def test_cancel_optimisation(page, mt_server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    upload(page, long_csv(tmp_path / "long_busy.csv"))
+    page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded", timeout=60_000)
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) > 300")
+    page.click("#opt-start")
+    try:
+        page.wait_for_function("!document.getElementById('opt-cancel').disabled", timeout=30_000)
+    except Exception:
+        raise AssertionError("cancel never enabled; status: " + page.locator("#opt-status").inner_text()) from None
+    page.click("#opt-cancel")
+    page.wait_for_function("document.getElementById('opt-status').textContent.startsWith('cancelled')", timeout=60_000)
+    assert page.locator("#opt-start").is_enabled()
+    assert "cancelled" in (page.get_attribute("#opt-progress", "class") or "")
+    assert page.mt_log.problems() == []
+
+
+def test_simulator_switch_changes_limits(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    vms = page.evaluate("window.__mt.state.drive.limits.surge")
+    page.select_option("#sim-select", "hexapod")
+    page.wait_for_function("(v) => window.__mt.state.drive.limits.surge !== v", arg=vms)
+    hexa = page.evaluate("window.__mt.state.drive.limits.surge")
+    assert hexa < vms
+    # the dashed limit lines of the travel plot follow (display units: ft)
+    ys = page.evaluate("document.getElementById('travel').data.filter((t) => t.yaxis === 'y' && t.line.dash === 'dash' && !t.name).map((t) => t.y[0])")
+    assert max(ys) == pytest.approx(hexa / 0.3048, rel=1e-9)
+    assert page.mt_log.problems() == []
+
+
 def test_viewer_iframe_and_time_cursor(page, mt_server) -> None:  # type: ignore[no-untyped-def]
     open_dashboard(page, mt_server)
     src = page.get_attribute("#viewer-frame", "src")
@@ -260,6 +302,22 @@ def test_exports(page, mt_server, tmp_path, browser) -> None:  # type: ignore[no
     rpage.screenshot(path=str(Path(shot(page, "exports")).with_name("report.png")), full_page=True)
     assert [u for u in requests if not u.startswith(("file:", "data:"))] == []
     ctx.close()
+
+
+def test_token_protected_server(page, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """With an access token the page opened as /?token=T works: API calls, SSE and all, via the cookie."""
+    srv = Server(tmp_path / "data", ARTIFACTS / "browser-server-token.log", token="s3cret-token").start()
+    try:
+        resp = page.goto(srv.url)
+        assert resp is not None and resp.status == 401
+        page.goto(srv.url + "?token=s3cret-token")
+        page.wait_for_function("window.__mt && window.__mt.ready === true", timeout=60_000)
+        assert "token" not in page.url
+        assert overlay_series(page, "surge", "set A")
+        problems = [p for p in page.mt_log.problems() if "status of 401" not in p]
+        assert problems == [], problems
+    finally:
+        srv.stop()
 
 
 def test_no_request_left_the_machine(page, mt_server) -> None:  # type: ignore[no-untyped-def]
