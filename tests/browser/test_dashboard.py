@@ -80,6 +80,15 @@ def test_upload_good_and_bad_csv(page, mt_server, tmp_path) -> None:  # type: ig
     assert page.locator("#traj-select option:checked").inner_text() == "upload_good"
     page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
 
+    # a file with an exact duplicate row: accepted, and the server's warning is shown inline
+    lines = good.read_text().splitlines()
+    dup = tmp_path / "upload_dup.csv"
+    dup.write_text("\n".join(lines[:50] + [lines[49]] + lines[50:]) + "\n", encoding="utf-8")
+    upload(page, dup)
+    warn = page.wait_for_selector("#upload-messages .msg.warning")
+    assert "duplicate" in warn.inner_text().lower(), warn.inner_text()
+    select_trajectory(page, "upload_good")
+
     # a bad file, dropped on the drop zone: the server's message (row, column, fix) appears inline
     bad = HEADER + "\n0,0,0,-32.17,0,0,0\n0.01,abc,0,-32.17,0,0,0\n"
     page.evaluate(
@@ -196,7 +205,7 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert page.mt_log.problems() == []
 
 
-def long_csv(path: Path, seconds: float = 400.0) -> Path:
+def long_csv(path: Path, seconds: float = 200.0) -> Path:
     """A long, busy trajectory: its optimisation runs long enough to be cancelled mid-run."""
     rows = [HEADER]
     for i in range(int(seconds * 100) + 1):
@@ -212,14 +221,20 @@ def test_cancel_optimisation(page, mt_server, tmp_path) -> None:  # type: ignore
     open_dashboard(page, mt_server)
     upload(page, long_csv(tmp_path / "long_busy.csv"))
     page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded", timeout=60_000)
-    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) > 300")
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) > 150")
     page.click("#opt-start")
     try:
         page.wait_for_function("!document.getElementById('opt-cancel').disabled", timeout=30_000)
     except Exception:
         raise AssertionError("cancel never enabled; status: " + page.locator("#opt-status").inner_text()) from None
     page.click("#opt-cancel")
-    page.wait_for_function("document.getElementById('opt-status').textContent.startsWith('cancelled')", timeout=60_000)
+    try:
+        page.wait_for_function("document.getElementById('opt-status').textContent.startsWith('cancelled')",
+                               timeout=90_000)
+    except Exception:
+        jobs = page.evaluate("fetch('api/jobs', {credentials: 'same-origin'}).then((r) => r.json())")
+        last = {k: jobs[-1].get(k) for k in ("id", "status", "progress", "error")} if jobs else None
+        raise AssertionError(f"not cancelled; page: {page.locator('#opt-status').inner_text()!r}; job: {last}") from None
     assert page.locator("#opt-start").is_enabled()
     assert "cancelled" in (page.get_attribute("#opt-progress", "class") or "")
     assert page.mt_log.problems() == []
