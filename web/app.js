@@ -66,7 +66,7 @@ const travel = new TravelPlots($("travel"), (t) => viewer.seek(t, true));
 const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"), emc: $("emc"), bars: $("travel-bars") });
 const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
-  fileButton: $("file-button"), messages: $("upload-messages"),
+  fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
 }, (t) => { S.traj = t; S.t = 0; requestDrive(); sceneSoon(0); });
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
                             slider: $("time-slider"), label: $("time-label") }, onTime);

@@ -9,8 +9,8 @@ function esc(s) {
 }
 
 export class TrajectoryPanel {
-  constructor({ select, meta, dropzone, fileInput, fileButton, messages }, onSelect) {
-    Object.assign(this, { select, meta, dropzone, fileInput, fileButton, messages, onSelect });
+  constructor({ select, meta, dropzone, fileInput, fileButton, messages, mapping }, onSelect) {
+    Object.assign(this, { select, meta, dropzone, fileInput, fileButton, messages, mapping, onSelect });
     this.items = [];
     select.addEventListener("change", () => this._selected(true));
     fileButton.addEventListener("click", () => fileInput.click());
@@ -70,6 +70,7 @@ export class TrajectoryPanel {
     const form = new FormData();
     form.append("file", file, file.name);
     form.append("name", file.name.replace(/\.[^.]+$/, ""));
+    if (this.mapping?.value) form.append("mapping", this.mapping.value);
     try {
       const t = await api.request("api/trajectories", { method: "POST", form });
       pending.remove();

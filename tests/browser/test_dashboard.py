@@ -110,6 +110,25 @@ def test_upload_good_and_bad_csv(page, mt_server, tmp_path) -> None:  # type: ig
     assert problems == [], problems
 
 
+def test_upload_foreign_log_with_mapping(page, mt_server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A JSBSim output log goes in through the 'jsbsim' mapping preset; without it, a clear error."""
+    log = Path(__file__).resolve().parents[1] / "data" / "jsbsim_log.csv"
+    if not log.exists():
+        pytest.skip("tests/data/jsbsim_log.csv not present")
+    src = tmp_path / "jsbsim_flight.csv"
+    src.write_bytes(log.read_bytes())
+    open_dashboard(page, mt_server)
+    upload(page, src)
+    page.wait_for_selector("#upload-messages .msg.error")
+    page.select_option("#mapping-select", "jsbsim")
+    upload(page, src)
+    page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded", timeout=30_000)
+    assert page.locator("#traj-select option:checked").inner_text() == "jsbsim_flight"
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.traj.name === 'jsbsim_flight'")
+    problems = [p for p in page.mt_log.problems() if "status of 422" not in p]
+    assert problems == [], problems
+
+
 def test_drag_fidelity_point_updates_table_and_overlay(page, mt_server) -> None:  # type: ignore[no-untyped-def]
     open_dashboard(page, mt_server)
     before_cell = page.input_value("#ptable input[data-axis=surge][data-field=washout]")
