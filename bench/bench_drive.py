@@ -59,6 +59,7 @@ def main() -> None:
     kernel = timed(lambda: _kernel.run(tr.accel, g, w, cfg, True, *bufs), 50)
     res: dict[str, object] = {
         "kernel_only_100s_100Hz_median_ms": statistics.median(kernel),
+        "kernel_only_100s_100Hz_min_ms": min(kernel),
         "machine": platform.processor() or platform.machine(),
         "full_drive_100s_100Hz_median_ms": statistics.median(full),
         "full_drive_100s_100Hz_min_ms": min(full),
@@ -69,18 +70,22 @@ def main() -> None:
     for n in (1_000, 10_000, 100_000, 1_000_000):
         trn = trajectory(n)
         mc.drive(trn, ps, sim)
-        scaling[str(n)] = statistics.median(timed(lambda trn=trn: mc.drive(trn, ps, sim), 7 if n < 1_000_000 else 3))
+        ts = timed(lambda trn=trn: mc.drive(trn, ps, sim), 9 if n < 1_000_000 else 5)
+        scaling[str(n)] = {"median": statistics.median(ts), "min": min(ts)}
     res["ms_by_steps"] = scaling
-    res["ms_per_10k_steps_at_1M"] = scaling["1000000"] / 100
+    res["ms_per_10k_steps_at_1M"] = {k: v / 100 for k, v in scaling["1000000"].items()}
     hour = trajectory(360_001)
     mc.drive(hour, ps, sim)
-    res["one_hour_100Hz_ms"] = statistics.median(timed(lambda: mc.drive(hour, ps, sim), 3))
+    th = timed(lambda: mc.drive(hour, ps, sim), 5)
+    res["one_hour_100Hz_ms"] = {"median": statistics.median(th), "min": min(th)}
     from motioncore.drive import drive_batch
 
     vecs = np.tile(ps.vector(), (64, 1))
     drive_batch(tr, vecs, sim)
     b = timed(lambda: drive_batch(tr, vecs, sim), 5)
     res["batch_64_sets_100s_ms_per_set"] = statistics.median(b) / 64
+    res["note"] = ("a shared 2-core VM: timings swing by up to 2x between runs; min shows what the code does "
+                   "when it has a core to itself")
     res["targets"] = {"ms_per_10k_steps": 1.0, "one_hour_100Hz_ms": 50.0}
     print(json.dumps(res, indent=2))
     out = Path(__file__).parent / "results" / "drive.json"

@@ -2,7 +2,7 @@
 bench/results/optimize.json.
 
 * wall time, evaluations and E_MC of the default optimisation (margin 1.0 and 0.85, start = the
-  standard set, seed 0), measured in a fresh process after the numba cache is warm;
+  standard set, seed 0), measured in a fresh process after a short warm-up run (numba cache loaded, threads started);
 * peak memory (max RSS of that process);
 * the optimality gap against a long global search: differential evolution with 4x the population
   and 3 restarts, at least 20,000 evaluations, plus the same polish; gap = (E_default - E_long) / E_long.
@@ -30,6 +30,9 @@ traj = mc.read_trajectory(sys.argv[1]); start = mc.load_parameter_set(sys.argv[2
 mc.drive(traj, start, sim)
 from motioncore.drive import drive_batch
 drive_batch(traj, start.vector()[None, :], sim)   # load the compiled kernels (cache) before timing
+t0 = time.perf_counter()
+mc.optimize(traj, sim, start=start, seed=99, generations=1)  # warm-up: threads, scipy.optimize import
+first_call_extra_s = time.perf_counter() - t0
 out = {}
 for margin in (1.0, 0.85):
     t0 = time.perf_counter()
@@ -37,6 +40,7 @@ for margin in (1.0, 0.85):
     out[str(margin)] = {"wall_s": time.perf_counter() - t0, "evaluations": r.evaluations, "iterations": r.iterations,
                         "emc": r.metrics.emc, "start_emc": r.start_metrics.emc, "feasible": r.feasible,
                         "params": r.params.vector().tolist()}
+out["warmup_call_s"] = first_call_extra_s
 out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(out))
 """
