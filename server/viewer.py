@@ -107,6 +107,8 @@ class CabViewer:
         self.server = srv
         self.port = int(srv.get_port())
         srv.scene.set_up_direction("+z")
+        # compact, collapsible controls: the dashboard embeds this page in a small card
+        srv.gui.configure_theme(control_layout="collapsible", control_width="small", show_share_button=False)
         self._envelope(mc.load_simulator("vms").position_limits())
         self._cab = srv.scene.add_frame("/cab", show_axes=True, axes_length=0.6, axes_radius=0.02)
         srv.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=CAB_DIMENSIONS_M, opacity=0.85)
