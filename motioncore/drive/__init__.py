@@ -79,10 +79,9 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult
     u = np.ascontiguousarray(tr.accel)
     n = u.shape[0]
     cfg = pack_config(sim)
-    prod = np.empty((n, 6))
-    pos = np.empty((n, 6))
-    vel = np.empty((n, 6))
-    acc = np.empty((n, 6))
+    # one block for the four (N, 6) histories: a single large allocation that the C allocator keeps
+    # between calls, instead of four that it maps and unmaps (page faults cost as much as the drive)
+    prod, pos, vel, acc = np.empty((4, n, 6))
     tilt = np.empty((n, 2))
     flags = np.zeros((n, 6), dtype=np.uint8)
     sums = np.zeros(19)
