@@ -2,19 +2,12 @@
 // one figure with a linked time axis, plus a time cursor.  Click a plot to move the cursor.
 
 import { AXES, label, toDisplay } from "./units.js";
-import { COLORS, PLOT_CONFIG, axisRefs, gridLayout, line, moveCursor } from "./plots.js";
+import { COLORS, TimeGrid, axisRefs, gridLayout, line } from "./plots.js";
 
 const TITLE = { surge: "A<sub>surge</sub>", sway: "A<sub>sway</sub>", heave: "A<sub>heave</sub> + g",
                 roll: "A<sub>roll</sub>", pitch: "A<sub>pitch</sub>", yaw: "A<sub>yaw</sub>" };
 
-export class Overlays {
-  constructor(el, onTime) {
-    this.el = el;
-    this.onTime = onTime;
-    this.cursor = null;
-    this.bound = false;
-  }
-
+export class Overlays extends TimeGrid {
   render(drive, units) {
     const t = drive.time;
     const data = [];
@@ -31,18 +24,6 @@ export class Overlays {
     }
     const layout = gridLayout((a) => `${TITLE[a]}  [${label(a, "accel", units)}]`,
                               { tmax: t[t.length - 1], cursor: this.cursor });
-    const p = Plotly.react(this.el, data, layout, PLOT_CONFIG);
-    if (!this.bound) {
-      this.bound = true;
-      p.then(() => this.el.on("plotly_click", (ev) => {
-        if (ev?.points?.length) this.onTime(ev.points[0].x);
-      }));
-    }
-    return p;
-  }
-
-  setCursor(t) {
-    this.cursor = t;
-    return moveCursor(this.el, t);
+    return this.draw(data, layout);
   }
 }

@@ -70,3 +70,30 @@ export function line(x, y, color, { dash = "solid", width = 1.4, name = "", refs
 }
 
 export { AXES };
+
+// A six-panel time-history figure with a time cursor; a click on a plot reports its time.
+// Subclasses build the traces and layout in render() and hand them to draw().
+export class TimeGrid {
+  constructor(el, onTime) {
+    this.el = el;
+    this.onTime = onTime;
+    this.cursor = null;
+    this.bound = false;
+  }
+
+  draw(data, layout) {
+    const p = Plotly.react(this.el, data, layout, PLOT_CONFIG);
+    if (!this.bound) {
+      this.bound = true;
+      p.then(() => this.el.on("plotly_click", (ev) => {
+        if (ev?.points?.length) this.onTime(ev.points[0].x);
+      }));
+    }
+    return p;
+  }
+
+  setCursor(t) {
+    this.cursor = t;
+    return moveCursor(this.el, t);
+  }
+}

@@ -1,16 +1,9 @@
 // Cab travel time histories per axis (the paper's Fig. 13) with the +/- position limits.
 
 import { AXES, label, toDisplay } from "./units.js";
-import { COLORS, PLOT_CONFIG, axisRefs, gridLayout, line, moveCursor } from "./plots.js";
+import { COLORS, TimeGrid, axisRefs, gridLayout, line } from "./plots.js";
 
-export class TravelPlots {
-  constructor(el, onTime) {
-    this.el = el;
-    this.onTime = onTime;
-    this.cursor = null;
-    this.bound = false;
-  }
-
+export class TravelPlots extends TimeGrid {
   render(drive, units) {
     const t = drive.time;
     const t0 = t[0], t1 = t[t.length - 1];
@@ -31,18 +24,6 @@ export class TravelPlots {
       }
     }
     const layout = gridLayout((a) => `cab ${a}  [${label(a, "position", units)}]`, { tmax: t1, cursor: this.cursor });
-    const p = Plotly.react(this.el, data, layout, PLOT_CONFIG);
-    if (!this.bound) {
-      this.bound = true;
-      p.then(() => this.el.on("plotly_click", (ev) => {
-        if (ev?.points?.length) this.onTime(ev.points[0].x);
-      }));
-    }
-    return p;
-  }
-
-  setCursor(t) {
-    this.cursor = t;
-    return moveCursor(this.el, t);
+    return this.draw(data, layout);
   }
 }
