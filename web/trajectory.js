@@ -73,10 +73,12 @@ export class TrajectoryPanel {
     if (this.mapping?.value) form.append("mapping", this.mapping.value);
     try {
       const t = await api.request("api/trajectories", { method: "POST", form });
+      // refresh the list and select the new trajectory first, so the page is consistent when
+      // the confirmation appears
+      await this.load(t.id);
       pending.remove();
       this.show("ok", `Loaded <b>${esc(t.name)}</b>: ${Number(t.duration_s).toFixed(1)} s at ${Number(t.rate_hz).toFixed(0)} Hz.`);
       for (const w of t.warnings ?? []) this.show("warning", `Warning: ${esc(w)}`);
-      await this.load(t.id);
       this.onSelect(this.current);
     } catch (e) {
       pending.remove();
