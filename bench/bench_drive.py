@@ -3,7 +3,9 @@
 * full drive (tilt, coordination, limiter on; VMS config) on a 100 s trajectory at 100 Hz:
   median ms after warm-up, and the ratio to the plain-Python reference implementation;
 * the compiled kernel alone (preallocated outputs), to separate compute from allocation;
-* time for 1k, 10k, 100k, 1M steps (cost linear in length?) and a 1 h trajectory at 100 Hz.
+* time for 1k, 10k, 100k, 1M steps (cost linear in length?) and a 1 h trajectory at 100 Hz, on a
+  synthetic stress input (smoothed noise that keeps the limiter and the tilt busy) and on real
+  flight content (the Shuttle sample, and the Shuttle tiled to 1 h).
 Targets: <= 1 ms per 10k steps; linear; 1 h at 100 Hz <= 50 ms.
 
 Run: .venv/bin/python bench/bench_drive.py
@@ -78,6 +80,19 @@ def main() -> None:
     mc.drive(hour, ps, sim)
     th = timed(lambda: mc.drive(hour, ps, sim), 5)
     res["one_hour_100Hz_ms"] = {"median": statistics.median(th), "min": min(th)}
+    # the same figures on real flight content: the Shuttle sample, and the Shuttle tiled to 1 h
+    shuttle = mc.read_trajectory(Path(__file__).parents[1] / "sample_trajectories" / "shuttle_approach_landing.csv")
+    std = mc.load_parameter_set(Path(__file__).parents[1] / "sample_trajectories" / "shuttle_standard.json")
+    mc.drive(shuttle, std, sim)
+    ts = timed(lambda: mc.drive(shuttle, std, sim), 50)
+    res["shuttle_95s_100Hz_ms"] = {"median": statistics.median(ts), "min": min(ts)}
+    reps = int(np.ceil(360_001 / shuttle.n))
+    acc = np.tile(shuttle.accel, (reps, 1))[:360_001]
+    tiled = mc.Trajectory(np.arange(acc.shape[0]) / 100.0, acc, "shuttle-tiled-1h")
+    mc.drive(tiled, std, sim)
+    th = timed(lambda: mc.drive(tiled, std, sim), 5)
+    res["shuttle_tiled_one_hour_100Hz_ms"] = {"median": statistics.median(th), "min": min(th)}
+
     from motioncore.drive import drive_batch
 
     vecs = np.tile(ps.vector(), (64, 1))
