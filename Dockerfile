@@ -1,6 +1,6 @@
-# motiontune: API + dashboard on 8000, 3D viewer (viser) on 8080, data in the /data volume.
+# motiontune: API, dashboard and the relayed 3D viewer (/viewer/) on 8000, data in the /data volume.
 #   docker build -t motiontune .
-#   docker run -p 8000:8000 -p 8080:8080 -e MOTIONTUNE_TOKEN=change-me -v mt-data:/data motiontune
+#   docker run -p 8000:8000 -e MOTIONTUNE_TOKEN=change-me -v mt-data:/data motiontune
 # then open http://localhost:8000/?token=change-me
 # The server binds 0.0.0.0 inside the container, so it refuses to start without MOTIONTUNE_TOKEN.
 FROM python:3.11-slim
@@ -21,5 +21,6 @@ RUN pip install . \
 
 USER motiontune
 VOLUME ["/data"]
-EXPOSE 8000 8080
+# viser listens on 127.0.0.1:8080 inside the container; the server relays it behind the token
+EXPOSE 8000
 CMD ["motiontune", "serve", "--host", "0.0.0.0", "--port", "8000", "--viewer-port", "8080", "--data-dir", "/data"]

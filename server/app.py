@@ -28,6 +28,7 @@ from .security import BodyLimit, TokenMiddleware
 from .services import ServiceError, Services, save_job_result
 from .state import AppState, Settings
 from .store import Store
+from .viewer_proxy import router as viewer_proxy_router
 
 __all__ = ["create_app", "serve", "JSON_BODY_LIMIT"]
 
@@ -128,6 +129,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.include_router(api_router)
     app.include_router(pages_router)
+    app.include_router(viewer_proxy_router)  # /viewer/ page and /viewer websocket relay
     if settings.web_dir is not None and settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")
     app.add_middleware(BodyLimit, default=JSON_BODY_LIMIT,
@@ -194,7 +196,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
         return 2
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-    app = create_app(data_dir, token=token, viewer_host=host, viewer_port=viewer_port, public_host=shown)
+    # viser itself listens on loopback only; the page reaches it through /viewer on this port,
+    # behind the same token check (server/viewer_proxy.py)
+    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown)
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
                             timeout_graceful_shutdown=3)

@@ -139,6 +139,7 @@ class JobPublic(BaseModel):
 class ViewerInfo(BaseModel):
     url: str | None
     port: int | None
+    direct_url: str | None = None
     enabled: bool
 
 

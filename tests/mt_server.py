@@ -95,3 +95,21 @@ def csv_bytes(duration_s: float = 10.0, rate_hz: float = 100.0, amp: float = 3.0
                             2 * np.sin(0.9 * t), 1.5 * np.cos(0.5 * t), 0.3 * np.sin(0.2 * t)])
     lines = [HEADER] + [",".join(f"{v:.6g}" for v in row) + "\n" for row in cols]
     return "".join(lines).encode()
+
+
+def viewer_relay_first_message(client: httpx.Client, cookie: str | None = None) -> int:
+    """Open the viewer's websocket through /viewer as viser's client does; size of the first message."""
+    import asyncio
+
+    from websockets.asyncio.client import connect
+
+    url = str(client.base_url).replace("http://", "ws://").rstrip("/") + "/viewer"
+
+    async def first() -> int:
+        headers = {"Cookie": cookie} if cookie else None
+        async with connect(url, subprotocols=["viser-v1.1.1"], additional_headers=headers,  # type: ignore[list-item]
+                           open_timeout=10, max_size=None) as ws:
+            msg = await asyncio.wait_for(ws.recv(), timeout=10)
+            return len(msg)
+
+    return asyncio.run(first())

@@ -8,7 +8,7 @@ import re
 import httpx
 import numpy as np
 import pytest
-from mt_server import HEADER, ServerProcess, csv_bytes
+from mt_server import HEADER, ServerProcess, csv_bytes, viewer_relay_first_message
 
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
 
@@ -247,8 +247,12 @@ def test_page_docs_and_plotly(client: httpx.Client) -> None:
 def test_viewer(client: httpx.Client, traj_id: str) -> None:
     v = client.get("/api/viewer").json()
     assert v["enabled"] and v["port"] > 0
-    page = httpx.get(v["url"], timeout=10)
+    # the page is served on the API's own port and relays to viser (which listens on loopback only)
+    assert v["url"] == f"{client.base_url}/viewer/".replace("//viewer", "/viewer")
+    page = client.get("/viewer/")
     assert page.status_code == 200 and "<title>Viser</title>" in page.text
+    assert httpx.get(v["direct_url"], timeout=10).status_code == 200
+    assert viewer_relay_first_message(client) > 0
     s = client.post("/api/viewer/scene", json={"trajectory": traj_id, "params": "paper-illustrative"}).json()
     assert s["loaded"] and s["duration"] == pytest.approx(19.99, abs=0.02) and s["t"] == 0
     s = client.post("/api/viewer/time", json={"t": 5.0}).json()

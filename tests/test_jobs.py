@@ -12,7 +12,7 @@ from typing import Any
 
 import httpx
 import pytest
-from mt_server import ServerProcess, csv_bytes
+from mt_server import ServerProcess, csv_bytes, viewer_relay_first_message
 
 TERMINAL = {"done", "failed", "cancelled", "interrupted"}
 
@@ -205,6 +205,13 @@ def test_token_required_when_configured(tmp_path: Path) -> None:
             assert events[-1][0] == "status" and events[-1][1]["status"] == "done"
         with httpx.Client(base_url=srv.url, cookies={"motiontune_token": "nope"}) as c:
             assert c.get("/api/health").status_code == 401
+            # the 3D viewer is behind the same check: its page and its websocket relay
+            assert c.get("/viewer/").status_code == 401
+            with pytest.raises(Exception, match="1008|403|rejected|closed"):
+                viewer_relay_first_message(c, cookie="motiontune_token=nope")
+        with httpx.Client(base_url=srv.url, cookies={"motiontune_token": token}, timeout=30) as c:
+            assert c.get("/viewer/").status_code == 200
+            assert viewer_relay_first_message(c, cookie=f"motiontune_token={token}") > 0
     finally:
         srv.stop()
 

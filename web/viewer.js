@@ -1,4 +1,4 @@
-// 3D cab viewer (viser, served by the motiontune server on its own port, embedded in an
+// 3D cab viewer (viser, relayed by the motiontune server at /viewer/, embedded in an
 // iframe) plus the page's transport: play/pause and a time slider kept in step with the time
 // cursor on the plots.
 //
@@ -36,7 +36,7 @@ export class Viewer {
       const src = v.url || `${location.protocol}//${location.hostname}:${v.port}/`;
       this.frame.src = src;
       this.available = true;
-      this.statusEl.textContent = `viser · port ${v.port ?? new URL(src).port}`;
+      this.statusEl.textContent = v.direct_url ? "viser · relayed by this server" : `viser · port ${v.port ?? new URL(src).port}`;
       this._schedule(SLOW_MS);
     } catch (e) {
       this.statusEl.textContent = `3D viewer unavailable (${e.detail ?? e.message})`;

@@ -20,17 +20,14 @@ def _viewer(st: AppState) -> CabViewer:
 
 @router.get("", response_model=ViewerInfo)
 async def viewer_info(st: StateDep, request: Request) -> dict[str, Any]:
-    """Where the viser viewer listens (embed ``url`` in an iframe).
-
-    The host is the one the page used to reach this server (so it works from another machine
-    when the server binds a public interface); the port is the viewer's own."""
+    """Where the 3D viewer is: ``url`` (embed it in an iframe) is ``/viewer/`` on this server, which
+    relays to the viser server (listening on 127.0.0.1 only, ``port``) behind the same access
+    check as the API; ``direct_url`` is viser's own address, reachable from this machine only."""
     v = st.viewer
     if v is None or v.port is None:
-        return {"url": None, "port": None, "enabled": False}
-    host = request.url.hostname or v.public_host
-    if ":" in host:
-        host = f"[{host}]"
-    return {"url": f"http://{host}:{v.port}/", "port": v.port, "enabled": True}
+        return {"url": None, "port": None, "direct_url": None, "enabled": False}
+    return {"url": str(request.url_for("viewer_page")), "port": v.port,
+            "direct_url": f"http://127.0.0.1:{v.port}/", "enabled": True}
 
 
 @router.post("/scene", response_model=ViewerState)

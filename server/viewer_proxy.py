@@ -1,0 +1,84 @@
+"""The 3D viewer through the API's own port: ``GET /viewer/`` serves viser's client page and the
+websocket at ``/viewer`` is relayed to the viser server, which itself only listens on 127.0.0.1.
+
+So the viewer sits behind the same access-token check as the API and the page (the token
+middleware covers websockets too), and a deployment exposes one port.  viser's client opens its
+websocket at the page's own address (``ws://host:port/viewer``), which is why the page lives at
+``/viewer/``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from pathlib import Path
+
+from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse
+
+log = logging.getLogger("motiontune.viewer")
+
+router = APIRouter(tags=["3D viewer"], include_in_schema=False)
+
+
+def _client_page() -> Path:
+    import viser
+
+    return Path(viser.__file__).parent / "client" / "build" / "index.html"
+
+
+@router.get("/viewer/")
+async def viewer_page(request: Request) -> FileResponse:
+    st = request.app.state.mt
+    if st.viewer is None or st.viewer.port is None:
+        raise HTTPException(503, "the 3D viewer is not running")
+    return FileResponse(_client_page(), media_type="text/html; charset=utf-8")
+
+
+@router.websocket("/viewer")
+async def viewer_socket(ws: WebSocket) -> None:
+    from websockets.asyncio.client import connect
+    from websockets.exceptions import ConnectionClosed
+
+    st = ws.app.state.mt
+    if st.viewer is None or st.viewer.port is None:
+        await ws.close(code=1011)
+        return
+    protocols = [p.strip() for p in ws.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
+    try:
+        upstream = await connect(f"ws://127.0.0.1:{st.viewer.port}", subprotocols=protocols or None,  # type: ignore[arg-type]
+                                 max_size=None, compression=None, open_timeout=10)
+    except (OSError, TimeoutError) as e:
+        log.warning("3D viewer relay: cannot reach viser: %s", e)
+        await ws.close(code=1011)
+        return
+    await ws.accept(subprotocol=upstream.subprotocol)
+
+    async def to_viser() -> None:
+        while True:
+            msg = await ws.receive()
+            if msg["type"] == "websocket.disconnect":
+                return
+            data = msg.get("bytes")
+            await upstream.send(data if data is not None else msg.get("text") or "")
+
+    async def to_page() -> None:
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await ws.send_bytes(data)
+            else:
+                await ws.send_text(data)
+
+    tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_page())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    except (WebSocketDisconnect, ConnectionClosed):
+        pass
+    finally:
+        for t in tasks:
+            t.cancel()
+        await upstream.close()
+        try:
+            await ws.close()
+        except RuntimeError:
+            pass  # already closed by the page
