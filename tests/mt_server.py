@@ -98,18 +98,15 @@ def csv_bytes(duration_s: float = 10.0, rate_hz: float = 100.0, amp: float = 3.0
 
 
 def viewer_relay_first_message(client: httpx.Client, cookie: str | None = None) -> int:
-    """Open the viewer's websocket through /viewer as viser's client does; size of the first message."""
-    import asyncio
+    """Open the viewer's websocket through /viewer as viser's client does; size of the first message.
 
-    from websockets.asyncio.client import connect
+    Uses the synchronous websocket client: other tests (Playwright's sync API) may hold an event
+    loop in this thread, so no asyncio here.
+    """
+    from websockets.sync.client import connect
 
     url = str(client.base_url).replace("http://", "ws://").rstrip("/") + "/viewer"
-
-    async def first() -> int:
-        headers = {"Cookie": cookie} if cookie else None
-        async with connect(url, subprotocols=["viser-v1.1.1"], additional_headers=headers,  # type: ignore[list-item]
-                           open_timeout=10, max_size=None) as ws:
-            msg = await asyncio.wait_for(ws.recv(), timeout=10)
-            return len(msg)
-
-    return asyncio.run(first())
+    headers = {"Cookie": cookie} if cookie else None
+    with connect(url, subprotocols=["viser-v1.1.1"], additional_headers=headers,  # type: ignore[list-item]
+                 open_timeout=10, max_size=None) as ws:
+        return len(ws.recv(timeout=10))
