@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from .units import AXES, G0, ROTATIONAL, TRANSLATIONAL, normalise_unit, unit_factor
+from .units import AXES, G0, ROTATIONAL, TRANSLATIONAL, unit_factor
 
 __all__ = [
     "Trajectory",
@@ -473,8 +473,3 @@ def trajectory_to_csv(traj: Trajectory, *, units: str = "paper") -> str:
 def write_trajectory(traj: Trajectory, path: str | os.PathLike[str], *, units: str = "paper") -> None:
     """Write ``traj`` as canonical CSV (see :func:`trajectory_to_csv`)."""
     Path(path).write_text(trajectory_to_csv(traj, units=units), encoding="utf-8")
-
-
-def normalise_header_unit(unit: str) -> str:
-    """Re-exported helper for importers: canonical unit spelling."""
-    return normalise_unit(unit)
