@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -56,18 +58,18 @@ def test_shuttle_has_the_fig6_character() -> None:
     g = tr.accel[:, :3] / G0
     hpg = g[:, 2] + 1.0
     rot = tr.accel[:, 3:] / DEG
-    # surge large and sustained (paper: > 0.35 g; here about -0.29 g on the outer glide slope)
-    assert np.mean(g[window(tr, 0, 40), 0]) < -0.2
-    # heave + g beyond 0.35 g for seconds in the preflare pull-up
-    assert np.sum(np.abs(hpg[window(tr, 42, 56)]) > 0.35) * tr.dt > 3.0
+    # surge large and sustained (paper: > 0.35 g; here about -0.34 g on the constant-EAS outer glide slope)
+    assert np.mean(g[window(tr, 0, 40), 0]) == pytest.approx(-0.336, abs=0.01)
+    # heave + g beyond 0.35 g for seconds in the preflare pull-up (which starts at 1,900 ft, 45.4 s)
+    assert np.sum(np.abs(hpg[window(tr, 45, 60)]) > 0.35) * tr.dt > 3.0
     # sway small, its largest values at the touchdowns
     assert np.max(np.abs(g[:, 1])) < 0.05
     td = window(tr, 74.9, 77) | window(tr, 89.9, 92)
     assert np.max(np.abs(g[td, 1])) > 1.5 * np.max(np.abs(g[window(tr, 0, 74.9), 1]))
     # pitch spikes at preflare, main-gear touchdown, derotation and nose-gear touchdown
-    for t0, t1 in ((42, 44), (74.9, 76.5), (82, 84), (89.5, 90.5)):
+    for t0, t1 in ((45.3, 47.5), (74.9, 76.5), (82, 84), (89.5, 90.5)):
         assert np.max(np.abs(rot[window(tr, t0, t1), 1])) > 2.0, (t0, t1)
-    assert np.max(np.abs(rot[window(tr, 0, 40), 1])) < 1.5
+    assert np.max(np.abs(rot[window(tr, 0, 45.3), 1])) < 1.5
     # roll: ~1 deg/s^2 turbulence throughout (RMS 0.7), the largest spike at main-gear touchdown
     air = window(tr, 0, 74.9)
     assert np.sqrt(np.mean(rot[air, 0] ** 2)) == pytest.approx(0.7, rel=0.1)
@@ -75,6 +77,33 @@ def test_shuttle_has_the_fig6_character() -> None:
     # yaw negligible: inside the 0.1 deg/s^2 canal threshold nearly all the time
     assert np.mean(np.abs(rot[:, 2]) < 0.1) > 0.95
     assert np.max(np.abs(rot[:, 2])) < 0.3
+
+
+def load_generator(name: str) -> ModuleType:
+    """Import ``sample_trajectories/generate/<name>.py`` (not a package) as a module."""
+    spec = importlib.util.spec_from_file_location(f"_sample_generator_{name}", SAMPLES / "generate" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_shuttle_generator_flies_the_outer_glide_slope_at_constant_eas() -> None:
+    """EAS recomputed from the generator's own groundspeed, altitude, headwind and density profiles."""
+    gen = load_generator("shuttle")
+    t = np.round(np.arange(0.0, gen.T_END + gen.DT / 2, gen.DT), 10)
+    v, gamma, h, info = gen.solve_profile(t)
+    assert float(gen.rho_slug_ft3(np.array(10_000.0))) == pytest.approx(0.0017556, rel=1e-3)  # ISA
+    ogs = t <= 40.0
+    tas = v + gen.headwind_ft_s(h)
+    eas_kt = tas * np.sqrt(gen.rho_slug_ft3(h) / gen.rho_slug_ft3(np.array(0.0))) / gen.KT
+    assert np.all(np.abs(eas_kt[ogs] / 300.0 - 1.0) < 0.03), (eas_kt[ogs].min(), eas_kt[ogs].max())
+    assert np.all(np.abs(gamma[ogs] / DEG + 20.0) < 1e-9)
+    # the paper's start condition, and the preflare at 1,900 ft
+    assert h[0] == pytest.approx(10_000.0) and v[0] / gen.KT == pytest.approx(329.0, abs=0.1)
+    assert float(np.interp(info["t_preflare_s"], t, h)) == pytest.approx(1_900.0, abs=1.0)
+    # true airspeed falls as the air gets denser: the groundspeed decelerates all the way down
+    assert np.all(np.diff(v[ogs]) < 0)
 
 
 @pytest.mark.parametrize("axis", ["surge", "sway", "heave"])

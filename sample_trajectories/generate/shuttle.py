@@ -15,20 +15,41 @@ domain.md section 6.4 (point-mass kinematics from prescribed gamma(t), V(t), alp
 Timeline (paper): 10,000 ft at 0 s, 329 kt groundspeed; preflare at 1,900 ft at 42 s; inner
 glide slope 1.5 deg; main-gear touchdown 75 s; nose-gear touchdown 90 s; end 95 s.
 
+What had to give: the outer glide slope is flown at constant equivalent airspeed (as the real
+approach is, ~300 KEAS), so the true airspeed and the groundspeed fall as the air gets denser
+(329 kt at 10,000 ft, 293 kt at 1,900 ft).  At that speed the -20 deg slope reaches 1,900 ft at
+45.4 s, not 42 s (42 s would need an average of 334 kt, i.e. a faster glide, a steeper one, or
+a preflare at 2,470 ft).  This script keeps 10,000 ft / 329 kt at 0 s, the -20 deg slope, the
+1,900 ft preflare altitude and the 75 / 90 / 95 s events, and lets the preflare start 3.4 s
+late, at 45.4 s.  The ground track is an output: 34,760 ft from the start to main-gear
+touchdown, so with touchdown 2,600 ft past the threshold the start is 5.3 nmi out (the paper
+says 5.8 nmi).
+
 Modelling choices (all here, none hidden):
 
-- Still air plus a constant 20 kt headwind (airspeed = groundspeed + 20 kt) for the lift
-  computation; ISA density.  W = 200,000 lb, S = 2,690 ft^2, C_L = 0.062/deg (alpha + 0.7 deg),
-  which gives alpha ~ 3 deg on the outer glide slope and ~ 9 deg at touchdown.
-- V(t): the groundspeed bleeds from 329 kt as on a constant-EAS descent (-1.6 ft/s^2), the
-  deceleration grows through the preflare to reach 195 kt at touchdown; rollout -0.15 g on the
-  main gear and -0.3 g braking after nose-gear touchdown.
-- gamma(t): outer glide slope solved so that h(42 s) = 1,900 ft; preflare pull-up with a
-  quick-onset, held flight-path rate; inner glide slope -1.5 deg; final flare to a 2.5 ft/s sink;
-  the pull-up length is solved so that h(75 s) = 0.  Touchdown sink is arrested over 0.5 s.
+- ISA density; a headwind of 20 kt at 10,000 ft with a 1/7 power-law profile towards the ground
+  (15.8 kt at 1,900 ft, 7.5 kt at 10 ft); airspeed = groundspeed + headwind.  W = 200,000 lb,
+  S = 2,690 ft^2, C_L = 0.062/deg (alpha + 0.7 deg), which gives alpha = 3.0 deg on the outer
+  glide slope and 7.9 deg at touchdown.
+- gamma is the flight-path angle over the ground (inertial); the outer glide slope is exactly
+  -20 deg from 0 s until the preflare.
+- V(t) on the outer glide slope: constant EAS, the one that gives 329 kt groundspeed at
+  10,000 ft (299.9 KEAS): TAS = EAS sqrt(rho_SL / rho(h)), groundspeed = TAS - headwind(h), with
+  V(h) and h(t) solved together; the groundspeed deceleration this makes is -1.7 ft/s^2 at
+  10,000 ft easing to -1.0 ft/s^2 at 1,900 ft.
+- The preflare starts where that glide crosses 1,900 ft (45.36 s).  From there the groundspeed
+  deceleration is held at its value at the preflare, then builds over 8 s from 4 s after the
+  preflare to a constant level solved so that V = 195 kt at 75 s (7.3 ft/s^2, 0.23 g); rollout
+  -5 ft/s^2 (-0.155 g) on the main gear and -9.6 ft/s^2 (-0.3 g) braking after nose-gear
+  touchdown (150 kt at 90 s).
+- gamma(t) after the preflare: a 13 s pull-up whose flight-path rate is 60 % a quick 1.5 s
+  onset at the preflare (the preflare pitch spike) and 40 % a tightening over the next 6 s, then
+  fades over its last 3 s; it ends at an angle solved so that h(75 s) = 0 (-8.2 deg); then a
+  blend to the -1.5 deg inner glide slope over 8 s (58.4-66.4 s); a final flare from 69.5 s to a
+  2.5 ft/s sink at 75 s; the gear arrests the sink over 0.5 s.
 - alpha follows the lift requirement through a short-period lag (2 rad/s, zeta 0.7); theta =
-  gamma + alpha in the air; on the ground theta holds, then derotates at 1 deg/s from about
-  81 s to 0 deg at nose-gear touchdown (90 s).
+  gamma + alpha in the air; on the ground theta holds, then derotates at 1 deg/s from 82.5 s
+  to 0 deg at nose-gear touchdown (90 s).
 - Turbulence (seed 20150946): white noise through Dryden shaping filters (H_p for roll
   acceleration, H_w for heave, H_v for sway, all at V = 500 ft/s, b = 78 ft, L_w = 875 ft,
   L_v = 1,750 ft), scaled to light-turbulence RMS values: roll acceleration 0.7 deg/s^2,
@@ -61,12 +82,13 @@ G_FT = G0 / FT  # ft/s^2
 KT = 1.6878098571  # ft/s per knot
 DT = 0.01
 T_END = 95.0
-T_PREFLARE, T_MGTD, T_NGTD = 42.0, 75.0, 90.0
-H0, H_PREFLARE = 10_000.0, 1_900.0
+T_MGTD, T_NGTD = 75.0, 90.0
+H0, H_PREFLARE, V0_KT = 10_000.0, 1_900.0, 329.0
+GAMMA_OGS_DEG = -20.0
+RHO_SL = 0.0023769  # slug/ft^3
 W_LB, S_FT2, CLA_PER_DEG, ALPHA0_DEG = 200_000.0, 2_690.0, 0.062, -0.7
 HEADWIND_KT = 20.0
-T_PULL_END = 55.0
-TD_PAST_THRESHOLD_FT = 2_600.0
+PULL_S, PULL_QUICK, PULL_TIGHTEN_S = 13.0, 0.6, 6.0
 R_PILOT_FT = np.array([47.0, -1.5, -7.0])
 SEED = 20150946
 
@@ -83,16 +105,53 @@ def ramp(t: np.ndarray, t0: float, width: float) -> np.ndarray:
 
 def rho_slug_ft3(h_ft: np.ndarray) -> np.ndarray:
     """ISA troposphere density, slug/ft^3."""
-    return 0.0023769 * (1.0 - 6.8756e-6 * np.maximum(h_ft, 0.0)) ** 4.2561
+    return RHO_SL * (1.0 - 6.8756e-6 * np.maximum(h_ft, 0.0)) ** 4.2561
 
 
-def speed_profile(t: np.ndarray, vdot_ogs: float, k_decel: float) -> np.ndarray:
-    """Groundspeed V(t), ft/s: integral of a smooth deceleration schedule (ft/s^2)."""
-    vdot = (vdot_ogs
-            + (-k_decel - vdot_ogs) * ramp(t, 46.0, 8.0)      # drag builds through the preflare
-            + (k_decel - 5.0) * ramp(t, T_MGTD - 0.3, 0.6)    # rollout on the main gear, -0.15 g
-            + (-9.6 + 5.0) * ramp(t, T_NGTD + 0.2, 1.0))      # braking after nose-gear touchdown
-    v = 329.0 * KT + np.concatenate([[0.0], np.cumsum(0.5 * (vdot[1:] + vdot[:-1])) * DT])
+def groundspeed_at_eas(h_ft: np.ndarray, eas_ft_s: float) -> np.ndarray:
+    """Groundspeed, ft/s, of flight at equivalent airspeed ``eas_ft_s`` at altitude ``h_ft``:
+    TAS = EAS sqrt(rho_SL / rho(h)), groundspeed = TAS - headwind(h)."""
+    return np.asarray(eas_ft_s * np.sqrt(RHO_SL / rho_slug_ft3(h_ft)) - headwind_ft_s(h_ft))
+
+
+def equivalent_airspeed_kt(v_ft_s: np.ndarray, h_ft: np.ndarray) -> np.ndarray:
+    """EAS, kt, of groundspeed ``v_ft_s`` at altitude ``h_ft`` (the inverse of :func:`groundspeed_at_eas`)."""
+    return np.asarray((v_ft_s + headwind_ft_s(h_ft)) * np.sqrt(rho_slug_ft3(h_ft) / RHO_SL) / KT)
+
+
+def outer_glide(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Constant-EAS descent on the fixed outer glide slope, continued over the whole time grid.
+
+    Returns (groundspeed ft/s, altitude ft, EAS ft/s).  The EAS is the one that gives 329 kt
+    groundspeed at 10,000 ft; V(h) and h(t) are solved together by fixed-point iteration on the
+    same trapezoidal integration that :func:`altitude` uses (it contracts by ~0.1 per pass)."""
+    eas = float(optimize.brentq(lambda e: float(groundspeed_at_eas(np.array(H0), e)) - V0_KT * KT,
+                                200.0 * KT, 400.0 * KT, xtol=1e-12))
+    gamma = np.full(t.shape, GAMMA_OGS_DEG * DEG)
+    h = np.full(t.shape, H0)
+    for _ in range(60):
+        v = groundspeed_at_eas(h, eas)
+        h_new = altitude(t, v, gamma)
+        done = float(np.max(np.abs(h_new - h))) < 1e-9
+        h = h_new
+        if done:
+            break
+    return groundspeed_at_eas(h, eas), h, eas
+
+
+def speed_profile(t: np.ndarray, v_ogs: np.ndarray, t_pf: float, k_decel: float) -> np.ndarray:
+    """Groundspeed V(t), ft/s: the constant-EAS ``v_ogs`` up to the preflare sample; from there the
+    integral of a deceleration schedule that starts at the glide's own deceleration at the preflare
+    (held), builds to ``-k_decel`` from 4 s after the preflare over 8 s, then the rollout."""
+    i_pf = int(round(t_pf / DT))
+    vdot_pf = float(v_ogs[i_pf] - v_ogs[i_pf - 1]) / DT
+    vdot = (vdot_pf
+            + (-k_decel - vdot_pf) * ramp(t, t_pf + 4.0, 8.0)  # drag builds through the preflare
+            + (k_decel - 5.0) * ramp(t, T_MGTD - 0.3, 0.6)     # rollout on the main gear, -0.155 g
+            + (-9.6 + 5.0) * ramp(t, T_NGTD + 0.2, 1.0))       # braking after nose-gear touchdown, -0.3 g
+    v = v_ogs.copy()
+    tail = vdot[i_pf:]
+    v[i_pf:] = v_ogs[i_pf] + np.concatenate([[0.0], np.cumsum(0.5 * (tail[1:] + tail[:-1])) * DT])
     return np.asarray(v)
 
 
@@ -101,15 +160,21 @@ def headwind_ft_s(h_ft: np.ndarray) -> np.ndarray:
     return np.asarray(HEADWIND_KT * KT * (np.maximum(h_ft, 10.0) / H0) ** (1.0 / 7.0))
 
 
-def flight_path(t: np.ndarray, v: np.ndarray, gamma_ogs: float, gamma_mid: float) -> np.ndarray:
-    """gamma(t), rad: OGS; preflare pull-up 42-55 s to ``gamma_mid``; blend to the -1.5 deg IGS by 63 s;
-    final flare to a 2.5 ft/s sink; the gear arrests the sink at 75 s."""
-    g_igs = -1.5 * DEG
-    # pull-up: gamma-dot shaped as a 1.5 s onset, a plateau and a 3 s fade, normalised to the change
-    s = ramp(t, T_PREFLARE, 1.5) - ramp(t, T_PULL_END - 3.0, 3.0)
+def flight_path(t: np.ndarray, v: np.ndarray, t_pf: float, gamma_mid: float) -> np.ndarray:
+    """gamma(t), rad: the outer glide slope; from ``t_pf`` a pull-up of PULL_S seconds to ``gamma_mid``;
+    blend to the -1.5 deg inner glide slope over 8 s; final flare to a 2.5 ft/s sink; the gear
+    arrests the sink at 75 s.
+
+    The pull-up's flight-path rate has two parts: a quick onset (share PULL_QUICK of the rate, a
+    1.5 s ramp at ``t_pf``, which makes the preflare pitch spike) and a tightening (the rest, a
+    PULL_TIGHTEN_S ramp starting 1.5 s later); it fades over the last 3 s."""
+    g_ogs, g_igs = GAMMA_OGS_DEG * DEG, -1.5 * DEG
+    t_end = t_pf + PULL_S
+    s = (PULL_QUICK * ramp(t, t_pf, 1.5) + (1.0 - PULL_QUICK) * ramp(t, t_pf + 1.5, PULL_TIGHTEN_S)
+         - ramp(t, t_end - 3.0, 3.0))
     shape = np.concatenate([[0.0], np.cumsum(s[1:] + s[:-1]) * 0.5 * DT])
-    gamma = gamma_ogs + (gamma_mid - gamma_ogs) * shape / shape[-1]
-    gamma = gamma + (g_igs - gamma_mid) * ramp(t, T_PULL_END, 8.0)
+    gamma = g_ogs + (gamma_mid - g_ogs) * shape / shape[-1]
+    gamma = gamma + (g_igs - gamma_mid) * ramp(t, t_end, 8.0)
     v_td = float(np.interp(T_MGTD, t, v))
     g_td = -np.arcsin(2.5 / v_td)
     gamma = gamma + (g_td - g_igs) * ramp(t, 69.5, 5.5)
@@ -122,33 +187,33 @@ def altitude(t: np.ndarray, v: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     return np.asarray(H0 + np.concatenate([[0.0], np.cumsum(0.5 * (hdot[1:] + hdot[:-1])) * DT]))
 
 
-def _profile(t: np.ndarray, vdot_ogs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
-    k = optimize.brentq(lambda k: float(np.interp(T_MGTD, t, speed_profile(t, vdot_ogs, k))) - 195.0 * KT,
+def solve_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+    """V (groundspeed, ft/s), gamma (rad), h (ft) on the grid ``t``.
+
+    Constant EAS on the -20 deg outer glide slope until it reaches 1,900 ft (which fixes the
+    preflare time); then 195 kt and h = 0 at 75 s, solved by the deceleration level and the
+    flight-path angle at the end of the pull-up.  The ground distance is an output."""
+    v_ogs, h_ogs, eas = outer_glide(t)
+    t_pf = float(np.interp(-H_PREFLARE, -h_ogs, t))
+    k = optimize.brentq(lambda k: float(np.interp(T_MGTD, t, speed_profile(t, v_ogs, t_pf, k))) - 195.0 * KT,
                         0.0, 30.0)
-    v = speed_profile(t, vdot_ogs, k)
-    i42 = int(round(T_PREFLARE / DT))
-    g_ogs = -optimize.brentq(
-        lambda g: H0 - float(np.sum(v[:i42] * np.sin(g))) * DT - H_PREFLARE, 5 * DEG, 40 * DEG)
+    v = speed_profile(t, v_ogs, t_pf, k)
 
     def h_at_td(g_mid: float) -> float:
-        return float(np.interp(T_MGTD, t, altitude(t, v, flight_path(t, v, g_ogs, g_mid))))
+        return float(np.interp(T_MGTD, t, altitude(t, v, flight_path(t, v, t_pf, g_mid))))
 
-    g_mid = optimize.brentq(h_at_td, -15 * DEG, -1.5 * DEG)
-    gamma = flight_path(t, v, g_ogs, g_mid)
+    g_mid = optimize.brentq(h_at_td, -19.9 * DEG, -1.5 * DEG)
+    gamma = flight_path(t, v, t_pf, g_mid)
     h = altitude(t, v, gamma)
     x = np.concatenate([[0.0], np.cumsum(v[1:] * np.cos(gamma[1:])) * DT])
-    info = {"vdot_ogs_ft_s2": vdot_ogs, "decel_ft_s2": k, "gamma_ogs_deg": g_ogs / DEG,
-            "gamma_end_pullup_deg": g_mid / DEG,
-            "touchdown_past_threshold_ft": float(np.interp(T_MGTD, t, x)) - 5.8 * 6076.12}
+    ogs = t <= 40.0
+    eas_kt = equivalent_airspeed_kt(v, h)
+    info = {"eas_ogs_kt": eas / KT, "eas_min_0_40s_kt": float(eas_kt[ogs].min()),
+            "eas_max_0_40s_kt": float(eas_kt[ogs].max()), "t_preflare_s": t_pf,
+            "h_at_42s_ft": float(np.interp(42.0, t, h)), "v_at_preflare_kt": float(np.interp(t_pf, t, v)) / KT,
+            "decel_ft_s2": k, "gamma_ogs_deg": GAMMA_OGS_DEG, "gamma_end_pullup_deg": g_mid / DEG,
+            "ground_distance_to_touchdown_ft": float(np.interp(T_MGTD, t, x))}
     return v, gamma, h, info
-
-
-def solve_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
-    """V, gamma, h meeting the timeline: h = 1,900 ft at 42 s, 195 kt and h = 0 at 75 s,
-    touchdown 2,600 ft past the threshold (5.8 nmi from the start)."""
-    vdot_ogs = optimize.brentq(lambda a: _profile(t, a)[3]["touchdown_past_threshold_ft"] - TD_PAST_THRESHOLD_FT,
-                               -4.0, 3.0, xtol=1e-4)
-    return _profile(t, vdot_ogs)
 
 
 def lag2(t: np.ndarray, u: np.ndarray, wn: float, zeta: float) -> np.ndarray:
@@ -265,7 +330,7 @@ def synthesise() -> tuple[Trajectory, dict[str, float]]:
 
     accel = np.column_stack([f_p * FT, acc_rot])
     info.update({"theta_td_deg": theta_td / DEG, "derotation_start_s": t_derot,
-                 "h_at_42s_ft": float(h[int(round(42 / DT))]), "v_at_90s_kt": float(v[int(round(90 / DT))] / KT)})
+                 "v_at_90s_kt": float(v[int(round(90 / DT))] / KT)})
     return Trajectory(t, accel, "shuttle_approach_landing"), info
 
 

@@ -24,9 +24,10 @@ from motioncore.units import DEG, G0  # noqa: E402
 
 LABELS = ("surge [g]", "sway [g]", "heave+g [g]", "roll [deg/s^2]", "pitch [deg/s^2]", "yaw [deg/s^2]")
 
-#: Shuttle phases (s): outer glide slope, preflare pull-up, inner glide slope + final flare,
-#: main gear on the ground (incl. derotation), after nose-gear touchdown
-SHUTTLE_PHASES = ((0.0, 40.0), (42.0, 55.0), (55.0, 74.9), (74.9, 89.9), (89.9, 95.0))
+#: Shuttle phases (s): outer glide slope, preflare pull-up (13 s from the 1,900 ft crossing at
+#: 45.4 s, see generate/shuttle.py), inner glide slope + final flare, main gear on the ground
+#: (incl. derotation), after nose-gear touchdown
+SHUTTLE_PHASES = ((0.0, 40.0), (45.4, 58.4), (58.4, 74.9), (74.9, 89.9), (89.9, 95.0))
 
 
 def display(traj: Trajectory) -> np.ndarray:
