@@ -1,60 +1,84 @@
-"""Constrained selection of the twelve motion parameters (gains G and washout frequencies Omega).
+"""Constrained selection of the motion parameters: the paper's twelve, plus residual tilt and cab start.
 
-Problem (Bilimoria & Reardon 2015, Eq. 4-5)::
+Problem (Bilimoria & Reardon 2015, Eq. 4-5, and docs/optimizer.md)::
 
-    minimise   E_MC(G_surge..G_yaw, Omega_surge..Omega_yaw)
-    subject to max_t |x_i(t)| <= margin * x_max,i   for the six axes
-               G in [0.05, 1],  Omega in [0.01, 3] rad/s   (configurable)
+    minimise   E_MC(G_surge..G_yaw, Omega_surge..Omega_yaw [, tilt low-pass, max tilt] [, x0])
+    subject to max_t |x_i(t)| <= margin * x_max,i over the run AND over the settling tail
+               |x_i(end of tail)| <= neutral_tolerance * x_max,i
+               optionally, per axis: RMS_i <= RMS_i(start) * (1 + tol)   ("no worse than the start set")
+               optionally, per axis: the (G, Omega) point in fidelity class >= X
+               within bounds from physics (:class:`Bounds`)
 
-The limiter and the tilt-rate limit make E_MC and the travel non-smooth, so a gradient method
-alone gets stuck.  The method here (docs/optimizer.md):
+Two methods (``method``):
 
-1. **Global stage** — differential evolution (current-to-pbest/1/bin with an external archive,
-   JADE-style parameter adaptation), whole generations evaluated in one batch by the compiled
-   drive on all cores.  Omega is searched on a log scale.  Constraints by Deb's feasibility
-   rules: a feasible set beats an infeasible one; infeasible sets compare by total violation.
-   The start set, the paper's illustrative set (0.75, 0.3) and a conservative corner seed the
-   population; the rest is a Latin hypercube drawn from the seed.
-2. **Local polish** — SLSQP on the best feasible point with batch finite-difference gradients
-   of the objective and the six constraints, then a batch compass (pattern) search that only
-   accepts feasible improvements, so the polish can never leave the feasible set.
-3. **Verification** — the returned set is re-run through the full drive and evaluated; it is
-   reported feasible only if that run is.
+* ``"global"`` (default) — differential evolution (current-to-pbest/1/bin with an archive,
+  JADE-style adaptation), whole generations in one compiled batch on all cores, Deb's
+  feasibility rules; then a local polish (SLSQP with batch finite differences, then a
+  feasible-only compass search).  Omega and the tilt low-pass are searched on a log scale.
+* ``"local"`` — the paper's own kind of method: an interior-point / trust-region constrained
+  method from the start set (scipy ``minimize(method="trust-constr")``, as MATLAB's fmincon).
 
-Reproducible: everything random comes from ``numpy.random.default_rng(seed)``; the seed is in
-the result.  Cancellation is polled between batches (at least once per iteration).
+Every result is re-run through the full drive and evaluated; it is reported feasible only if that
+run is.  Parameters ending within 1 % of their search range from a bound are listed in
+``at_bounds``.  Reproducible: everything random comes from ``numpy.random.default_rng(seed)``.
+Cancellation is polled before every batch.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from .drive import drive, drive_batch
-from .drive.config import CFG_SIZE, TILT_X, TILT_Y, pack_config
-from .metrics import DEFAULT_FLOORS, Metrics, denominators, evaluate
+from . import fidelity
+from .drive import BatchSums, batch_configs, drive, drive_batch_resampled
+from .drive.config import N_SUMS
+from .metrics import (
+    CONSTRAINT_NAMES,
+    DEFAULT_FLOORS,
+    SCHEMA_VERSION,
+    Metrics,
+    constraints_of,
+    denominators,
+    emc_of,
+    evaluate,
+    neutral_tolerance_of,
+)
 from .params import ParameterSet, Simulator, parse_weights
 from .trajectory import Trajectory
+from .units import AXES, ROTATIONAL, TRANSLATIONAL
 
-__all__ = ["OptimizationResult", "Bounds", "optimize", "Problem"]
+__all__ = ["OptimizationResult", "Bounds", "optimize", "Problem", "Status", "METHODS", "trajectory_hash"]
 
 FloatArray = npt.NDArray[np.float64]
 ProgressFn = Callable[[dict[str, Any]], None]
 CancelFn = Callable[[], bool]
+Status = Literal["converged", "max_iterations", "cancelled", "infeasible"]
+METHODS = ("global", "local")
+FIDELITY_LEVELS = ("high", "medium", "low")
+AT_BOUND_FRACTION = 0.01
+"""A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
 
 
 @dataclass(frozen=True)
 class Bounds:
-    """Search bounds (domain reference 4.4): G in [gain_min, gain_max], Omega in [omega_min, omega_max] rad/s.
+    """Search bounds, from physics (docs/optimizer.md, 'Bounds').
 
-    Extended mode adds per horizontal axis the residual-tilt low-pass frequency (rad/s) and the
-    maximum tilt (rad).
+    * G in [0.05, 1]: below 0.05 an axis gives practically no cue; above 1 it exaggerates.
+    * Omega in [0.01, 3] rad/s (log scale): 0 is a pure double integrator that drifts for any
+      sustained input; above 3 rad/s almost no cue is left at 1 rad/s (K ~ G / Omega^2).
+    * Tilt low-pass in [0.2, 3] rad/s (log scale): slower than 0.2 rad/s the tilt lags a sustained
+      cue by many seconds; faster than 3 rad/s it follows onset transients, which tilt cannot
+      render without a large false rotational cue.
+    * Max tilt in [2 deg, the axis' rotational position limit] (``tilt_max_max`` None = that
+      limit): a tilt beyond the cab's rotational travel cannot be reached.
+    * Initial position in +-``initial_fraction`` x margin x limit per translational axis.
     """
 
     gain_min: float = 0.05
@@ -64,24 +88,34 @@ class Bounds:
     tilt_omega_min: float = 0.2
     tilt_omega_max: float = 3.0
     tilt_max_min: float = 2.0 * math.pi / 180
-    tilt_max_max: float = 14.0 * math.pi / 180
+    tilt_max_max: float | None = None
+    initial_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         if not (0 < self.gain_min < self.gain_max <= 2):
             raise ValueError(f"gain bounds must satisfy 0 < min < max <= 2, got [{self.gain_min}, {self.gain_max}]")
         if not (0 < self.omega_min < self.omega_max <= 20):
             raise ValueError(f"washout bounds must satisfy 0 < min < max <= 20, got [{self.omega_min}, {self.omega_max}]")
+        if not (0 < self.tilt_omega_min < self.tilt_omega_max <= 50):
+            raise ValueError("tilt low-pass bounds must satisfy 0 < min < max <= 50 rad/s")
+        if not (0 < self.initial_fraction <= 1):
+            raise ValueError("initial_fraction must be in (0, 1]")
 
 
 @dataclass(frozen=True)
 class OptimizationResult:
     """What :func:`optimize` found.
 
-    params : best parameter set (feasible if ``feasible``)
+    params : best parameter set (feasible if ``feasible``), carrying its tilt settings and initial
+        position when those were tuned, so it re-drives to the same result anywhere
     metrics / start_metrics : full-resolution metrics of the best and of the start set
-    evaluations : drive runs; iterations : DE generations + polish rounds
+    status : "converged", "max_iterations", "cancelled" or "infeasible"; message : a readable line
+    at_bounds : names of parameters that ended within 1 % of their search range from a bound
+    rules : the constraints that were in force (per-axis rule: on/off and why)
+    evaluations : drive runs; iterations : DE generations + polish rounds (or local iterations)
     history : one dict per iteration (iteration, evaluations, best_emc, worst_constraint)
-    simulator : the simulator used (extended mode returns the tuned tilt settings in it)
+    simulator : the simulator with the result's overrides applied (what the result was driven on)
+    provenance : command, seed, version, trajectory hash, simulator name
     """
 
     params: ParameterSet
@@ -94,15 +128,25 @@ class OptimizationResult:
     feasible: bool
     message: str
     margin: float
+    status: Status = "converged"
+    method: str = "global"
+    at_bounds: tuple[str, ...] = ()
+    rules: dict[str, Any] = field(default_factory=dict)
     history: list[dict[str, Any]] = field(default_factory=list)
     simulator: Simulator | None = None
+    provenance: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The one JSON form (CLI output, job result, stored with the parameter set)."""
         d: dict[str, Any] = {
-            "params": self.params.to_dict(), "metrics": self.metrics.to_dict(),
-            "start_metrics": self.start_metrics.to_dict(), "evaluations": self.evaluations,
-            "iterations": self.iterations, "wall_s": self.wall_s, "seed": self.seed, "feasible": self.feasible,
-            "message": self.message, "margin": self.margin, "history": list(self.history),
+            "schema_version": SCHEMA_VERSION, "status": self.status, "message": self.message,
+            "feasible": self.feasible, "method": self.method, "params": self.params.to_dict(),
+            "metrics": self.metrics.to_dict(), "start_metrics": self.start_metrics.to_dict(),
+            "at_bounds": list(self.at_bounds), "rules": dict(self.rules), "evaluations": self.evaluations,
+            "iterations": self.iterations, "wall_s": self.wall_s, "seed": self.seed, "margin": self.margin,
+            "history": list(self.history), "provenance": dict(self.provenance),
+            "units": {"wall_s": "s", "margin": "fraction of the position limit",
+                      "metrics": "see metrics.units"},
         }
         if self.simulator is not None:
             d["simulator"] = self.simulator.to_dict()
@@ -113,84 +157,206 @@ class _Cancelled(Exception):
     pass
 
 
-class Problem:
-    """The optimisation problem in normalised coordinates z in [0, 1]^d (Omega on a log scale).
+def trajectory_hash(traj: Trajectory) -> str:
+    """sha256 of a trajectory's samples (time and the six channels, float64), hex, first 16 digits."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(traj.time, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(traj.accel, dtype=np.float64).tobytes())
+    return h.hexdigest()[:16]
 
-    ``evaluate(Z)`` runs the batch drive and returns (E_MC (M,), constraints (M, 6)) with
-    c_i = travel_i / margin - 1 (<= 0 is feasible).  It counts evaluations and polls ``cancel``.
+
+def _package_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("motiontune")
+    except Exception:  # noqa: BLE001 - not installed: running from a source tree
+        return "unknown"
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Dim:
+    name: str
+    lo: float
+    hi: float
+    log: bool
+
+
+def _dims(sim: Simulator, b: Bounds, margin: float, tune_tilt: bool, tune_initial: bool) -> list[_Dim]:
+    dims = [_Dim(f"{a}.gain", b.gain_min, b.gain_max, False) for a in AXES]
+    dims += [_Dim(f"{a}.washout", b.omega_min, b.omega_max, True) for a in AXES]
+    if tune_tilt:
+        for ax, rot in (("surge", 4), ("sway", 3)):
+            if getattr(sim, f"tilt_{ax}").enabled:
+                dims.append(_Dim(f"tilt.{ax}.lowpass_omega_rad_s", b.tilt_omega_min, b.tilt_omega_max, True))
+                top = sim.limits[rot].position if b.tilt_max_max is None else min(b.tilt_max_max,
+                                                                                   sim.limits[rot].position)
+                dims.append(_Dim(f"tilt.{ax}.max_tilt_rad", min(b.tilt_max_min, 0.5 * top), top, False))
+    if tune_initial:
+        for i, a in enumerate(TRANSLATIONAL):
+            x = b.initial_fraction * margin * sim.limits[i].position
+            dims.append(_Dim(f"initial_position.{a}", -x, x, False))
+    return dims
+
+
+def _fidelity_violation(g: FloatArray, w: FloatArray, kind: str, level: str, zeta: float) -> FloatArray:
+    """> 0 where (G, Omega) is outside the ``level`` region (``"high"`` or ``"medium"``); <= 0 inside.
+
+    Inside the boundary's Omega range the value is G_b(Omega) - G; beyond its end (P > b) it is
+    1 + (Omega / Omega_max - 1), always positive.
+    """
+    wmax = fidelity.omega_max(kind, level, zeta)
+    a, bdeg = fidelity.ELLIPSES[(kind, level)]
+    ws = np.minimum(w, wmax)
+    p = np.degrees(np.arctan2(2 * zeta * ws, 1 - ws * ws))
+    kb = 1.0 - a * np.sqrt(np.maximum(0.0, 1.0 - (p / bdeg) ** 2))
+    gb = kb * np.hypot(ws * ws - 1.0, 2 * zeta * ws)
+    return np.asarray(np.where(w > wmax, w / wmax, gb - g), dtype=np.float64)
+
+
+class Problem:
+    """The optimisation problem in normalised coordinates z in [0, 1]^d (log scale where marked).
+
+    ``evaluate(Z)`` runs the batch drive and returns (E_MC (M,), constraints (M, K)), every
+    constraint <= 0 when met: the 18 feasibility constraints of :func:`motioncore.metrics.constraints_of`,
+    then the per-axis "no worse than start" and fidelity-class constraints in force.  It counts
+    evaluations and polls ``cancel``.
     """
 
     def __init__(self, traj: Trajectory, sim: Simulator, weights: FloatArray, margin: float, bounds: Bounds,
-                 extended: bool, cancel: CancelFn | None, floors: tuple[float, ...] = DEFAULT_FLOORS):
+                 tune_tilt: bool, tune_initial: bool, cancel: CancelFn | None,
+                 floors: tuple[float, ...] = DEFAULT_FLOORS):
         self.traj = traj.resampled(sim.rate_hz)
+        self.u = np.ascontiguousarray(self.traj.accel)
+        self.n = self.u.shape[0]
         self.sim = sim
         self.weights = weights
         self.margin = margin
         self.bounds = bounds
-        self.extended = extended
         self.cancel = cancel
-        self.dim = 16 if extended else 12
-        self.denom = denominators(self.traj.accel, floors)
+        self.dims = _dims(sim, bounds, margin, tune_tilt, tune_initial)
+        self.names = [dm.name for dm in self.dims]
+        self.dim = len(self.dims)
+        self.log = np.array([dm.log for dm in self.dims])
+        self.lo = np.array([math.log(dm.lo) if dm.log else dm.lo for dm in self.dims])
+        self.hi = np.array([math.log(dm.hi) if dm.log else dm.hi for dm in self.dims])
+        self.denom = denominators(self.u, floors)
         self.limits = sim.position_limits()
-        self.base_cfg = pack_config(sim)
-        self.evaluations = 0
+        self.tolerance = neutral_tolerance_of(sim)
         self.operational = sim.limiter_mode == "operational"
-        b = bounds
-        self.lo = np.array([b.gain_min] * 6 + [math.log(b.omega_min)] * 6
-                           + ([math.log(b.tilt_omega_min)] * 2 + [b.tilt_max_min] * 2 if extended else []))
-        self.hi = np.array([b.gain_max] * 6 + [math.log(b.omega_max)] * 6
-                           + ([math.log(b.tilt_omega_max)] * 2 + [b.tilt_max_max] * 2 if extended else []))
+        self.evaluations = 0
+        self.constraint_names: list[str] = list(CONSTRAINT_NAMES)
+        self._rms_cap: FloatArray | None = None   # (6,) RMS caps per axis (inf = no cap)
+        self._fid: list[tuple[int, str, str]] = []  # (axis index, kind, level)
+        self._cfg_cache: dict[int, npt.NDArray[np.void]] = {}
+        self._out_cache: dict[int, FloatArray] = {}
+
+    # constraints beyond feasibility --------------------------------------------------------
+    def add_no_worse(self, start_rms: Mapping[str, float], axes: Sequence[str], tolerance: float) -> None:
+        cap = np.full(6, np.inf)
+        for a in axes:
+            i = AXES.index(a)
+            cap[i] = max(start_rms[a] * (1.0 + tolerance), 1e-12) * (1.0 + 1e-9)
+        self._rms_cap = cap
+        self.constraint_names += [f"no_worse.{a}" for a in AXES if math.isfinite(cap[AXES.index(a)])]
+
+    def add_min_fidelity(self, levels: Mapping[str, str]) -> None:
+        for a, lev in levels.items():
+            if lev == "low":
+                continue
+            kind = "rotation" if a in ROTATIONAL else "translation"
+            self._fid.append((AXES.index(a), kind, lev))
+            self.constraint_names.append(f"fidelity.{a}")
 
     # coordinates ---------------------------------------------------------------------------
     def to_physical(self, z: FloatArray) -> FloatArray:
-        """(M, d) normalised -> (M, d) physical: G, Omega (rad/s)[, tilt omega x/y, tilt max x/y]."""
-        y = self.lo + np.clip(z, 0.0, 1.0) * (self.hi - self.lo)
-        y[:, 6:12] = np.exp(y[:, 6:12])
-        if self.extended:
-            y[:, 12:14] = np.exp(y[:, 12:14])
+        y = self.lo + np.clip(np.atleast_2d(z), 0.0, 1.0) * (self.hi - self.lo)
+        y[:, self.log] = np.exp(y[:, self.log])
         return np.asarray(y, dtype=np.float64)
 
     def to_normalised(self, y: FloatArray) -> FloatArray:
-        y = np.array(y, dtype=np.float64, ndmin=2)
-        q = y.copy()
-        q[:, 6:12] = np.log(np.clip(q[:, 6:12], math.exp(self.lo[6]), math.exp(self.hi[6])))
-        if self.extended:
-            q[:, 12:14] = np.log(np.clip(q[:, 12:14], math.exp(self.lo[12]), math.exp(self.hi[12])))
+        q = np.array(y, dtype=np.float64, ndmin=2)
+        lo_p = np.where(self.log, np.exp(self.lo), self.lo)
+        hi_p = np.where(self.log, np.exp(self.hi), self.hi)
+        q = np.clip(q, lo_p, hi_p)
+        q[:, self.log] = np.log(q[:, self.log])
         return np.asarray(np.clip((q - self.lo) / (self.hi - self.lo), 0.0, 1.0), dtype=np.float64)
 
-    def configs(self, y: FloatArray) -> FloatArray | None:
-        if not self.extended:
+    def physical_of(self, ps: ParameterSet) -> FloatArray:
+        """(d,) physical vector of a parameter set (its extras over the simulator's defaults)."""
+        sim = ps.apply(self.sim)
+        vals = list(ps.vector())
+        for dm in self.dims[12:]:
+            parts = dm.name.split(".")
+            if parts[0] == "tilt":
+                vals.append(float(getattr(getattr(sim, f"tilt_{parts[1]}"), parts[2])))
+            else:
+                vals.append(float(sim.initial_position_m[TRANSLATIONAL.index(parts[1])]))
+        return np.array(vals)
+
+    def _configs(self, y: FloatArray) -> npt.NDArray[np.void] | None:
+        if self.dim == 12:
             return None
-        c = np.tile(self.base_cfg, (y.shape[0], 1))
-        c[:, TILT_X + 1] = y[:, 12]
-        c[:, TILT_Y + 1] = y[:, 13]
-        c[:, TILT_X + 5] = y[:, 14]
-        c[:, TILT_Y + 5] = y[:, 15]
-        assert c.shape[1] == CFG_SIZE
+        m = y.shape[0]
+        if m not in self._cfg_cache:
+            self._cfg_cache[m] = batch_configs(self.sim, m)
+        c = self._cfg_cache[m]
+        for j, dm in enumerate(self.dims[12:], start=12):
+            parts = dm.name.split(".")
+            if parts[0] == "tilt":
+                ch = 0 if parts[1] == "surge" else 1
+                key = "tilt_omega" if parts[2] == "lowpass_omega_rad_s" else "tilt_max"
+                c[key][:, ch] = y[:, j]
+            else:
+                c["x_init"][:, TRANSLATIONAL.index(parts[1])] = y[:, j]
         return c
 
-    def evaluate(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def sums(self, z: FloatArray) -> BatchSums:
         if self.cancel is not None and self.cancel():
             raise _Cancelled
-        y = self.to_physical(np.atleast_2d(z))
-        sums = drive_batch(self.traj, y[:, :12], self.sim, self.configs(y))
-        self.evaluations += y.shape[0]
-        emc = np.sum(self.weights * sums.sq_error / self.denom, axis=1)
-        cons = sums.max_position / (self.margin * self.limits) - 1.0
-        if self.operational:
-            # in operational mode, position limiting acting at all is a violation
-            cons = np.maximum(cons, np.where(sums.position_limited_steps > 0, 1e-3, -np.inf))
-        return emc, cons
+        y = self.to_physical(z)
+        m = y.shape[0]
+        if m not in self._out_cache:
+            self._out_cache[m] = np.empty((m, N_SUMS))
+        s = drive_batch_resampled(self.u, y[:, :12], self.sim, self._configs(y), self._out_cache[m])
+        self.evaluations += m
+        return s
 
-    def params_of(self, z: FloatArray, name: str, notes: str) -> tuple[ParameterSet, Simulator]:
-        y = self.to_physical(np.atleast_2d(z))[0]
+    def evaluate(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        z = np.atleast_2d(z)
+        s = self.sums(z)
+        f = emc_of(s, self.denom, self.weights)
+        cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational)]
+        if self._rms_cap is not None:
+            keep = np.isfinite(self._rms_cap)
+            rms = np.sqrt(s.sq_error[:, keep] / max(self.n, 1))
+            cons.append(rms / self._rms_cap[keep] - 1.0)
+        if self._fid:
+            y = self.to_physical(z)
+            for i, kind, lev in self._fid:
+                cons.append(_fidelity_violation(y[:, i], y[:, 6 + i], kind, lev, self.sim.damping)[:, None])
+        return f, np.concatenate(cons, axis=1)
+
+    def params_of(self, z: FloatArray, name: str, notes: str) -> ParameterSet:
+        y = self.to_physical(z)[0]
         ps = ParameterSet.from_vector(y[:12], name=name, notes=notes)
-        sim = self.sim
-        if self.extended:
-            sim = replace(sim, tilt_surge=replace(sim.tilt_surge, lowpass_omega_rad_s=float(y[12]),
-                                                  max_tilt_rad=float(y[14])),
-                          tilt_sway=replace(sim.tilt_sway, lowpass_omega_rad_s=float(y[13]), max_tilt_rad=float(y[15])))
-        return ps, sim
+        tilt: dict[str, dict[str, float]] = {}
+        init = list(self.sim.initial_position_m)
+        has_init = False
+        for j, dm in enumerate(self.dims[12:], start=12):
+            parts = dm.name.split(".")
+            if parts[0] == "tilt":
+                tilt.setdefault(parts[1], {})[parts[2]] = float(y[j])
+            else:
+                init[TRANSLATIONAL.index(parts[1])] = float(y[j])
+                has_init = True
+        return replace(ps, tilt=tilt, initial_position_m=(init[0], init[1], init[2]) if has_init else None)
+
+    def at_bounds(self, z: FloatArray) -> tuple[str, ...]:
+        zz = np.clip(np.asarray(z, dtype=np.float64).ravel(), 0.0, 1.0)
+        return tuple(nm for nm, v in zip(self.names, zz, strict=True)
+                     if v <= AT_BOUND_FRACTION or v >= 1.0 - AT_BOUND_FRACTION)
 
 
 def _violation(c: FloatArray) -> FloatArray:
@@ -208,6 +374,7 @@ def _rank_key(f: FloatArray, v: FloatArray) -> FloatArray:
     return np.asarray(np.where(v <= 0, f, big * (1.0 + v) + big), dtype=np.float64)
 
 
+# ---------------------------------------------------------------------------------------------
 def optimize(
     traj: Trajectory,
     sim: Simulator,
@@ -217,160 +384,248 @@ def optimize(
     seed: int = 0,
     progress: ProgressFn | None = None,
     cancel: CancelFn | None = None,
-    extended: bool = False,
+    extended: bool | None = None,
     bounds: Bounds | None = None,
     population: int = 40,
     generations: int = 60,
     polish: bool = True,
+    *,
+    tune_tilt: bool = True,
+    tune_initial_position: bool = False,
+    no_worse: bool | Sequence[str] | None = None,
+    no_worse_tolerance: float = 0.0,
+    min_fidelity: Mapping[str, str] | None = None,
+    method: str = "global",
+    command: str = "motioncore.optimize",
 ) -> OptimizationResult:
-    """Find the parameter set minimising E_MC under the travel constraints (see module docstring).
+    """Find the parameter set minimising E_MC under the constraints (module docstring).
 
     Parameters
     ----------
-    traj, sim : trajectory and simulator (its limiter mode is used as is; ``vms`` ships in
-        ``optimizer`` mode, position limiting off, as in the paper)
-    start : starting set (defaults to the paper's illustrative G = 0.75, Omega = 0.3)
-    weights : E_MC weights (default the paper's)
-    margin : travel fraction allowed (1.0 paper, 0.85 in practice)
-    seed : random seed (recorded in the result; same seed, same answer)
+    traj, sim : trajectory and simulator (its limiter mode, settling tail and neutral tolerance are
+        used as they are; ``vms`` ships in ``optimizer`` mode, position limiting off, as in the paper)
+    start : starting set (default: the paper's illustrative G = 0.75, Omega = 0.3); its tilt /
+        initial-position extras, if any, apply over ``sim``
+    weights : E_MC weights (default the paper's); margin : travel fraction allowed (1.0 paper, 0.85
+        in practice), over the run and the settling tail
+    seed : random seed (recorded; same seed, same answer)
     progress : called with {iteration, evaluations, best_emc, worst_constraint, fraction, final}
     cancel : polled before every batch; when it returns True the best so far is returned with
-        message "cancelled"
-    extended : also optimise the residual-tilt low-pass frequency and maximum tilt per axis
+        status "cancelled"
+    tune_tilt : also tune each horizontal axis' residual-tilt low-pass frequency and maximum tilt
+        (default on; ``extended`` is the old name and, when given, overrides it)
+    tune_initial_position : also tune the cab's initial position per translational axis
+    no_worse : per-axis "no worse than the start set" (RMS <= start x (1 + no_worse_tolerance)):
+        None (default) = on for every axis when the start set is feasible at ``margin``, off
+        otherwise; True = every axis; False = off; a list of axis names = those axes
+    min_fidelity : per axis, the least fidelity class allowed for its (G, Omega) point,
+        e.g. {"surge": "medium"}
+    method : "global" (differential evolution + polish) or "local" (trust-constr from the start)
+    command : recorded in the result's provenance
     """
     t0 = time.perf_counter()
     if not (0 < margin <= 1.0):
         raise ValueError(f"margin must be in (0, 1], got {margin}")
     if population < 8:
         raise ValueError("population must be at least 8")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if not (math.isfinite(no_worse_tolerance) and no_worse_tolerance >= 0):
+        raise ValueError(f"no_worse_tolerance must be >= 0, got {no_worse_tolerance}")
+    if extended is not None:
+        tune_tilt = bool(extended)
     w = np.asarray(weights, dtype=np.float64) if isinstance(weights, np.ndarray) else parse_weights(weights)
     b = bounds or Bounds()
     start = start or ParameterSet.uniform(0.75, 0.3, name="paper-illustrative")
-    prob = Problem(traj, sim, w, margin, b, extended, cancel)
-    rng = np.random.default_rng(seed)
-    d = prob.dim
-    history: list[dict[str, Any]] = []
-    total_iters = generations + (17 if polish else 0)
+    levels = dict(min_fidelity or {})
+    for a, lev in levels.items():
+        if a not in AXES:
+            raise ValueError(f"min_fidelity: unknown axis {a!r}; axes are {', '.join(AXES)}")
+        if lev not in FIDELITY_LEVELS:
+            raise ValueError(f"min_fidelity.{a} must be one of {FIDELITY_LEVELS}, got {lev!r}")
 
     start_metrics = evaluate(drive(traj, start, sim), w, margin)
+    # the per-axis rule ----------------------------------------------------------------------
+    if no_worse is None:
+        rule_axes: list[str] = list(AXES) if start_metrics.feasible else []
+        reason = ("default: on, the start set is feasible at this margin" if start_metrics.feasible else
+                  "default: off, the start set is not feasible at this margin ("
+                  + "; ".join(start_metrics.violations[:3]) + ")")
+    elif no_worse is True:
+        rule_axes, reason = list(AXES), "on (requested)"
+    elif no_worse is False:
+        rule_axes, reason = [], "off (requested)"
+    else:
+        rule_axes = list(no_worse)
+        for a in rule_axes:
+            if a not in AXES:
+                raise ValueError(f"no_worse: unknown axis {a!r}; axes are {', '.join(AXES)}")
+        reason = "on for the requested axes"
+    rules: dict[str, Any] = {
+        "no_worse": {"active": bool(rule_axes), "axes": rule_axes, "tolerance": no_worse_tolerance,
+                     "reason": reason},
+        "min_fidelity": levels, "margin": margin, "settling_tail_s": sim.settling_tail_s,
+        "neutral_tolerance": sim.neutral_tolerance, "tune_tilt": tune_tilt,
+        "tune_initial_position": tune_initial_position,
+    }
 
-    def phys_start(ps: ParameterSet) -> FloatArray:
-        y = list(ps.vector())
-        if extended:
-            y += [sim.tilt_surge.lowpass_omega_rad_s, sim.tilt_sway.lowpass_omega_rad_s,
-                  min(sim.tilt_surge.max_tilt_rad, b.tilt_max_max), min(sim.tilt_sway.max_tilt_rad, b.tilt_max_max)]
-        return np.array(y)
+    prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel)
+    if rule_axes:
+        prob.add_no_worse(start_metrics.rms, rule_axes, no_worse_tolerance)
+    if levels:
+        prob.add_min_fidelity(levels)
+    rules["constraints"] = list(prob.constraint_names)
+    rules["parameters"] = list(prob.names)
 
-    # initial population: start, paper set, conservative corner, Latin hypercube
-    seeds = [phys_start(start), phys_start(ParameterSet.uniform(0.75, 0.3)),
-             phys_start(ParameterSet.uniform(0.3, 1.5))]
-    z_seed = prob.to_normalised(np.array(seeds))
-    n_lhs = population - z_seed.shape[0]
-    lhs = (rng.permuted(np.tile(np.arange(n_lhs), (d, 1)), axis=1).T + rng.random((n_lhs, d))) / n_lhs
-    pop = np.vstack([z_seed, lhs])
-
-    best_z = pop[0].copy()
-    best_f, best_v = math.inf, math.inf
+    history: list[dict[str, Any]] = []
+    state = {"best_f": math.inf, "best_v": math.inf, "worst": math.inf}
+    z_start = prob.to_normalised(prob.physical_of(start))[0]
+    best_z = z_start.copy()
     iteration = 0
-    message = "converged"
+    total_iters = (generations + (17 if polish else 0)) if method == "global" else 100
 
-    def report(final: bool = False) -> None:
-        worst = float("nan") if not math.isfinite(best_v) else best_worst[0]
-        item = {"iteration": iteration, "evaluations": prob.evaluations, "best_emc": float(best_f),
+    def report(it: int | None = None, final: bool = False) -> None:
+        nonlocal iteration
+        if it is not None:
+            iteration = it
+        worst = float("nan") if not math.isfinite(state["best_v"]) else state["worst"]
+        item = {"iteration": iteration, "evaluations": prob.evaluations, "best_emc": float(state["best_f"]),
                 "worst_constraint": worst, "fraction": min(1.0, iteration / total_iters), "final": final}
         history.append({k: item[k] for k in ("iteration", "evaluations", "best_emc", "worst_constraint")})
         if progress is not None:
             progress(item)
 
-    best_worst = [math.inf]
-
     def consider(z: FloatArray, f: FloatArray, c: FloatArray) -> None:
-        nonlocal best_z, best_f, best_v
+        nonlocal best_z
         v = _violation(c)
         i = int(np.argmin(_rank_key(f, v)))
-        if _better(f[i:i + 1], v[i:i + 1], np.array([best_f]), np.array([best_v]))[0]:
-            best_z, best_f, best_v = z[i].copy(), float(f[i]), float(v[i])
-            best_worst[0] = float(np.max(c[i]))
+        if _better(f[i:i + 1], v[i:i + 1], np.array([state["best_f"]]), np.array([state["best_v"]]))[0]:
+            best_z = z[i].copy()
+            state["best_f"], state["best_v"], state["worst"] = float(f[i]), float(v[i]), float(np.max(c[i]))
 
+    status: Status = "converged"
     try:
-        f, c = prob.evaluate(pop)
-        v = _violation(c)
-        consider(pop, f, c)
-        # ---- global stage: JADE-like DE ----------------------------------------------------
-        mu_cr, mu_f = 0.5, 0.5
-        archive = np.empty((0, d))
-        p_best = max(2, int(0.15 * population))
-        stall = 0
-        for gen in range(generations):
-            iteration = gen + 1
-            order = np.argsort(_rank_key(f, v))
-            cr = np.clip(rng.normal(mu_cr, 0.1, population), 0.0, 1.0)
-            fs = np.clip(mu_f + 0.1 * rng.standard_cauchy(population), 0.05, 1.0)
-            pb = pop[order[rng.integers(0, p_best, population)]]
-            union = np.vstack([pop, archive]) if archive.size else pop
-            r1 = rng.integers(0, population, population)
-            r2 = rng.integers(0, union.shape[0], population)
-            mutant = pop + fs[:, None] * (pb - pop) + fs[:, None] * (pop[r1] - union[r2])
-            # bounce back inside [0, 1]
-            mutant = np.where(mutant < 0, pop * rng.random((population, d)), mutant)
-            mutant = np.where(mutant > 1, pop + (1 - pop) * rng.random((population, d)), mutant)
-            cross = rng.random((population, d)) < cr[:, None]
-            cross[np.arange(population), rng.integers(0, d, population)] = True
-            trial = np.where(cross, mutant, pop)
-            ft, ct = prob.evaluate(trial)
-            vt = _violation(ct)
-            win = _better(ft, vt, f, v) | ((ft == f) & (vt == v))
-            improved_best = best_f
-            consider(trial, ft, ct)
-            if np.any(win):
-                archive = np.vstack([archive, pop[win]])[-population:]
-                s_cr, s_f = cr[win], fs[win]
-                mu_cr = 0.9 * mu_cr + 0.1 * float(np.mean(s_cr))
-                mu_f = 0.9 * mu_f + 0.1 * float(np.sum(s_f ** 2) / max(np.sum(s_f), 1e-12))
-                pop[win], f[win], v[win] = trial[win], ft[win], vt[win]
-            report()
-            # stop when the population has collapsed onto the best feasible value
-            if best_v <= 0 and improved_best - best_f <= 1e-6 * max(1.0, abs(best_f)):
-                stall += 1
-            else:
-                stall = 0
-            feas = v <= 0
-            if best_v <= 0 and stall >= 8 and np.sum(feas) > population // 2 and (
-                    np.ptp(f[feas]) <= 1e-4 * max(1.0, abs(best_f))):
-                break
-
-        # ---- local polish ---------------------------------------------------------------------
-        if polish and best_v <= 0:
-            z_new, f_new, c_new, rounds = _polish(prob, best_z, best_f)
-            iteration += rounds
-            consider(z_new[None, :], np.array([f_new]), c_new[None, :])
-            report()
+        if method == "global":
+            it, hit_cap = _global(prob, z_start, population, generations, np.random.default_rng(seed),
+                                         consider, report, state)
+            iteration = it
+            if hit_cap:
+                status = "max_iterations"
+            if polish and state["best_v"] <= 0:
+                z_new, f_new, c_new, rounds = _polish(prob, best_z, state["best_f"])
+                consider(z_new[None, :], np.array([f_new]), c_new[None, :])
+                report(iteration + rounds)
+        else:
+            it, ok = _local(prob, z_start, consider, report)
+            iteration = it
+            if not ok:
+                status = "max_iterations"
     except _Cancelled:
-        message = "cancelled"
+        status = "cancelled"
 
-    if best_v > 0:
-        message = (f"no feasible set found (closest: worst travel {1 + best_worst[0]:.3f} x margin)"
-                   if message != "cancelled" else "cancelled before a feasible set was found")
-    params, sim_out = prob.params_of(best_z, name="optimized",
-                                     notes=f"motiontune optimize: seed {seed}, margin {margin:g}, "
-                                           f"{prob.evaluations} evaluations")
-    final = evaluate(drive(traj, params, sim_out), w, margin)
-    if best_v <= 0 and not final.feasible:
+    params = prob.params_of(best_z, name="optimized",
+                            notes=f"motiontune optimize ({method}): seed {seed}, margin {margin:g}, "
+                                  f"{prob.evaluations} evaluations")
+    final_res = drive(traj, params, sim)
+    final = evaluate(final_res, w, margin)
+    if status == "cancelled":
+        message = ("cancelled" if state["best_v"] <= 0 else "cancelled before a feasible set was found")
+    elif state["best_v"] > 0:
+        status = "infeasible"
+        viol = [nm for nm, cv in zip(prob.constraint_names, _last_c(prob, best_z), strict=True) if cv > 0]
+        message = (f"no feasible set found (closest: worst constraint {state['worst']:+.3f}; violated: "
+                   f"{', '.join(viol[:6])})")
+    elif not final.feasible:
+        status = "infeasible"
         message = "the best set was feasible in the batch run but not when re-run; reported infeasible"
+    else:
+        message = "converged" if status == "converged" else "stopped at the iteration limit"
+    at_b = prob.at_bounds(best_z)
+    if at_b:
+        message += f"; at a search bound: {', '.join(at_b)}"
     report(final=True)
+    provenance = {"command": command, "seed": seed, "version": _package_version(),
+                  "trajectory": traj.name, "trajectory_hash": trajectory_hash(traj), "simulator": sim.name,
+                  "method": method, "start": start.name}
     return OptimizationResult(params=params, metrics=final, start_metrics=start_metrics,
                               evaluations=prob.evaluations, iterations=iteration,
-                              wall_s=time.perf_counter() - t0, seed=seed, feasible=final.feasible,
-                              message=message, margin=margin, history=history,
-                              simulator=sim_out if extended else None)
+                              wall_s=time.perf_counter() - t0, seed=seed,
+                              feasible=final.feasible and status != "infeasible", message=message, margin=margin,
+                              status=status, method=method, at_bounds=at_b, rules=rules, history=history,
+                              simulator=final_res.simulator, provenance=provenance)
 
 
-def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float, FloatArray, int]:
-    """SLSQP with batch finite differences, then a feasible-only compass search.  Returns (z, f, c, rounds)."""
-    from scipy.optimize import minimize
+def _last_c(prob: Problem, z: FloatArray) -> FloatArray:
+    saved = prob.cancel
+    prob.cancel = None
+    try:
+        return np.asarray(prob.evaluate(z[None, :])[1][0], dtype=np.float64)
+    finally:
+        prob.cancel = saved
 
+
+def _global(prob: Problem, z_start: FloatArray, population: int, generations: int, rng: np.random.Generator,
+            consider: Callable[[FloatArray, FloatArray, FloatArray], None], report: Callable[[int], None],
+            state: dict[str, float]) -> tuple[int, bool]:
+    """JADE-like DE (current-to-pbest/1/bin, archive, adaptive F and CR).  Returns (iterations, hit the cap)."""
     d = prob.dim
-    h = 1e-4
+    seeds = [z_start]
+    for gw in ((0.75, 0.3), (0.3, 1.5)):
+        z = z_start.copy()
+        z[:12] = prob.to_normalised(prob.physical_of(ParameterSet.uniform(*gw)))[0][:12]
+        seeds.append(z)
+    z_seed = np.array(seeds)
+    n_lhs = population - z_seed.shape[0]
+    lhs = (rng.permuted(np.tile(np.arange(n_lhs), (d, 1)), axis=1).T + rng.random((n_lhs, d))) / n_lhs
+    pop = np.vstack([z_seed, lhs])
+    f, c = prob.evaluate(pop)
+    v = _violation(c)
+    consider(pop, f, c)
+    mu_cr, mu_f = 0.5, 0.5
+    archive = np.empty((0, d))
+    p_best = max(2, int(0.15 * population))
+    stall = 0
+    gen = 0
+    for gen in range(1, generations + 1):
+        order = np.argsort(_rank_key(f, v))
+        cr = np.clip(rng.normal(mu_cr, 0.1, population), 0.0, 1.0)
+        fs = np.clip(mu_f + 0.1 * rng.standard_cauchy(population), 0.05, 1.0)
+        pb = pop[order[rng.integers(0, p_best, population)]]
+        union = np.vstack([pop, archive]) if archive.size else pop
+        r1 = rng.integers(0, population, population)
+        r2 = rng.integers(0, union.shape[0], population)
+        mutant = pop + fs[:, None] * (pb - pop) + fs[:, None] * (pop[r1] - union[r2])
+        mutant = np.where(mutant < 0, pop * rng.random((population, d)), mutant)  # bounce back inside
+        mutant = np.where(mutant > 1, pop + (1 - pop) * rng.random((population, d)), mutant)
+        cross = rng.random((population, d)) < cr[:, None]
+        cross[np.arange(population), rng.integers(0, d, population)] = True
+        trial = np.where(cross, mutant, pop)
+        ft, ct = prob.evaluate(trial)
+        vt = _violation(ct)
+        win = _better(ft, vt, f, v) | ((ft == f) & (vt == v))
+        before = state["best_f"]
+        consider(trial, ft, ct)
+        if np.any(win):
+            archive = np.vstack([archive, pop[win]])[-population:]
+            s_cr, s_f = cr[win], fs[win]
+            mu_cr = 0.9 * mu_cr + 0.1 * float(np.mean(s_cr))
+            mu_f = 0.9 * mu_f + 0.1 * float(np.sum(s_f ** 2) / max(np.sum(s_f), 1e-12))
+            pop[win], f[win], v[win] = trial[win], ft[win], vt[win]
+        report(gen)
+        # stop when the population has collapsed onto the best feasible value
+        if state["best_v"] <= 0 and before - state["best_f"] <= 1e-6 * max(1.0, abs(state["best_f"])):
+            stall += 1
+        else:
+            stall = 0
+        feas = v <= 0
+        if state["best_v"] <= 0 and stall >= 8 and np.sum(feas) > population // 2 and (
+                np.ptp(f[feas]) <= 1e-4 * max(1.0, abs(state["best_f"]))):
+            return gen, False
+    return gen, True
+
+
+def _fd(prob: Problem, h: float = 1e-4) -> Callable[[FloatArray], tuple[float, FloatArray, FloatArray, FloatArray]]:
+    """Objective, constraints and their forward-difference gradients from one batch of 1 + d drives."""
     cache: dict[bytes, tuple[float, FloatArray, FloatArray, FloatArray]] = {}
 
     def fg(z: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
@@ -386,6 +641,15 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
             cache[key] = (float(f[0]), c[0], gf, gc)
         return cache[key]
 
+    return fg
+
+
+def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float, FloatArray, int]:
+    """SLSQP with batch finite differences, then a feasible-only compass search.  Returns (z, f, c, rounds)."""
+    from scipy.optimize import minimize
+
+    d = prob.dim
+    fg = _fd(prob)
     best_z, best_f = z0.copy(), f0
     _, best_c, _, _ = fg(best_z)
     rounds = 0
@@ -407,8 +671,7 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
     for _ in range(16):
         if delta < 1e-4:
             break
-        cand = np.vstack([best_z + delta * np.eye(d), best_z - delta * np.eye(d)])
-        cand = np.clip(cand, 0.0, 1.0)
+        cand = np.clip(np.vstack([best_z + delta * np.eye(d), best_z - delta * np.eye(d)]), 0.0, 1.0)
         f, c = prob.evaluate(cand)
         ok = np.max(c, axis=1) <= 0
         rounds += 1
@@ -419,3 +682,35 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
         else:
             delta *= 0.5
     return best_z, best_f, best_c, rounds
+
+
+def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatArray, FloatArray], None],
+           report: Callable[[int], None], maxiter: int = 100) -> tuple[int, bool]:
+    """The paper's kind of method: trust-constr (interior point / trust region, like fmincon) from
+    the start set, with batch finite-difference gradients.  Tolerances as the paper's fmincon run:
+    first-order optimality 1e-3 and a relative step of 1e-2 (on the normalised scale)."""
+    from scipy.optimize import Bounds as SBounds
+    from scipy.optimize import NonlinearConstraint, minimize
+
+    d = prob.dim
+    fg = _fd(prob)
+    f0, c0, _, _ = fg(z0)
+    consider(z0[None, :], np.array([f0]), c0[None, :])
+    its = [0]
+
+    def cb(xk: FloatArray, *_: Any) -> bool:
+        its[0] += 1
+        fk, ck, _, _ = fg(xk)
+        consider(np.asarray(xk)[None, :], np.array([fk]), ck[None, :])
+        report(its[0])
+        return False
+
+    res = minimize(lambda z: fg(z)[0], z0, jac=lambda z: fg(z)[2], method="trust-constr",
+                   bounds=SBounds(np.zeros(d), np.ones(d)),
+                   constraints=[NonlinearConstraint(lambda z: fg(z)[1], -np.inf, 0.0, jac=lambda z: fg(z)[3])],
+                   callback=cb, options={"maxiter": maxiter, "gtol": 1e-3, "xtol": 1e-2,
+                                         "initial_tr_radius": 0.05})
+    zr = np.clip(res.x, 0.0, 1.0)
+    f, c = prob.evaluate(zr[None, :])
+    consider(zr[None, :], f, c)
+    return its[0], bool(res.status in (1, 2))

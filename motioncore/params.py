@@ -55,6 +55,24 @@ def _num(obj: Mapping[str, Any], key: str, where: str, *, lo: float = -math.inf,
     return x
 
 
+def _vec3(v: Any, where: str) -> tuple[float, float, float]:
+    """(surge, sway, heave) m from ``{"surge": x, "sway": y, "heave": z}`` (product section 4) or a 3-list."""
+    if isinstance(v, Mapping):
+        _check_keys(v, set(AXES[:3]), where)
+        missing = [a for a in AXES[:3] if a not in v]
+        if missing:
+            raise ValueError(f"{where}: missing axis/axes {missing} (give surge, sway and heave, m)")
+        v = [_num(v, a, where) for a in AXES[:3]]
+    if not (isinstance(v, list | tuple) and len(v) == 3
+            and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(float(x)) for x in v)):
+        raise ValueError(f"{where} must be {{\"surge\": m, \"sway\": m, \"heave\": m}} (or a list of 3 numbers)")
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+TILT_TUNABLE = ("lowpass_omega_rad_s", "max_tilt_rad")
+"""The residual-tilt settings a parameter set may carry (and the optimiser tunes), per horizontal axis."""
+
+
 def _check_keys(obj: Any, allowed: set[str], where: str) -> None:
     if not isinstance(obj, Mapping):
         raise ValueError(f"{where} must be a JSON object")
@@ -72,6 +90,11 @@ class ParameterSet:
     ----------
     gains : (6,) G, dimensionless, 0 < G <= 1 (up to 2 with ``allow_gain_above_one``)
     washouts : (6,) Omega, rad/s, 0 <= Omega <= 20
+    tilt : optional residual-tilt settings per horizontal axis, ``{"surge": {"lowpass_omega_rad_s":
+        1.2, "max_tilt_rad": 0.2}, "sway": {...}}`` (either axis, either field), applied over the
+        simulator's own tilt channels by :meth:`apply`
+    initial_position_m : optional (3,) cab rail position at the start of a run (surge, sway,
+        heave), m, applied over the simulator's
     """
 
     gains: tuple[float, ...]
@@ -79,6 +102,8 @@ class ParameterSet:
     name: str = "parameters"
     notes: str = ""
     allow_gain_above_one: bool = False
+    tilt: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    initial_position_m: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         g = tuple(float(x) for x in self.gains)
@@ -93,6 +118,32 @@ class ParameterSet:
                 raise ValueError(f"axes.{a}.washout = {wi:g} rad/s is outside [0, 20]")
         object.__setattr__(self, "gains", g)
         object.__setattr__(self, "washouts", w)
+        _check_keys(self.tilt, {"surge", "sway"}, "tilt")
+        tilt: dict[str, dict[str, float]] = {}
+        for ax, td in self.tilt.items():
+            _check_keys(td, set(TILT_TUNABLE), f"tilt.{ax}")
+            tilt[ax] = {}
+            for k in TILT_TUNABLE:
+                if k in td:
+                    hi = 50.0 if k == "lowpass_omega_rad_s" else math.pi / 2
+                    tilt[ax][k] = _num(td, k, f"tilt.{ax}", lo=0.0, hi=hi, lo_open=True)
+        object.__setattr__(self, "tilt", tilt)
+        if self.initial_position_m is not None:
+            object.__setattr__(self, "initial_position_m", _vec3(self.initial_position_m, "initial_position_m"))
+
+    def apply(self, sim: Simulator) -> Simulator:
+        """``sim`` with this set's tilt settings and initial position applied over its defaults.
+
+        Validation of the result is the simulator's (e.g. a max tilt beyond the rotational limit).
+        """
+        if not self.tilt and self.initial_position_m is None:
+            return sim
+        kw: dict[str, Any] = {}
+        for ax, td in self.tilt.items():
+            kw[f"tilt_{ax}"] = replace(getattr(sim, f"tilt_{ax}"), **td)
+        if self.initial_position_m is not None:
+            kw["initial_position_m"] = self.initial_position_m
+        return replace(sim, **kw)
 
     @classmethod
     def uniform(cls, gain: float, washout: float, name: str = "uniform") -> ParameterSet:
@@ -102,6 +153,13 @@ class ParameterSet:
     def from_vector(cls, x: FloatArray, name: str = "parameters", notes: str = "") -> ParameterSet:
         """From ``x = (G_surge..G_yaw, Omega_surge..Omega_yaw)`` (the paper's P_mot order)."""
         return cls(tuple(float(v) for v in x[:6]), tuple(float(v) for v in x[6:12]), name, notes)
+
+    def with_extras(self, tilt: Mapping[str, Mapping[str, float]] | None = None,
+                    initial_position_m: tuple[float, float, float] | None = None) -> ParameterSet:
+        """A copy carrying these tilt settings / initial position (None keeps the current ones)."""
+        return replace(self, tilt=dict(self.tilt) if tilt is None else tilt,
+                       initial_position_m=self.initial_position_m if initial_position_m is None
+                       else initial_position_m)
 
     def vector(self) -> FloatArray:
         """``(G_surge..G_yaw, Omega_surge..Omega_yaw)``, shape (12,)."""
@@ -115,11 +173,16 @@ class ParameterSet:
         }
         if self.allow_gain_above_one:
             d["allow_gain_above_one"] = True
+        if self.tilt:
+            d["tilt"] = {ax: dict(td) for ax, td in self.tilt.items()}
+        if self.initial_position_m is not None:
+            d["initial_position_m"] = dict(zip(AXES[:3], self.initial_position_m, strict=True))
         return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ParameterSet:
-        _check_keys(d, {"name", "axes", "notes", "allow_gain_above_one"}, "parameter set")
+        _check_keys(d, {"name", "axes", "notes", "allow_gain_above_one", "tilt", "initial_position_m"},
+                    "parameter set")
         axes = d.get("axes")
         _check_keys(axes, set(AXES), "axes")
         assert isinstance(axes, Mapping)
@@ -137,7 +200,12 @@ class ParameterSet:
         notes = d.get("notes", "")
         if not isinstance(name, str) or not isinstance(notes, str):
             raise ValueError("name and notes must be strings")
-        return cls(tuple(g), tuple(w), name, notes, allow)
+        tilt = d.get("tilt", {})
+        if tilt is None:
+            tilt = {}
+        ip = d.get("initial_position_m")
+        return cls(tuple(g), tuple(w), name, notes, allow, tilt,
+                   None if ip is None else _vec3(ip, "initial_position_m"))
 
 
 def load_parameter_set(src: str | os.PathLike[str] | Mapping[str, Any]) -> ParameterSet:
@@ -179,6 +247,11 @@ class TiltChannel:
     ``lowpass_damping``), turned into a target tilt ``asin(lp/g)`` clipped at ``max_tilt_rad``,
     and followed with the tilt rate bounded by ``rate_limit_rad_s`` and the tilt angular
     acceleration by ``accel_limit_rad_s2`` (so the false rotational cue is of physical size).
+
+    The demand is saturated *before* the low-pass, smoothly: linear up to ``saturation_knee`` x
+    g sin(max tilt), then a tanh knee that approaches g sin(max tilt) (docs/drive.md, step 2).
+    A clip after the low-pass would make the tilt's angular acceleration jump each time the
+    target entered or left the clip.
     """
 
     enabled: bool = True
@@ -187,6 +260,7 @@ class TiltChannel:
     rate_limit_rad_s: float = 3.0 * math.pi / 180
     accel_limit_rad_s2: float = 8.0 * math.pi / 180
     max_tilt_rad: float = 11.0 * math.pi / 180
+    saturation_knee: float = 0.8
 
 
 _TRANS_SUFFIX = {"position": "position_m", "velocity": "velocity_m_s", "acceleration": "acceleration_m_s2",
@@ -215,6 +289,12 @@ class Simulator:
     braking_fraction : fraction of the acceleration limit used to brake before a position limit
     kinematics : ``"full"`` (rotations, Euler kinematics) or ``"linear"`` (small-angle: each axis
         independent — used by the pure-filter mode)
+    initial_position_m : (3,) cab rail position (surge, sway, heave) at the start of a run, m; the
+        washout returns the cab towards the zero pose from there
+    settling_tail_s : after the trajectory the drive continues on a rest input (desired
+        accelerations 0, heave -g) for this long; travel limits must hold during it too
+    neutral_tolerance : the cab must end the tail within this fraction of every limit of the
+        zero pose (rotations by their total angle, washout + tilt)
     """
 
     name: str
@@ -230,6 +310,9 @@ class Simulator:
     rate_hz: float = 100.0
     braking_fraction: float = 0.8
     kinematics: str = "full"
+    initial_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    settling_tail_s: float = 30.0
+    neutral_tolerance: float = 0.05
     notes: str = ""
 
     def __post_init__(self) -> None:
@@ -256,7 +339,16 @@ class Simulator:
             raise ValueError(f"braking_fraction = {self.braking_fraction} is outside [0.05, 1]")
         if len(self.pilot_offset_m) != 3 or not all(math.isfinite(v) and abs(v) < 100 for v in self.pilot_offset_m):
             raise ValueError("pilot_offset_m must be 3 finite numbers (m), each |r| < 100")
-        for nm, tc in (("tilt.surge", self.tilt_surge), ("tilt.sway", self.tilt_sway)):
+        if len(self.initial_position_m) != 3 or not all(math.isfinite(v) for v in self.initial_position_m):
+            raise ValueError("initial_position_m must be 3 finite numbers (m)")
+        for a, x0, lim in zip(AXES[:3], self.initial_position_m, self.limits[:3], strict=True):
+            if abs(x0) > lim.position:
+                raise ValueError(f"initial_position_m.{a} = {x0:g} m is outside the position limit +-{lim.position:g} m")
+        if not (0.0 <= self.settling_tail_s <= 600.0):
+            raise ValueError(f"settling_tail_s = {self.settling_tail_s} is outside [0, 600]")
+        if not (0.0 < self.neutral_tolerance <= 1.0):
+            raise ValueError(f"neutral_tolerance = {self.neutral_tolerance} is outside (0, 1]")
+        for nm, tc, rot in (("tilt.surge", self.tilt_surge, 4), ("tilt.sway", self.tilt_sway, 3)):
             if not (0.01 <= tc.lowpass_omega_rad_s <= 50):
                 raise ValueError(f"{nm}.lowpass_omega_rad_s = {tc.lowpass_omega_rad_s} is outside [0.01, 50]")
             if not (0.1 <= tc.lowpass_damping <= 5):
@@ -266,6 +358,11 @@ class Simulator:
                     raise ValueError(f"{nm}.{k} must be positive")
             if not (0 < tc.max_tilt_rad < math.pi / 2):
                 raise ValueError(f"{nm}.max_tilt_rad must be in (0, pi/2)")
+            if tc.enabled and tc.max_tilt_rad > self.limits[rot].position * (1 + 1e-9):
+                raise ValueError(f"{nm}.max_tilt_rad = {tc.max_tilt_rad:g} rad exceeds the {AXES[rot]} position "
+                                 f"limit {self.limits[rot].position:g} rad")
+            if not (0.0 <= tc.saturation_knee < 1.0):
+                raise ValueError(f"{nm}.saturation_knee = {tc.saturation_knee} is outside [0, 1)")
 
     # convenience -----------------------------------------------------------------------
     def position_limits(self) -> FloatArray:
@@ -308,13 +405,17 @@ class Simulator:
             "rate_hz": self.rate_hz,
             "braking_fraction": self.braking_fraction,
             "kinematics": self.kinematics,
+            "initial_position_m": dict(zip(AXES[:3], self.initial_position_m, strict=True)),
+            "settling_tail_s": self.settling_tail_s,
+            "neutral_tolerance": self.neutral_tolerance,
             "notes": self.notes,
         }
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Simulator:
         top = {"name", "limits", "long_axis", "pilot_offset_m", "tilt", "turn_coordination", "offset_compensation",
-               "damping", "limiter_mode", "rate_hz", "braking_fraction", "kinematics", "notes"}
+               "damping", "limiter_mode", "rate_hz", "braking_fraction", "kinematics", "notes",
+               "initial_position_m", "settling_tail_s", "neutral_tolerance"}
         _check_keys(d, top, "simulator")
         for req in ("name", "limits"):
             if req not in d:
@@ -355,7 +456,7 @@ class Simulator:
                 if not isinstance(d[b], bool):
                     raise ValueError(f"{b} must be true or false")
                 kw[b] = d[b]
-        for f in ("damping", "rate_hz", "braking_fraction"):
+        for f in ("damping", "rate_hz", "braking_fraction", "settling_tail_s", "neutral_tolerance"):
             if f in d:
                 kw[f] = _num(d, f, "simulator")
         for s in ("long_axis", "limiter_mode", "kinematics", "notes"):
@@ -368,6 +469,8 @@ class Simulator:
             if not (isinstance(po, list) and len(po) == 3 and all(isinstance(v, int | float) and not isinstance(v, bool) for v in po)):
                 raise ValueError("pilot_offset_m must be a list of 3 numbers (m)")
             kw["pilot_offset_m"] = tuple(float(v) for v in po)
+        if "initial_position_m" in d:
+            kw["initial_position_m"] = _vec3(d["initial_position_m"], "initial_position_m")
         name = d["name"]
         if not isinstance(name, str) or not name:
             raise ValueError("simulator name must be a non-empty string")

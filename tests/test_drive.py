@@ -17,7 +17,8 @@ from motioncore.signals import double_pulse_trajectory, sine_trajectory
 from motioncore.units import AXES, DEG, FT
 
 VMS = mc.load_simulator("vms")
-OUTPUTS = ("produced", "position", "velocity", "acceleration", "tilt_pitch", "tilt_roll")
+OUTPUTS = ("produced", "position", "velocity", "acceleration", "tilt_pitch", "tilt_roll", "tail_time",
+           "tail_produced", "tail_position")
 
 
 def _random_case(seed: int) -> tuple[mc.Trajectory, mc.ParameterSet, mc.Simulator]:
@@ -33,8 +34,12 @@ def _random_case(seed: int) -> tuple[mc.Trajectory, mc.ParameterSet, mc.Simulato
         offset_compensation=bool(rng.integers(2)),
         pilot_offset_m=tuple(rng.uniform(-1.5, 1.5, 3)),
         kinematics=("full", "linear")[int(rng.integers(2)) if seed % 4 else 0],
-        tilt_surge=replace(VMS.tilt_surge, enabled=bool(seed % 5), lowpass_omega_rad_s=rng.uniform(0.3, 2)),
-        tilt_sway=replace(VMS.tilt_sway, lowpass_omega_rad_s=rng.uniform(0.3, 2)),
+        tilt_surge=replace(VMS.tilt_surge, enabled=bool(seed % 5), lowpass_omega_rad_s=rng.uniform(0.3, 2),
+                           saturation_knee=rng.uniform(0.0, 0.95), max_tilt_rad=rng.uniform(0.03, 0.2)),
+        tilt_sway=replace(VMS.tilt_sway, lowpass_omega_rad_s=rng.uniform(0.3, 2),
+                          saturation_knee=rng.uniform(0.0, 0.95), max_tilt_rad=rng.uniform(0.03, 0.2)),
+        initial_position_m=tuple(rng.uniform(-0.5, 0.5) * lim.position for lim in VMS.limits[:3]),
+        settling_tail_s=float(rng.uniform(0.0, 4.0)),
     )
     return mc.Trajectory(t, a), ps, sim
 
@@ -47,6 +52,7 @@ def test_compiled_matches_reference(seed: int) -> None:
     for name in OUTPUTS:
         np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name)
     np.testing.assert_array_equal(fast.limiter_flags, ref.limiter_flags)
+    np.testing.assert_array_equal(fast.tail_limiter_flags, ref.tail_limiter_flags)
 
 
 def test_reference_cases_exercise_the_limiter() -> None:
@@ -237,3 +243,49 @@ def test_drive_resamples_to_simulator_rate() -> None:
     tr = double_pulse_trajectory("surge", rate_hz=50.0)
     res = mc.drive(tr, ILLUSTRATIVE, VMS)
     assert res.time.size == int(round(tr.duration_s * 100)) + 1
+
+
+def _surge_ramp() -> mc.Trajectory:
+    """Surge 0 -> 0.4 g over 20 s, hold 20 s, back to 0 over 20 s, hold 20 s (the issue's case)."""
+    t = np.arange(0, 80, 0.01)
+    f = 0.4 * mc.G0 * np.interp(t, [0, 20, 40, 60, 80], [0, 1, 1, 0, 0])
+    a = rest(t)
+    a[:, 0] = f
+    return mc.Trajectory(t, a)
+
+
+@pytest.mark.parametrize("gain", [0.5, 1.0])
+def test_tilt_saturates_smoothly_without_false_pitch_spikes(gain: float) -> None:
+    """Saturating the tilt must not make a step in the produced pitch acceleration: with the clip
+    after the low-pass, each entry into / exit from the clip was a 6-8 deg/s^2 jump in 10 ms."""
+    ps = mc.ParameterSet((gain, 0.5, 0.5, 0.5, 0.5, 0.5), (1.0,) * 6)
+    res = mc.drive(_surge_ramp(), ps, VMS)
+    pitch_acc = np.r_[res.produced[:, 4], res.tail_produced[:, 4]]
+    assert np.max(np.abs(np.diff(pitch_acc))) <= 2.0 * DEG
+    # the ramp does drive the tilt into saturation: it approaches, and never exceeds, the max tilt
+    tmax = VMS.tilt_surge.max_tilt_rad
+    assert 0.9 * tmax < np.max(np.abs(res.tilt_pitch)) <= tmax
+    # and the tilt's false pitch acceleration stays small
+    assert np.max(np.abs(pitch_acc)) < 1.0 * DEG
+
+
+def test_soft_saturation_is_continuous_monotone_and_bounded() -> None:
+    from motioncore.drive._kernel import soft_saturate
+    from motioncore.drive.reference import soft_saturate as ref_sat
+
+    x = np.linspace(-5, 5, 20001)
+    for knee in (0.0, 0.5, 0.8, 0.95):
+        y = np.array([soft_saturate(v, 1.0, knee) for v in x])
+        assert np.all(np.diff(y) > 0) and np.max(np.abs(y)) < 1.0
+        slope = np.diff(y) / np.diff(x)
+        assert np.max(np.abs(np.diff(slope))) < 0.01  # no kink: the slope is continuous
+        np.testing.assert_allclose(y, [ref_sat(v, 1.0, knee) for v in x], rtol=0, atol=1e-15)
+        inside = np.abs(x) <= knee
+        np.testing.assert_array_equal(y[inside], x[inside])  # linear below the knee
+
+
+def test_max_tilt_may_reach_but_not_exceed_the_rotational_limit() -> None:
+    lim = VMS.limits[4].position
+    replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim))
+    with pytest.raises(ValueError, match="tilt.surge.max_tilt_rad"):
+        replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim * 1.01))

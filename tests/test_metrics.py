@@ -64,3 +64,59 @@ def test_feasible_depends_on_margin() -> None:
     assert not mc.evaluate(res, margin=worst - 0.01).feasible
     with pytest.raises(ValueError, match="margin"):
         mc.evaluate(res, margin=0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_batch_path_equals_evaluate_of_the_full_drive(seed: int) -> None:
+    """The optimiser's batch sums (kernel, no histories) against evaluate() of the full drive, whose
+    sums are computed with numpy from the stored histories: random sets, tilt and initial position."""
+    from motioncore.drive import drive_batch
+    from motioncore.metrics import constraints_of, denominators, emc_of, neutral_tolerance_of
+
+    rng = np.random.default_rng(seed)
+    tr = mc.read_trajectory("sample_trajectories/shuttle_approach_landing.csv")
+    w = mc.parse_weights(None)
+    vectors = np.column_stack([rng.uniform(0.05, 1.0, (5, 6)), np.exp(rng.uniform(np.log(0.01), np.log(3.0), (5, 6)))])
+    sets = [mc.ParameterSet.from_vector(v).with_extras(
+        tilt={"surge": {"lowpass_omega_rad_s": float(rng.uniform(0.2, 3)), "max_tilt_rad": float(rng.uniform(0.05, 0.24))}},
+        initial_position_m=(float(rng.uniform(-0.5, 0.5)), 0.0, float(rng.uniform(-1, 1)))) for v in vectors]
+    for ps in sets:
+        sim = ps.apply(VMS)
+        s = drive_batch(tr, ps.vector()[None, :], sim)
+        full = mc.evaluate(mc.drive(tr, ps, VMS), w)
+        denom = denominators(tr.resampled(sim.rate_hz).accel)
+        assert emc_of(s, denom, w)[0] == pytest.approx(full.emc, rel=1e-9)
+        c = constraints_of(s, sim.position_limits(), 1.0, neutral_tolerance_of(sim), False)[0]
+        expect = np.r_[[full.travel[a] for a in mc.AXES], [full.travel_tail[a] for a in mc.AXES]] - 1.0
+        np.testing.assert_allclose(c[:12], expect, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(c[12:], np.array([full.final_offset[a] for a in mc.AXES]) / sim.neutral_tolerance - 1,
+                                   rtol=1e-9, atol=1e-12)
+        assert bool(np.all(c <= 1e-12)) == full.feasible
+
+
+def test_a_set_that_drifts_after_the_run_is_infeasible() -> None:
+    """The loophole of issue 'trustworthy tuning': a tiny sway washout stays inside the rails only
+    because the run ends; the settling tail catches it."""
+    tr = mc.read_trajectory("sample_trajectories/shuttle_approach_landing.csv")
+    ps = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")
+    wash = list(ps.washouts)
+    wash[1] = 0.017
+    drifting = replace(ps, washouts=tuple(wash), gains=(ps.gains[0], 1.0) + ps.gains[2:])
+    no_tail = mc.evaluate(mc.drive(tr, drifting, replace(VMS, settling_tail_s=0.0)))
+    with_tail = mc.evaluate(mc.drive(tr, drifting, VMS))
+    assert with_tail.travel == no_tail.travel  # the run itself is unchanged
+    assert not with_tail.feasible
+    assert with_tail.final_offset["sway"] > VMS.neutral_tolerance
+    assert any(v.startswith("sway:") for v in with_tail.violations)
+
+
+def test_rest_after_rest_ends_at_neutral_from_any_initial_position() -> None:
+    t = np.arange(0, 5, 0.01)
+    a = np.zeros((t.size, 6))
+    a[:, 2] = -mc.G0
+    sim = replace(VMS, initial_position_m=(0.5, -2.0, 1.0))
+    m = mc.evaluate(mc.drive(mc.Trajectory(t, a), mc.ParameterSet.uniform(0.7, 0.8), sim))
+    assert m.travel["sway"] == pytest.approx(2.0 / VMS.limits[1].position)
+    assert m.feasible and max(m.final_offset.values()) < VMS.neutral_tolerance
+    slow = mc.evaluate(mc.drive(mc.Trajectory(t, a), mc.ParameterSet.uniform(0.7, 0.02), sim))
+    assert not slow.feasible and slow.final_offset["sway"] > 0.2

@@ -79,14 +79,104 @@ def test_cancellation_stops_within_one_iteration() -> None:
     assert {"iteration", "evaluations", "best_emc", "worst_constraint", "fraction"} <= set(seen[0])
 
 
+def _impossible() -> mc.Simulator:
+    return replace(VMS.pure_filter(), limits=tuple(replace(li, position=1e-4) for li in VMS.limits))
+
+
 def test_no_feasible_set_is_reported_honestly() -> None:
-    sim = replace(VMS, limits=tuple(replace(li, position=1e-4) for li in VMS.limits))
-    res = mc.optimize(_short_pulse(), sim, seed=0, generations=5, polish=False)
-    assert not res.feasible and "no feasible set" in res.message
+    res = mc.optimize(_short_pulse(), _impossible(), seed=0, generations=5, polish=False)
+    assert not res.feasible and res.status == "infeasible" and "no feasible set" in res.message
 
 
-def test_extended_mode_tunes_tilt_and_returns_the_simulator() -> None:
-    res = mc.optimize(_short_pulse(), VMS, seed=0, generations=6, polish=False, extended=True)
-    assert res.simulator is not None
-    again = mc.evaluate(mc.drive(_short_pulse(), res.params, res.simulator))
-    assert again.emc == pytest.approx(res.metrics.emc)
+def test_cancel_before_a_feasible_set_is_typed_cancelled_not_done() -> None:
+    calls = [0]
+
+    def cancel() -> bool:
+        calls[0] += 1
+        return calls[0] > 2
+
+    res = mc.optimize(_short_pulse(), _impossible(), seed=0, generations=50, cancel=cancel)
+    assert res.status == "cancelled" and not res.feasible
+    assert res.message.startswith("cancelled before a feasible set was found")
+    assert res.to_dict()["status"] == "cancelled"
+
+
+def test_tuned_tilt_travels_with_the_parameter_set() -> None:
+    res = mc.optimize(_short_pulse(), VMS, seed=0, generations=6, polish=False)
+    assert set(res.params.tilt) == {"surge", "sway"}
+    # the set alone re-drives to the same result on the plain simulator (CLI, API, a shipped file)
+    again = mc.evaluate(mc.drive(_short_pulse(), mc.ParameterSet.from_dict(res.params.to_dict()), VMS))
+    assert again.emc == pytest.approx(res.metrics.emc, rel=1e-12)
+    assert res.simulator is not None and res.simulator.tilt_surge.max_tilt_rad == res.params.tilt["surge"]["max_tilt_rad"]
+    old = mc.optimize(_short_pulse(), VMS, seed=0, generations=6, polish=False, extended=False)
+    assert old.params.tilt == {} and "tilt.surge.max_tilt_rad" not in old.rules["parameters"]
+
+
+def test_initial_position_is_optional_and_tuned_when_asked() -> None:
+    res = mc.optimize(_short_pulse(), VMS, seed=0, generations=6, polish=False, tune_initial_position=True)
+    assert res.params.initial_position_m is not None
+    assert "initial_position.surge" in res.rules["parameters"]
+    again = mc.evaluate(mc.drive(_short_pulse(), res.params, VMS))
+    assert again.emc == pytest.approx(res.metrics.emc, rel=1e-12)
+
+
+def test_parameters_at_their_search_bounds_are_flagged() -> None:
+    res = mc.optimize(_short_pulse(), _generous(VMS), seed=1, generations=40)
+    assert "surge.gain" in res.at_bounds and "surge.washout" in res.at_bounds
+    assert "at a search bound" in res.message and res.to_dict()["at_bounds"] == list(res.at_bounds)
+    # a parameter well inside its range is not flagged
+    prob = mc.optimize.__globals__["Problem"](_short_pulse(), VMS, mc.parse_weights(None), 1.0, mc.Bounds(),
+                                              True, False, None)
+    assert prob.at_bounds(np.full(prob.dim, 0.5)) == ()
+    assert prob.at_bounds(np.r_[0.005, np.full(prob.dim - 1, 0.5)]) == ("surge.gain",)
+
+
+def test_no_axis_worse_than_a_feasible_start_by_default() -> None:
+    tr = mc.read_trajectory("sample_trajectories/shuttle_approach_landing.csv")
+    start = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")
+    res = mc.optimize(tr, VMS, start=start, seed=0, generations=12)
+    assert res.rules["no_worse"]["active"] and res.feasible
+    for a in mc.AXES:
+        assert res.metrics.rms[a] <= res.start_metrics.rms[a] * (1 + 1e-9), a
+    off = mc.optimize(tr, VMS, start=start, seed=0, generations=3, polish=False, no_worse=False)
+    assert not off.rules["no_worse"]["active"] and "no_worse.surge" not in off.rules["constraints"]
+
+
+def test_no_worse_rule_is_off_when_the_start_is_infeasible_and_says_so() -> None:
+    tr = _short_pulse()
+    start = mc.ParameterSet.uniform(1.0, 0.02)  # drifts: never back to neutral
+    assert not mc.evaluate(mc.drive(tr, start, VMS)).feasible
+    res = mc.optimize(tr, VMS, start=start, seed=0, generations=3, polish=False)
+    assert not res.rules["no_worse"]["active"] and "not feasible" in res.rules["no_worse"]["reason"]
+
+
+def test_minimum_fidelity_class_is_honoured() -> None:
+    free = mc.optimize(_short_pulse("sway"), VMS, seed=4, generations=15)
+    g, w = free.params.gains, free.params.washouts
+    assert mc.fidelity.classify(g[1], w[1], "translation") != "high"  # the constraint below has work to do
+    res = mc.optimize(_short_pulse("sway"), VMS, seed=4, generations=15, min_fidelity={"sway": "high", "roll": "medium"})
+    assert res.feasible and "fidelity.sway" in res.rules["constraints"]
+    g, w = res.params.gains, res.params.washouts
+    assert mc.fidelity.classify(g[1], w[1], "translation") == "high"
+    assert mc.fidelity.classify(g[3], w[3], "rotation") in ("high", "medium")
+
+
+def test_local_method_improves_on_a_feasible_start() -> None:
+    start = mc.ParameterSet.uniform(0.5, 1.0)
+    tr = _short_pulse()
+    assert mc.evaluate(mc.drive(tr, start, VMS)).feasible
+    res = mc.optimize(tr, VMS, start=start, method="local", seed=0)
+    assert res.method == "local" and res.feasible
+    assert res.metrics.emc < res.start_metrics.emc
+    assert res.provenance["method"] == "local" and len(res.provenance["trajectory_hash"]) == 16
+
+
+def test_result_json_has_one_shape_with_units_and_provenance() -> None:
+    res = mc.optimize(_short_pulse(), VMS, seed=0, generations=3, polish=False, command="pytest")
+    d = res.to_dict()
+    assert d["schema_version"] == d["metrics"]["schema_version"] >= 2
+    assert d["provenance"]["command"] == "pytest" and d["provenance"]["seed"] == 0
+    assert d["provenance"]["simulator"] == "vms"
+    for key in ("travel", "travel_tail", "final_offset"):
+        assert set(d["metrics"][key]) == set(mc.AXES) and key in d["metrics"]["units"]
+    assert all(isinstance(v, float) for v in d["metrics"]["rms"].values())

@@ -11,7 +11,7 @@ pilot-offset false cues with optional compensation, and an ALARMS-like limiter.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -19,7 +19,21 @@ import numpy.typing as npt
 from ..params import ParameterSet, Simulator
 from ..trajectory import Trajectory
 from . import _kernel
-from .config import CFG_SIZE, FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY, pack_config
+from .config import (
+    CFG_DTYPE,
+    FLAG_ACCEL,
+    FLAG_JERK,
+    FLAG_POSITION,
+    FLAG_VELOCITY,
+    N_SUMS,
+    SUM_FINAL,
+    SUM_MAX,
+    SUM_PLIM,
+    SUM_SQ,
+    SUM_TAIL_MAX,
+    SUM_TAIL_PLIM,
+    pack_config,
+)
 
 __all__ = ["DriveResult", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
            "FLAG_VELOCITY"]
@@ -42,7 +56,11 @@ class DriveResult:
     velocity, acceleration : (N, 6) their first and second derivatives (rail axes; Euler rates)
     tilt_pitch, tilt_roll : (N,) residual-tilt angles (rad) from the surge and sway channels
     limiter_flags : (N, 6) uint8 bit mask per axis: 1 acceleration, 2 position, 4 jerk, 8 velocity
-    params, simulator : what produced it
+    params : the parameter set; simulator : the simulator with the set's tilt / initial-position
+        overrides applied (what actually ran)
+    tail_time : (Nt,) s, the settling tail after the run (``simulator.settling_tail_s``), on rest input
+    tail_produced, tail_position : (Nt, 6) what the cab delivered and where it went during the tail
+    tail_limiter_flags : (Nt, 6)
     """
 
     time: FloatArray
@@ -57,6 +75,10 @@ class DriveResult:
     params: ParameterSet
     simulator: Simulator
     name: str = "drive"
+    tail_time: FloatArray = field(default_factory=lambda: np.zeros(0))
+    tail_produced: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    tail_position: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    tail_limiter_flags: npt.NDArray[np.uint8] = field(default_factory=lambda: np.zeros((0, 6), dtype=np.uint8))
 
     @property
     def limiter_active(self) -> npt.NDArray[np.bool_]:
@@ -68,61 +90,104 @@ class DriveResult:
         """(N, 6) True where position limiting acted."""
         return np.asarray((self.limiter_flags & FLAG_POSITION) != 0)
 
+    @property
+    def final_position(self) -> FloatArray:
+        """(6,) the pose at the last sample: the end of the tail (or of the run without one)."""
+        last = self.tail_position if self.tail_position.shape[0] else self.position
+        return np.asarray(last[-1], dtype=np.float64)
+
 
 def _prepare(traj: Trajectory, sim: Simulator) -> Trajectory:
     return traj.resampled(sim.rate_hz)
 
 
 def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult:
-    """Run the motion drive over a whole trajectory (resampled to ``sim.rate_hz`` if needed)."""
+    """Run the motion drive over a whole trajectory (resampled to ``sim.rate_hz`` if needed),
+    then over the simulator's settling tail on rest input.
+
+    The parameter set's optional tilt settings and initial position are applied over ``sim``.
+    """
+    sim = params.apply(sim)
     tr = _prepare(traj, sim)
     u = np.ascontiguousarray(tr.accel)
     n = u.shape[0]
     cfg = pack_config(sim)
+    nt = int(cfg[0]["n_tail"])
+    m = n + nt
     # one block for the four (N, 6) histories: a single large allocation that the C allocator keeps
     # between calls, instead of four that it maps and unmaps (page faults cost as much as the drive)
-    prod, pos, vel, acc = np.empty((4, n, 6))
-    tilt = np.empty((n, 2))
-    flags = np.zeros((n, 6), dtype=np.uint8)
-    sums = np.zeros(19)
+    prod, pos, vel, acc = np.empty((4, m, 6))
+    tilt = np.empty((m, 2))
+    flags = np.zeros((m, 6), dtype=np.uint8)
+    sums = np.zeros(N_SUMS)
     g = np.asarray(params.gains, dtype=np.float64)
     w = np.asarray(params.washouts, dtype=np.float64)
     _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums)
-    return DriveResult(tr.time, u, prod, pos, vel, acc, tilt[:, 0].copy(), tilt[:, 1].copy(), flags, params, sim,
-                       tr.name)
+    t_end = float(tr.time[-1]) if n else 0.0
+    return DriveResult(tr.time, u, prod[:n], pos[:n], vel[:n], acc[:n], tilt[:n, 0].copy(), tilt[:n, 1].copy(),
+                       flags[:n], params, sim, tr.name,
+                       tail_time=t_end + np.arange(1, nt + 1) / sim.rate_hz, tail_produced=prod[n:],
+                       tail_position=pos[n:], tail_limiter_flags=flags[n:])
 
 
 @dataclass(frozen=True)
 class BatchSums:
     """Per-parameter-set sums from :func:`drive_batch`, each (M, 6).
 
-    sq_error : sum over steps of (produced - desired)^2 per axis (SI units squared)
-    max_position : max |position| per axis (m, rad)
-    position_limited_steps : steps at which position limiting acted, per axis
+    sq_error : sum over the run's steps of (produced - desired)^2 per axis (SI units squared)
+    max_position : max |position| per axis over the run (m, rad; rotations: total angle)
+    position_limited_steps : steps of the run at which position limiting acted, per axis
+    tail_max_position : max |position| over the settling tail
+    final_position : |position| at the last sample
+    tail_position_limited_steps : steps of the tail at which position limiting acted
     """
 
     sq_error: FloatArray
     max_position: FloatArray
     position_limited_steps: FloatArray
+    tail_max_position: FloatArray
+    final_position: FloatArray
+    tail_position_limited_steps: FloatArray
+
+    @classmethod
+    def from_array(cls, out: FloatArray) -> BatchSums:
+        """From the kernel's (M, N_SUMS) layout."""
+        return cls(out[:, SUM_SQ:SUM_SQ + 6], out[:, SUM_MAX:SUM_MAX + 6], out[:, SUM_PLIM:SUM_PLIM + 6],
+                   out[:, SUM_TAIL_MAX:SUM_TAIL_MAX + 6], out[:, SUM_FINAL:SUM_FINAL + 6],
+                   out[:, SUM_TAIL_PLIM:SUM_TAIL_PLIM + 6])
+
+
+def batch_configs(sim: Simulator, m: int) -> npt.NDArray[np.void]:
+    """(m,) copies of ``sim``'s kernel record, for a batch whose members vary some fields."""
+    return np.repeat(pack_config(sim), m)
 
 
 def drive_batch(traj: Trajectory, vectors: FloatArray, sim: Simulator,
-                configs: FloatArray | None = None) -> BatchSums:
+                configs: npt.NDArray[np.void] | None = None, out: FloatArray | None = None) -> BatchSums:
     """Drive M parameter vectors ``(G_surge..G_yaw, Omega_surge..Omega_yaw)`` (M, 12) in parallel.
 
     Only the sums the metric needs are kept (no time histories), so memory is O(M).
-    ``configs`` (M, CFG_SIZE), if given, replaces the packed ``sim`` per set (the optimiser's
-    extended mode varies the residual-tilt settings this way); the drive rate must stay ``sim``'s.
+    ``configs`` (M,) records of ``CFG_DTYPE``, if given, replace the packed ``sim`` per set (the
+    optimiser varies the residual-tilt settings and the initial position this way; the drive rate
+    must stay ``sim``'s).  ``out`` (M, N_SUMS), if given, is filled instead of a new array.
     """
     tr = _prepare(traj, sim)
+    return drive_batch_resampled(np.ascontiguousarray(tr.accel), vectors, sim, configs, out)
+
+
+def drive_batch_resampled(u: FloatArray, vectors: FloatArray, sim: Simulator,
+                          configs: npt.NDArray[np.void] | None = None, out: FloatArray | None = None) -> BatchSums:
+    """:func:`drive_batch` on an input already at the drive rate, (N, 6) C-contiguous (no copies)."""
     p = np.ascontiguousarray(np.atleast_2d(np.asarray(vectors, dtype=np.float64)))
     if p.shape[1] != 12:
         raise ValueError(f"vectors must be (M, 12), got {p.shape}")
     if configs is None:
-        cfgs = np.ascontiguousarray(np.broadcast_to(pack_config(sim), (p.shape[0], CFG_SIZE)))
+        cfgs = batch_configs(sim, p.shape[0])
     else:
-        cfgs = np.ascontiguousarray(configs, dtype=np.float64)
-        if cfgs.shape != (p.shape[0], CFG_SIZE):
-            raise ValueError(f"configs must be ({p.shape[0]}, {CFG_SIZE}), got {cfgs.shape}")
-    out = _kernel.run_batch(np.ascontiguousarray(tr.accel), p, cfgs)
-    return BatchSums(out[:, 0:6], out[:, 6:12], out[:, 12:18])
+        cfgs = configs
+        if cfgs.dtype != CFG_DTYPE or cfgs.shape != (p.shape[0],):
+            raise ValueError(f"configs must be ({p.shape[0]},) records of CFG_DTYPE, got {cfgs.shape} {cfgs.dtype}")
+    if out is None or out.shape != (p.shape[0], N_SUMS):
+        out = np.empty((p.shape[0], N_SUMS))
+    _kernel.run_batch(u, p, cfgs, out)
+    return BatchSums.from_array(out)

@@ -1,7 +1,8 @@
 """The compiled motion-drive loop (numba).  Scalar code, one time step per iteration.
 
-The algorithm is documented in docs/drive.md and in :mod:`motioncore.drive.reference`, its
-plain-Python twin, against which this kernel is tested to 1e-9.  Everything is SI.
+The algorithm is documented in docs/drive.md (the step numbers below are that page's) and in
+:mod:`motioncore.drive.reference`, its plain-Python twin, against which this kernel is tested to
+1e-9.  Everything is SI.  The configuration is one record (:data:`~motioncore.drive.config.CFG_DTYPE`).
 """
 
 from __future__ import annotations
@@ -12,29 +13,28 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
+from ..units import G0
 from .config import (
-    BRAKE,
-    COMP,
-    COORD,
-    DT,
     FLAG_ACCEL,
     FLAG_JERK,
     FLAG_POSITION,
     FLAG_VELOCITY,
-    FULLKIN,
-    LIM,
-    MODE,
-    RP,
-    TILT_X,
-    TILT_Y,
-    ZETA,
+    MODE_OPERATIONAL,
+    MODE_OPTIMIZER,
+    N_SUMS,
+    SUM_FINAL,
+    SUM_MAX,
+    SUM_PLIM,
+    SUM_SQ,
+    SUM_TAIL_MAX,
+    SUM_TAIL_PLIM,
 )
 
-G = 9.80665
 _EPS_FRAC = 1e-6
 # fastmath flags: inputs are validated finite (nnan/ninf), signed zeros do not matter (nsz), and
 # reciprocal approximations (arcp) keep the kernel within 1e-9 of the reference; reassociation and
 # FMA contraction are left off because they move results by ~1e-8 after the limiter's branches.
+_FAST = {"nnan", "ninf", "nsz", "arcp"}
 
 
 @njit(cache=True, inline="always")
@@ -45,6 +45,32 @@ def _clip(x: float, lo: float, hi: float) -> float:
 @njit(cache=True, inline="always")
 def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _sincos(x: float) -> tuple[float, float]:
+    """(sin x, cos x).  For |x| <= 0.5 rad (cab angles nearly always are) a Taylor polynomial in x^2
+    whose truncation error is below 3e-17 — several times cheaper than two libm calls; else libm."""
+    if abs(x) > 0.5:
+        return math.sin(x), math.cos(x)
+    x2 = x * x
+    sn = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (
+        1.0 / 362880.0 + x2 * (-1.0 / 39916800.0 + x2 * (1.0 / 6227020800.0)))))))
+    cs = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0 + x2 * (
+        -1.0 / 3628800.0 + x2 * (1.0 / 479001600.0 + x2 * (-1.0 / 87178291200.0)))))))
+    return sn, cs
+
+
+@njit(cache=True, inline="always")
+def soft_saturate(x: float, lim: float, knee: float) -> float:
+    """Linear up to ``knee * lim``, then a tanh knee approaching ``lim``: C1 and strictly monotone."""
+    a = abs(x)
+    k = knee * lim
+    if a <= k:
+        return x
+    w = lim - k
+    r = (a - k) / w
+    return _sign(x) * (k + w * r / math.sqrt(1.0 + r * r))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -89,87 +115,101 @@ def limit_axis(x: float, v: float, a_cmd: float, a_prev: float, xmax: float, vma
 
 @njit(cache=True, inline="always")
 def _tilt_step(target: float, ang: float, rate: float, rmax: float, amax: float, dt: float) -> float:
-    """New tilt rate: tracks ``target`` with |rate| <= rmax and |d rate/dt| <= amax (braking-aware)."""
+    """New tilt rate: tracks ``target`` with |rate| <= rmax and |d rate/dt| <= amax (braking-aware).
+
+    The commanded rate is sign(e) min(|e|/dt, sqrt(2 A |e|), R); the square root is taken only
+    when it can be the smallest of the three (a comparison of squares decides).
+    """
     e = target - ang
     ae = abs(e)
-    q_cmd = _sign(e) * min(ae / dt, math.sqrt(2.0 * amax * ae), rmax)
-    return _clip(q_cmd, rate - amax * dt, rate + amax * dt)
+    q = min(ae / dt, rmax)
+    b = 2.0 * amax * ae
+    if b < q * q:
+        q = math.sqrt(b)
+    return _clip(_sign(e) * q, rate - amax * dt, rate + amax * dt)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _limited(x: float, v: float, a_cmd: float, a_prev: float, cfg: Any, axis: int, limiting: bool,
-             brake: float, dt: float, pos_on: bool) -> tuple[float, float, int]:
-    """The limiter for ``axis`` (0..5) with its limits read from the packed config, or a pass-through."""
-    if not limiting:
-        return a_cmd, v, 0
-    li = LIM + 4 * axis
-    return limit_axis(x, v, a_cmd, a_prev, cfg[li], cfg[li + 1], cfg[li + 2], cfg[li + 3], brake, dt, pos_on)
-
-
-@njit(cache=True, error_model="numpy", fastmath={"nnan", "ninf", "nsz", "arcp"})
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any) -> None:
-    """Drive the whole trajectory ``u`` (N, 6) with one parameter set.
+    """Drive the trajectory ``u`` (N, 6), then ``cfg.n_tail`` rest steps, with one parameter set.
 
-    When ``store`` is true the (N, 6)/(N, 2) outputs are filled; otherwise they are ignored and
-    only ``sums`` (19,) is filled: 0..5 sum of squared error per axis, 6..11 max |position| per
-    axis, 12..17 count of steps with position limiting per axis, 18 unused.
+    ``cfg`` is a (1,) record array of :data:`~motioncore.drive.config.CFG_DTYPE`.  When ``store``
+    is true the (N + n_tail, 6)/(N + n_tail, 2) histories are filled; ``sums`` (N_SUMS,) is always
+    filled (layout: the ``SUM_*`` offsets of :mod:`~motioncore.drive.config`).  During the tail the
+    desired accelerations are rest: 0, heave -g, no rotation.
 
     The states are scalars (not small arrays) so that they live in registers.
     """
     n = u.shape[0]
-    dt = cfg[DT]
-    zeta = cfg[ZETA]
-    coord = cfg[COORD] > 0.5
-    comp = cfg[COMP] > 0.5
-    mode = cfg[MODE]
-    limiting = mode > 0.5
-    pos_on = mode > 1.5
-    brake = cfg[BRAKE]
-    fullkin = cfg[FULLKIN] > 0.5
-    rx, ry, rz = cfg[RP], cfg[RP + 1], cfg[RP + 2]
-    tx_on = cfg[TILT_X] > 0.5
-    ty_on = cfg[TILT_Y] > 0.5
-    tx_w, tx_z, tx_r, tx_a, tx_m = cfg[TILT_X + 1], cfg[TILT_X + 2], cfg[TILT_X + 3], cfg[TILT_X + 4], cfg[TILT_X + 5]
-    ty_w, ty_z, ty_r, ty_a, ty_m = cfg[TILT_Y + 1], cfg[TILT_Y + 2], cfg[TILT_Y + 3], cfg[TILT_Y + 4], cfg[TILT_Y + 5]
-    smx = math.sin(tx_m)
-    smy = math.sin(ty_m)
+    c = cfg[0]
+    n_tail = c.n_tail
+    dt = c.dt
+    zeta = c.zeta
+    coord = c.coordinated == 1
+    comp = c.compensate == 1
+    limiting = c.mode >= MODE_OPTIMIZER
+    pos_on = c.mode == MODE_OPERATIONAL
+    brake = c.brake
+    fullkin = c.full_kinematics == 1
+    rx, ry, rz = c.pilot_offset[0], c.pilot_offset[1], c.pilot_offset[2]
+    tx_on = c.tilt_on[0] == 1
+    ty_on = c.tilt_on[1] == 1
+    tx_w, tx_z, tx_r, tx_a = c.tilt_omega[0], c.tilt_zeta[0], c.tilt_rate[0], c.tilt_accel[0]
+    ty_w, ty_z, ty_r, ty_a = c.tilt_omega[1], c.tilt_zeta[1], c.tilt_rate[1], c.tilt_accel[1]
+    tx_k, ty_k = c.tilt_knee[0], c.tilt_knee[1]
+    tx_ww, tx_zw = tx_w * tx_w, 2.0 * tx_z * tx_w
+    ty_ww, ty_zw = ty_w * ty_w, 2.0 * ty_z * ty_w
+    smx = math.sin(c.tilt_max[0])
+    smy = math.sin(c.tilt_max[1])
     gx, gy, gz, gp, gq, gr = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     w0, w1, w2, w3, w4, w5 = washouts[0], washouts[1], washouts[2], washouts[3], washouts[4], washouts[5]
     c0, c1, c2, c3, c4, c5 = (2.0 * zeta * w0, 2.0 * zeta * w1, 2.0 * zeta * w2, 2.0 * zeta * w3,
                               2.0 * zeta * w4, 2.0 * zeta * w5)
     k0, k1, k2, k3, k4, k5 = w0 * w0, w1 * w1, w2 * w2, w3 * w3, w4 * w4, w5 * w5
-    pos_lim = np.empty(6)
-    for j in range(6):
-        pos_lim[j] = cfg[LIM + 4 * j]
+    pl0, pl1, pl2, pl3, pl4, pl5 = c.lim_pos[0], c.lim_pos[1], c.lim_pos[2], c.lim_pos[3], c.lim_pos[4], c.lim_pos[5]
+    vl0, vl1, vl2, vl3, vl4, vl5 = c.lim_vel[0], c.lim_vel[1], c.lim_vel[2], c.lim_vel[3], c.lim_vel[4], c.lim_vel[5]
+    al0, al1, al2, al3, al4, al5 = c.lim_acc[0], c.lim_acc[1], c.lim_acc[2], c.lim_acc[3], c.lim_acc[4], c.lim_acc[5]
+    jl0, jl1, jl2, jl3, jl4, jl5 = (c.lim_jerk[0], c.lim_jerk[1], c.lim_jerk[2], c.lim_jerk[3], c.lim_jerk[4],
+                                    c.lim_jerk[5])
 
-    for j in range(19):
+    for j in range(N_SUMS):
         sums[j] = 0.0
 
     # states: rail position/velocity, washout angles and rates, previous commanded accelerations
-    x0 = x1 = x2 = 0.0
+    x0, x1, x2 = c.x_init[0], c.x_init[1], c.x_init[2]
     v0 = v1 = v2 = 0.0
     b0 = b1 = b2 = 0.0
     bd0 = bd1 = bd2 = 0.0
     ap0 = ap1 = ap2 = ap3 = ap4 = ap5 = 0.0
 
-    # initial steady state of the first sample: LP at the first scaled cue, tilt at its target
-    lx, lxd = gx * u[0, 0], 0.0
-    ly, lyd = gy * u[0, 1], 0.0
+    # initial steady state of the first sample: low-pass at the first (saturated) scaled cue, tilt at
+    # its target
+    lx, lxd = 0.0, 0.0
+    ly, lyd = 0.0, 0.0
     th_t, q_th = 0.0, 0.0
     ph_t, q_ph = 0.0, 0.0
-    if tx_on:
-        th_t = math.asin(_clip(lx / G, -smx, smx))
-    if ty_on:
-        ph_t = -math.asin(_clip(ly / (G * math.cos(th_t)), -smy, smy))
+    if n > 0:
+        if tx_on:
+            lx = soft_saturate(gx * u[0, 0], G0 * smx, tx_k)
+            th_t = math.asin(_clip(lx / G0, -smx, smx))
+        if ty_on:
+            ly = soft_saturate(gy * u[0, 1], G0 * math.cos(th_t) * smy, ty_k)
+            ph_t = -math.asin(_clip(ly / (G0 * math.cos(th_t)), -smy, smy))
 
-    for k in range(n):
+    last = n + n_tail - 1
+    for k in range(n + n_tail):
+        if k < n:
+            u0, u1, u2, u3, u4, u5 = u[k, 0], u[k, 1], u[k, 2], u[k, 3], u[k, 4], u[k, 5]
+        else:  # settling tail: the desired accelerations step to rest
+            u0, u1, u2, u3, u4, u5 = 0.0, 0.0, -G0, 0.0, 0.0, 0.0
         # 1 scaled cue (increments only for heave)
-        s0 = gx * u[k, 0]
-        s1 = gy * u[k, 1]
-        s2 = gz * (u[k, 2] + G) - G
+        s0 = gx * u0
+        s1 = gy * u1
+        s2 = gz * (u2 + G0) - G0
 
-        # 3 residual tilt: low-pass, target angle, rate- and acceleration-limited tracking
+        # 2 residual tilt: smooth saturation of the demand, low-pass, target angle, rate- and
+        # acceleration-limited tracking
         thdd = 0.0
         phdd = 0.0
         q_th_new = 0.0
@@ -177,17 +217,18 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         lxdd = 0.0
         lydd = 0.0
         if tx_on:
-            lxdd = tx_w * tx_w * (s0 - lx) - 2.0 * tx_z * tx_w * lxd
-            target = math.asin(_clip(lx / G, -smx, smx))
+            lxdd = tx_ww * (soft_saturate(s0, G0 * smx, tx_k) - lx) - tx_zw * lxd
+            target = math.asin(_clip(lx / G0, -smx, smx))
             q_th_new = _tilt_step(target, th_t, q_th, tx_r, tx_a, dt)
             thdd = (q_th_new - q_th) / dt
         if ty_on:
-            lydd = ty_w * ty_w * (s1 - ly) - 2.0 * ty_z * ty_w * lyd
-            target = -math.asin(_clip(ly / (G * math.cos(th_t)), -smy, smy))
+            cth_t = _sincos(th_t)[1]
+            lydd = ty_ww * (soft_saturate(s1, G0 * cth_t * smy, ty_k) - ly) - ty_zw * lyd
+            target = -math.asin(_clip(ly / (G0 * cth_t), -smy, smy))
             q_ph_new = _tilt_step(target, ph_t, q_ph, ty_r, ty_a, dt)
             phdd = (q_ph_new - q_ph) / dt
 
-        # 2 + 8 rotational washout on the total angle (washout + tilt), then the limiter;
+        # 3 rotational washout on the total angle (washout + tilt), then the limiter;
         # a limiter correction is charged to the washout state, not to the tilt
         e0 = b0 + ph_t
         e1 = b1 + th_t
@@ -195,25 +236,28 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         ed0 = bd0 + q_ph
         ed1 = bd1 + q_th
         ed2 = bd2
-        edd0, vj, f3 = _limited(e0, ed0, gp * u[k, 3] - c3 * bd0 - k3 * b0 + phdd, ap3, cfg, 3, limiting, brake, dt,
-                                pos_on)
-        bd0 += vj - ed0
-        ed0 = vj
-        edd1, vj, f4 = _limited(e1, ed1, gq * u[k, 4] - c4 * bd1 - k4 * b1 + thdd, ap4, cfg, 4, limiting, brake, dt,
-                                pos_on)
-        bd1 += vj - ed1
-        ed1 = vj
-        edd2, vj, f5 = _limited(e2, ed2, gr * u[k, 5] - c5 * bd2 - k5 * b2, ap5, cfg, 5, limiting, brake, dt, pos_on)
-        bd2 += vj - ed2
-        ed2 = vj
+        edd0 = gp * u3 - c3 * bd0 - k3 * b0 + phdd
+        edd1 = gq * u4 - c4 * bd1 - k4 * b1 + thdd
+        edd2 = gr * u5 - c5 * bd2 - k5 * b2
+        f3 = f4 = f5 = 0
+        if limiting:
+            edd0, vj, f3 = limit_axis(e0, ed0, edd0, ap3, pl3, vl3, al3, jl3, brake, dt, pos_on)
+            bd0 += vj - ed0
+            ed0 = vj
+            edd1, vj, f4 = limit_axis(e1, ed1, edd1, ap4, pl4, vl4, al4, jl4, brake, dt, pos_on)
+            bd1 += vj - ed1
+            ed1 = vj
+            edd2, vj, f5 = limit_axis(e2, ed2, edd2, ap5, pl5, vl5, al5, jl5, brake, dt, pos_on)
+            bd2 += vj - ed2
+            ed2 = vj
         ap3, ap4, ap5 = edd0, edd1, edd2
         bdd0, bdd1, bdd2 = edd0 - phdd, edd1 - thdd, edd2
 
-        # 10 kinematics: body rates and accelerations from the Euler angles
+        # 4 kinematics: body rates and accelerations from the Euler angles
         if fullkin:
-            cph, sph = math.cos(e0), math.sin(e0)
-            cth, sth = math.cos(e1), math.sin(e1)
-            cps, sps = math.cos(e2), math.sin(e2)
+            sph, cph = _sincos(e0)
+            sth, cth = _sincos(e1)
+            sps, cps = _sincos(e2)
             wx = ed0 - sth * ed2
             wy = cph * ed1 + sph * cth * ed2
             wz = -sph * ed1 + cph * cth * ed2
@@ -246,25 +290,30 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         if coord:
             ad0 = r00 * s0 + r01 * s1 + r02 * s2
             ad1 = r10 * s0 + r11 * s1 + r12 * s2
-            ad2 = r20 * s0 + r21 * s1 + r22 * s2 + G
+            ad2 = r20 * s0 + r21 * s1 + r22 * s2 + G0
         else:
-            ad0, ad1, ad2 = s0, s1, s2 + G
+            ad0, ad1, ad2 = s0, s1, s2 + G0
         # 6 optional pilot-offset compensation
         if comp:
             ad0 -= onx
             ad1 -= ony
             ad2 -= onz
 
-        # 7 + 8 translational washout and limiter
-        a0, v0, f0 = _limited(x0, v0, ad0 - c0 * v0 - k0 * x0, ap0, cfg, 0, limiting, brake, dt, pos_on)
-        a1, v1, f1 = _limited(x1, v1, ad1 - c1 * v1 - k1 * x1, ap1, cfg, 1, limiting, brake, dt, pos_on)
-        a2, v2, f2 = _limited(x2, v2, ad2 - c2 * v2 - k2 * x2, ap2, cfg, 2, limiting, brake, dt, pos_on)
+        # 7 translational washout and limiter
+        a0 = ad0 - c0 * v0 - k0 * x0
+        a1 = ad1 - c1 * v1 - k1 * x1
+        a2 = ad2 - c2 * v2 - k2 * x2
+        f0 = f1 = f2 = 0
+        if limiting:
+            a0, v0, f0 = limit_axis(x0, v0, a0, ap0, pl0, vl0, al0, jl0, brake, dt, pos_on)
+            a1, v1, f1 = limit_axis(x1, v1, a1, ap1, pl1, vl1, al1, jl1, brake, dt, pos_on)
+            a2, v2, f2 = limit_axis(x2, v2, a2, ap2, pl2, vl2, al2, jl2, brake, dt, pos_on)
         ap0, ap1, ap2 = a0, a1, a2
 
-        # 11 delivered at the pilot: a_P = a_C + R (alpha x r + w x (w x r)); f = R^T (a_P - g_N)
+        # 8 delivered at the pilot: a_P = a_C + R (alpha x r + w x (w x r)); f = R^T (a_P - g_N)
         apx = a0 + onx
         apy = a1 + ony
-        apz = a2 + onz - G
+        apz = a2 + onz - G0
         fx = r00 * apx + r10 * apy + r20 * apz
         fy = r01 * apx + r11 * apy + r21 * apz
         fz = r02 * apx + r12 * apy + r22 * apz
@@ -302,37 +351,44 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
             flags[k, 3] = f3
             flags[k, 4] = f4
             flags[k, 5] = f5
+        if k < n:
+            d = fx - u0
+            sums[SUM_SQ] += d * d
+            d = fy - u1
+            sums[SUM_SQ + 1] += d * d
+            d = fz - u2
+            sums[SUM_SQ + 2] += d * d
+            d = ax_ - u3
+            sums[SUM_SQ + 3] += d * d
+            d = ay_ - u4
+            sums[SUM_SQ + 4] += d * d
+            d = az_ - u5
+            sums[SUM_SQ + 5] += d * d
+            m = SUM_MAX
+            p = SUM_PLIM
         else:
-            d = fx - u[k, 0]
-            sums[0] += d * d
-            d = fy - u[k, 1]
-            sums[1] += d * d
-            d = fz - u[k, 2]
-            sums[2] += d * d
-            d = ax_ - u[k, 3]
-            sums[3] += d * d
-            d = ay_ - u[k, 4]
-            sums[4] += d * d
-            d = az_ - u[k, 5]
-            sums[5] += d * d
-            sums[6] = max(sums[6], abs(x0))
-            sums[7] = max(sums[7], abs(x1))
-            sums[8] = max(sums[8], abs(x2))
-            sums[9] = max(sums[9], abs(e0))
-            sums[10] = max(sums[10], abs(e1))
-            sums[11] = max(sums[11], abs(e2))
-            if f0 & FLAG_POSITION:
-                sums[12] += 1.0
-            if f1 & FLAG_POSITION:
-                sums[13] += 1.0
-            if f2 & FLAG_POSITION:
-                sums[14] += 1.0
-            if f3 & FLAG_POSITION:
-                sums[15] += 1.0
-            if f4 & FLAG_POSITION:
-                sums[16] += 1.0
-            if f5 & FLAG_POSITION:
-                sums[17] += 1.0
+            m = SUM_TAIL_MAX
+            p = SUM_TAIL_PLIM
+        sums[m] = max(sums[m], abs(x0))
+        sums[m + 1] = max(sums[m + 1], abs(x1))
+        sums[m + 2] = max(sums[m + 2], abs(x2))
+        sums[m + 3] = max(sums[m + 3], abs(e0))
+        sums[m + 4] = max(sums[m + 4], abs(e1))
+        sums[m + 5] = max(sums[m + 5], abs(e2))
+        if k == last:  # the pose at the last sample (end of the tail, or of the run without one)
+            sums[SUM_FINAL] = abs(x0)
+            sums[SUM_FINAL + 1] = abs(x1)
+            sums[SUM_FINAL + 2] = abs(x2)
+            sums[SUM_FINAL + 3] = abs(e0)
+            sums[SUM_FINAL + 4] = abs(e1)
+            sums[SUM_FINAL + 5] = abs(e2)
+        if (f0 | f1 | f2 | f3 | f4 | f5) & FLAG_POSITION:
+            sums[p] += 1.0 if f0 & FLAG_POSITION else 0.0
+            sums[p + 1] += 1.0 if f1 & FLAG_POSITION else 0.0
+            sums[p + 2] += 1.0 if f2 & FLAG_POSITION else 0.0
+            sums[p + 3] += 1.0 if f3 & FLAG_POSITION else 0.0
+            sums[p + 4] += 1.0 if f4 & FLAG_POSITION else 0.0
+            sums[p + 5] += 1.0 if f5 & FLAG_POSITION else 0.0
 
         # 9 integrate (semi-implicit Euler); in operational mode hard-clip positions as a last resort
         v0 += a0 * dt
@@ -358,31 +414,30 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
             q_ph = q_ph_new
             ph_t += q_ph * dt
         if pos_on:
-            x0 = _clip(x0, -pos_lim[0], pos_lim[0])
-            x1 = _clip(x1, -pos_lim[1], pos_lim[1])
-            x2 = _clip(x2, -pos_lim[2], pos_lim[2])
+            x0 = _clip(x0, -pl0, pl0)
+            x1 = _clip(x1, -pl1, pl1)
+            x2 = _clip(x2, -pl2, pl2)
             tot = b0 + ph_t
-            if abs(tot) > pos_lim[3]:
-                b0 += _sign(tot) * pos_lim[3] - tot
+            if abs(tot) > pl3:
+                b0 += _sign(tot) * pl3 - tot
             tot = b1 + th_t
-            if abs(tot) > pos_lim[4]:
-                b1 += _sign(tot) * pos_lim[4] - tot
-            b2 = _clip(b2, -pos_lim[5], pos_lim[5])
+            if abs(tot) > pl4:
+                b1 += _sign(tot) * pl4 - tot
+            b2 = _clip(b2, -pl5, pl5)
+
 
 
 @njit(cache=True, parallel=True)
-def run_batch(u: Any, params: Any, cfgs: Any) -> Any:
-    """Metrics sums for M parameter sets at once: params (M, 12), cfgs (M, CFG_SIZE) -> (M, 19).
+def run_batch(u: Any, params: Any, cfgs: Any, out: Any) -> None:
+    """Sums for M parameter sets at once: params (M, 12), cfgs (M,) records, out (M, N_SUMS).
 
-    See :func:`run` for the meaning of the 19 sums.
+    No histories are stored (the 1-row dummies stand in for them and are never written); ``out``
+    is the caller's buffer.  See :func:`run` for the meaning of the sums.
     """
     m = params.shape[0]
-    out = np.zeros((m, 19))
+    dummy6 = np.empty((1, 6))
+    dummy2 = np.empty((1, 2))
+    dflags = np.empty((1, 6), dtype=np.uint8)
     for p in prange(m):
-        dummy6 = np.zeros((1, 6))
-        dummy2 = np.zeros((1, 2))
-        dflags = np.zeros((1, 6), dtype=np.uint8)
-        sums = np.zeros(19)
-        run(u, params[p, :6], params[p, 6:], cfgs[p], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags, sums)
-        out[p, :] = sums
-    return out
+        run(u, params[p, :6], params[p, 6:], cfgs[p:p + 1], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags,
+            out[p])

@@ -1,6 +1,12 @@
-"""Packing of a :class:`~motioncore.params.Simulator` into the flat float array the compiled loop reads.
+"""The compiled drive's configuration: one numpy record (structured dtype) with named fields.
 
-One layout, used by the compiled kernel and checked by the reference implementation's tests.
+numba compiles a record's fields to fixed offsets, so the kernel reads ``cfg.tilt_omega[0]``
+instead of ``cfg[TILT_X + 1]``.  :func:`pack_config` is the only place a
+:class:`~motioncore.params.Simulator` (with a parameter set's overrides already applied) becomes
+a record; the optimiser changes the fields it tunes on a batch of copies (``cfgs["tilt_omega"]``).
+
+The kernel also fills a (N_SUMS,) float array of per-run sums (the metric and feasibility need
+nothing else); its layout is the ``SUM_*`` offsets below, one block of 6 per quantity.
 """
 
 from __future__ import annotations
@@ -12,39 +18,81 @@ import numpy.typing as npt
 
 from ..params import Simulator
 
-__all__ = ["pack_config", "CFG_SIZE", "MODE_OFF", "MODE_OPTIMIZER", "MODE_OPERATIONAL",
-           "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK", "FLAG_VELOCITY"]
+__all__ = ["CFG_DTYPE", "pack_config", "MODE_OFF", "MODE_OPTIMIZER", "MODE_OPERATIONAL",
+           "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK", "FLAG_VELOCITY",
+           "SUM_SQ", "SUM_MAX", "SUM_PLIM", "SUM_TAIL_MAX", "SUM_FINAL", "SUM_TAIL_PLIM", "N_SUMS",
+           "tail_steps"]
 
-# indices into the packed config
-DT, ZETA, COORD, COMP, MODE, BRAKE, FULLKIN = 0, 1, 2, 3, 4, 5, 6
-RP = 7  # 3 values: pilot offset, m, body axes
-TILT_X = 10  # 6 values: enabled, omega, zeta, rate, accel, max (surge channel -> pitch tilt)
-TILT_Y = 16  # same for the sway channel -> roll tilt
-LIM = 22  # 6 axes x (position, velocity, acceleration, jerk)
-CFG_SIZE = LIM + 24
-
-MODE_OFF, MODE_OPTIMIZER, MODE_OPERATIONAL = 0.0, 1.0, 2.0
+MODE_OFF, MODE_OPTIMIZER, MODE_OPERATIONAL = 0, 1, 2
 _MODES = {"off": MODE_OFF, "optimizer": MODE_OPTIMIZER, "operational": MODE_OPERATIONAL}
 
 FLAG_ACCEL, FLAG_POSITION, FLAG_JERK, FLAG_VELOCITY = 1, 2, 4, 8
 """Bits of ``DriveResult.limiter_flags``: which limiting function acted on an axis at a step."""
 
+# Index 0 of every 2-vector is the surge channel (pitch tilt), index 1 the sway channel (roll tilt).
+CFG_DTYPE = np.dtype([
+    ("dt", np.float64),              # s
+    ("zeta", np.float64),            # washout damping ratio
+    ("coordinated", np.int64),       # 1: turn coordination (gravity carried by tilt removed)
+    ("compensate", np.int64),        # 1: pilot-offset compensation before the washout
+    ("mode", np.int64),              # MODE_OFF / MODE_OPTIMIZER / MODE_OPERATIONAL
+    ("full_kinematics", np.int64),   # 1: Euler kinematics; 0: small-angle (pure filter)
+    ("brake", np.float64),           # braking fraction of the acceleration limit
+    ("pilot_offset", np.float64, (3,)),   # m, body axes
+    ("x_init", np.float64, (3,)),    # initial cab rail position, m
+    ("tilt_on", np.int64, (2,)),
+    ("tilt_omega", np.float64, (2,)),     # low-pass frequency, rad/s
+    ("tilt_zeta", np.float64, (2,)),      # low-pass damping
+    ("tilt_rate", np.float64, (2,)),      # rad/s
+    ("tilt_accel", np.float64, (2,)),     # rad/s^2
+    ("tilt_max", np.float64, (2,)),       # rad
+    ("tilt_knee", np.float64, (2,)),      # smooth-saturation knee, fraction of the max tilt's cue
+    ("lim_pos", np.float64, (6,)),
+    ("lim_vel", np.float64, (6,)),
+    ("lim_acc", np.float64, (6,)),
+    ("lim_jerk", np.float64, (6,)),       # 1e300 = none
+    ("n_tail", np.int64),            # settling-tail steps after the trajectory
+])
 
-def pack_config(sim: Simulator) -> npt.NDArray[np.float64]:
-    """Flat (CFG_SIZE,) float64 array describing ``sim`` for the compiled drive."""
-    c = np.zeros(CFG_SIZE, dtype=np.float64)
-    c[DT] = 1.0 / sim.rate_hz
-    c[ZETA] = sim.damping
-    c[COORD] = 1.0 if sim.turn_coordination else 0.0
-    c[COMP] = 1.0 if sim.offset_compensation else 0.0
-    c[MODE] = _MODES[sim.limiter_mode]
-    c[BRAKE] = sim.braking_fraction
-    c[FULLKIN] = 1.0 if sim.kinematics == "full" else 0.0
-    c[RP:RP + 3] = sim.pilot_offset_m
-    for base, tc in ((TILT_X, sim.tilt_surge), (TILT_Y, sim.tilt_sway)):
-        c[base:base + 6] = (1.0 if tc.enabled else 0.0, tc.lowpass_omega_rad_s, tc.lowpass_damping,
-                            tc.rate_limit_rad_s, tc.accel_limit_rad_s2, tc.max_tilt_rad)
+SUM_SQ = 0          # sum over the run of (produced - desired)^2 per axis
+SUM_MAX = 6         # max |position| over the run per axis (m, rad; rotations: total angle)
+SUM_PLIM = 12       # steps of the run at which position limiting acted, per axis
+SUM_TAIL_MAX = 18   # max |position| over the settling tail
+SUM_FINAL = 24      # |position| at the end of the tail
+SUM_TAIL_PLIM = 30  # steps of the tail at which position limiting acted
+N_SUMS = 36
+
+
+def tail_steps(sim: Simulator) -> int:
+    """Number of settling-tail steps for ``sim`` (its ``settling_tail_s`` at its drive rate)."""
+    return int(round(sim.settling_tail_s * sim.rate_hz))
+
+
+def pack_config(sim: Simulator) -> npt.NDArray[np.void]:
+    """A (1,) record array describing ``sim`` for the compiled drive (pass it whole, not ``[0]``)."""
+    c = np.zeros(1, dtype=CFG_DTYPE)
+    r = c[0]
+    r["dt"] = 1.0 / sim.rate_hz
+    r["zeta"] = sim.damping
+    r["coordinated"] = int(sim.turn_coordination)
+    r["compensate"] = int(sim.offset_compensation)
+    r["mode"] = _MODES[sim.limiter_mode]
+    r["full_kinematics"] = int(sim.kinematics == "full")
+    r["brake"] = sim.braking_fraction
+    r["pilot_offset"] = sim.pilot_offset_m
+    r["x_init"] = sim.initial_position_m
+    for i, tc in enumerate((sim.tilt_surge, sim.tilt_sway)):
+        r["tilt_on"][i] = int(tc.enabled)
+        r["tilt_omega"][i] = tc.lowpass_omega_rad_s
+        r["tilt_zeta"][i] = tc.lowpass_damping
+        r["tilt_rate"][i] = tc.rate_limit_rad_s
+        r["tilt_accel"][i] = tc.accel_limit_rad_s2
+        r["tilt_max"][i] = tc.max_tilt_rad
+        r["tilt_knee"][i] = tc.saturation_knee
     for i, lim in enumerate(sim.limits):
-        c[LIM + 4 * i:LIM + 4 * i + 4] = (lim.position, lim.velocity, lim.acceleration,
-                                          lim.jerk if math.isfinite(lim.jerk) else 1e300)
+        r["lim_pos"][i] = lim.position
+        r["lim_vel"][i] = lim.velocity
+        r["lim_acc"][i] = lim.acceleration
+        r["lim_jerk"][i] = lim.jerk if math.isfinite(lim.jerk) else 1e300
+    r["n_tail"] = tail_steps(sim)
     return c

@@ -5,8 +5,9 @@ concept.  The compiled kernel (:mod:`motioncore.drive._kernel`) must agree with 
 every output.  Per step (docs/drive.md, domain reference section 2.4):
 
 1. scaled cue s = (Gx f*x, Gy f*y, Gz (f*z + g) - g); rotational cue G_j alpha*_j
-2. residual tilt: 2nd-order low-pass of s_x, s_y -> target tilt asin(lp/g) (clipped),
-   followed with bounded tilt rate and tilt angular acceleration
+2. residual tilt: smooth saturation of s_x, s_y (linear to the knee, then an algebraic sigmoid
+   approaching g sin(max tilt)), 2nd-order low-pass -> target tilt asin(lp/g), followed with
+   bounded tilt rate and tilt angular acceleration
 3. rotational washout beta'' = G alpha* - 2 zeta Omega beta' - Omega^2 beta, on the total angle
    beta + tilt, then the limiter
 4. Euler kinematics -> body rates and accelerations; pilot-offset term alpha x r + w x (w x r)
@@ -15,6 +16,9 @@ every output.  Per step (docs/drive.md, domain reference section 2.4):
 6. translational washout x'' = a_dem - 2 zeta Omega x' - Omega^2 x, then the limiter
 7. produced f_P = R_BN (a_cab + R_NB offset - g_N)
 8. semi-implicit Euler integration
+
+After the trajectory the same loop runs for the simulator's settling tail on rest input
+(desired accelerations 0, heave -g).  The cab starts at the simulator's initial position.
 """
 
 from __future__ import annotations
@@ -97,6 +101,17 @@ def reference_limit(x: float, v: float, a_cmd: float, a_prev: float, lim: AxisLi
     return a, v, flags
 
 
+def soft_saturate(x: float, limit: float, knee: float) -> float:
+    """x up to knee * limit; beyond, knee*limit + w r / sqrt(1 + r^2), r = (|x| - knee*limit) / w,
+    w = (1 - knee) limit: continuous with a continuous slope, approaching ``limit``."""
+    k = knee * limit
+    if abs(x) <= k:
+        return x
+    w = limit - k
+    r = (abs(x) - k) / w
+    return math.copysign(k + w * r / math.sqrt(1.0 + r * r), x)
+
+
 class _Tilt:
     """Residual-tilt channel: low-pass state, tilt angle and rate."""
 
@@ -113,11 +128,15 @@ class _Tilt:
         smax = math.sin(self.tc.max_tilt_rad)
         return math.asin(min(max(self.lp / divisor, -smax), smax))
 
-    def step(self, cue: float, target: float, dt: float) -> float:
-        """Advance the command for this step; returns the tilt angular acceleration."""
+    def step(self, cue: float, target: float, dt: float, divisor: float) -> float:
+        """Advance the command for this step; returns the tilt angular acceleration.
+
+        ``divisor`` is g (pitch tilt) or g cos(pitch tilt) (roll tilt): the cue is saturated at
+        divisor * sin(max tilt) before the low-pass."""
         tc = self.tc
         if not tc.enabled:
             return 0.0
+        cue = soft_saturate(cue, divisor * math.sin(tc.max_tilt_rad), tc.saturation_knee)
         self.lp_acc = tc.lowpass_omega_rad_s ** 2 * (cue - self.lp) - 2 * tc.lowpass_damping * tc.lowpass_omega_rad_s * self.lp_rate
         err = target - self.angle
         wanted = math.copysign(min(abs(err) / dt, math.sqrt(2 * tc.accel_limit_rad_s2 * abs(err)),
@@ -137,9 +156,13 @@ class _Tilt:
 
 def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult:
     """The drive, step by step in plain Python (slow; the test oracle)."""
+    sim = params.apply(sim)
     tr = traj.resampled(sim.rate_hz)
-    u = tr.accel
-    n = u.shape[0]
+    n = tr.accel.shape[0]
+    n_tail = int(round(sim.settling_tail_s * sim.rate_hz))
+    rest = np.zeros((n_tail, 6))
+    rest[:, 2] = -G
+    u = np.vstack([tr.accel, rest])
     dt = 1.0 / sim.rate_hz
     zeta = sim.damping
     gain = np.array(params.gains)
@@ -149,30 +172,34 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
     pos_on = sim.limiter_mode == "operational"
     g_n = np.array([0.0, 0.0, G])
 
-    x = np.zeros(3)
+    x = np.array(sim.initial_position_m, dtype=np.float64)
     v = np.zeros(3)
     beta = np.zeros(3)
     beta_d = np.zeros(3)
     a_prev = np.zeros(6)
-    pitch_tilt = _Tilt(sim.tilt_surge, gain[0] * u[0, 0])
-    roll_tilt = _Tilt(sim.tilt_sway, gain[1] * u[0, 1])
-    if sim.tilt_surge.enabled:
+    ts, tw = sim.tilt_surge, sim.tilt_sway
+    pitch_tilt = _Tilt(ts, soft_saturate(gain[0] * u[0, 0], G * math.sin(ts.max_tilt_rad), ts.saturation_knee))
+    if ts.enabled:
         pitch_tilt.angle = pitch_tilt.target(G)
-    if sim.tilt_sway.enabled:
+    roll_tilt = _Tilt(tw, soft_saturate(gain[1] * u[0, 1], G * math.cos(pitch_tilt.angle) * math.sin(tw.max_tilt_rad),
+                                        tw.saturation_knee))
+    if tw.enabled:
         roll_tilt.angle = -roll_tilt.target(G * math.cos(pitch_tilt.angle))
+    n_all = n + n_tail
 
-    prod = np.zeros((n, 6))
-    pos = np.zeros((n, 6))
-    vel = np.zeros((n, 6))
-    acc = np.zeros((n, 6))
-    tilt = np.zeros((n, 2))
-    flags = np.zeros((n, 6), dtype=np.uint8)
+    prod = np.zeros((n_all, 6))
+    pos = np.zeros((n_all, 6))
+    vel = np.zeros((n_all, 6))
+    acc = np.zeros((n_all, 6))
+    tilt = np.zeros((n_all, 2))
+    flags = np.zeros((n_all, 6), dtype=np.uint8)
 
-    for k in range(n):
+    for k in range(n_all):
         s = np.array([gain[0] * u[k, 0], gain[1] * u[k, 1], gain[2] * (u[k, 2] + G) - G])
         th_target = pitch_tilt.target(G) if sim.tilt_surge.enabled else 0.0
         ph_target = -roll_tilt.target(G * math.cos(pitch_tilt.angle)) if sim.tilt_sway.enabled else 0.0
-        tilt_acc = np.array([roll_tilt.step(s[1], ph_target, dt), pitch_tilt.step(s[0], th_target, dt), 0.0])
+        tilt_acc = np.array([roll_tilt.step(s[1], ph_target, dt, G * math.cos(pitch_tilt.angle)),
+                             pitch_tilt.step(s[0], th_target, dt, G), 0.0])
         tilt_ang = np.array([roll_tilt.angle, pitch_tilt.angle, 0.0])
         tilt_rate = np.array([roll_tilt.rate, pitch_tilt.rate, 0.0])
 
@@ -234,5 +261,8 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
                 if abs(tot) > xm_j:
                     beta[j] += math.copysign(xm_j, tot) - tot
 
-    return DriveResult(tr.time, u.copy(), prod, pos, vel, acc, tilt[:, 0].copy(), tilt[:, 1].copy(), flags,
-                       params, sim, tr.name)
+    t_end = float(tr.time[-1]) if n else 0.0
+    return DriveResult(tr.time, u[:n].copy(), prod[:n], pos[:n], vel[:n], acc[:n], tilt[:n, 0].copy(),
+                       tilt[:n, 1].copy(), flags[:n], params, sim, tr.name,
+                       tail_time=t_end + np.arange(1, n_tail + 1) / sim.rate_hz, tail_produced=prod[n:],
+                       tail_position=pos[n:], tail_limiter_flags=flags[n:])
