@@ -698,9 +698,9 @@ def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatA
     consider(z0[None, :], np.array([f0]), c0[None, :])
     its = [0]
 
-    def cb(xk: FloatArray, *_: Any) -> bool:
+    def cb(xk: FloatArray, *args: Any) -> bool:
         its[0] += 1
-        fk, ck, _, _ = fg(xk)
+        fk, ck, _gf, _gc = fg(xk)
         consider(np.asarray(xk)[None, :], np.array([fk]), ck[None, :])
         report(its[0])
         return False
