@@ -10,7 +10,9 @@ reproducible comparison:
   values;
 * keep the most faithful candidate by the engineer's eye — the best modified-Sinacori class
   first (high > medium > low), then the highest gain, then the lowest washout — whose travel on
-  that axis stays within a conservative 85 % of the limit (the whole drive, tilt included, is
+  that axis stays within a conservative 85 % of the limit, during the run and during the
+  simulator's settling tail after it, and that brings the cab back near neutral by the end of the
+  tail (the engineer watches the cab return when the run ends; the whole drive, tilt included, is
   re-run for every candidate);
 * if no candidate fits, keep the most conservative one (G = 0.3, Omega = 3.0).
 
@@ -49,14 +51,15 @@ def hand_tune(traj: mc.Trajectory, sim: mc.Simulator, name: str = "standard") ->
         for g, w in candidates:
             gains[i], washouts[i] = g, w
             m = mc.evaluate(mc.drive(traj, mc.ParameterSet(tuple(gains), tuple(washouts)), sim))
-            if m.travel[axis] <= MARGIN:
-                chosen, travel = (g, w), m.travel[axis]
+            used = max(m.travel[axis], m.travel_tail[axis])
+            if used <= MARGIN and m.final_offset[axis] <= sim.neutral_tolerance:
+                chosen, travel = (g, w), used
                 break
         gains[i], washouts[i] = chosen
         log.append(f"{axis}: G={chosen[0]:g}, Omega={chosen[1]:g} rad/s "
                    f"({fidelity.classify(chosen[0], chosen[1], kind)} fidelity, travel {travel:.2f} of limit)")
     notes = ("Hand-tuning imitation (sample_trajectories/generate/standard_set.py): one axis at a time, "
-             "round values, best Sinacori class then highest G then lowest Omega within 85% travel. "
+             "round values, best Sinacori class then highest G then lowest Omega within 85% travel (run and settling tail) and back near neutral. "
              + "; ".join(log))
     return mc.ParameterSet(tuple(gains), tuple(washouts), name=name, notes=notes), log
 
