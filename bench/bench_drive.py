@@ -6,7 +6,13 @@
 * time for 1k, 10k, 100k, 1M steps (cost linear in length?) and a 1 h trajectory at 100 Hz, on a
   synthetic stress input (smoothed noise that keeps the limiter and the tilt busy) and on real
   flight content (the Shuttle sample, and the Shuttle tiled to 1 h).
-Targets: <= 1 ms per 10k steps; linear; 1 h at 100 Hz <= 50 ms.
+* the yardstick, side by side in the same process: ``scipy.signal.lfilter`` running the six linear
+  washouts G s^2/(s^2 + 2 zeta Omega s + Omega^2) (coefficients designed beforehand) plus a double
+  integration (two cumsums) of the same 10k-step input; the drive's ratio to it, min and median;
+* minor page faults per call of the optimiser's batch path (0 = no per-call allocation of histories).
+Targets: drive <= 1.0 x the yardstick on 10k steps (min and median); cost linear to 1M steps.
+The drive runs the simulator's 30 s settling tail too, except in the yardstick comparison, which uses
+the same 10k steps for both (tail off).
 
 Run: .venv/bin/python bench/bench_drive.py
 """
@@ -17,6 +23,7 @@ import json
 import platform
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +43,12 @@ def trajectory(n: int, seed: int = 0) -> mc.Trajectory:
     return mc.Trajectory(t, a, f"bench-{n}")
 
 
+def cfg_tail(sim: mc.Simulator) -> int:
+    from motioncore.drive.config import tail_steps
+
+    return tail_steps(sim)
+
+
 def timed(fn, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
     out = []
     for _ in range(repeat):
@@ -45,18 +58,68 @@ def timed(fn, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
     return out
 
 
+def yardstick(u: np.ndarray) -> Callable[[], None]:
+    from scipy import signal
+
+    coef = [signal.bilinear([0.75, 0.0, 0.0], [1.0, 2 * 0.7 * 0.3, 0.09], fs=100.0) for _ in range(6)]
+
+    def run() -> None:
+        for j in range(6):
+            y = signal.lfilter(coef[j][0], coef[j][1], u[:, j])
+            np.cumsum(np.cumsum(y) * 0.01) * 0.01
+
+    return run
+
+
+def side_by_side(tr: mc.Trajectory, ps: mc.ParameterSet, sim: mc.Simulator) -> dict[str, float]:
+    """Drive and yardstick interleaved, 200 repeats each, in this process."""
+    import dataclasses
+
+    sim0 = dataclasses.replace(sim, settling_tail_s=0.0)
+    yard = yardstick(np.ascontiguousarray(tr.accel))
+    mc.drive(tr, ps, sim0)
+    yard()
+    d, y = [], []
+    for _ in range(200):
+        d += timed(lambda: mc.drive(tr, ps, sim0), 1)
+        y += timed(yard, 1)
+    return {"drive_min_ms": min(d), "drive_median_ms": statistics.median(d), "yardstick_min_ms": min(y),
+            "yardstick_median_ms": statistics.median(y), "ratio_min": min(d) / min(y),
+            "ratio_median": statistics.median(d) / statistics.median(y)}
+
+
+def batch_faults(tr: mc.Trajectory, ps: mc.ParameterSet, sim: mc.Simulator) -> float:
+    import resource
+
+    from motioncore.drive import batch_configs, drive_batch_resampled
+    from motioncore.drive.config import N_SUMS
+
+    u = np.ascontiguousarray(tr.accel)
+    vecs = np.tile(ps.vector(), (40, 1))
+    cfgs = batch_configs(sim, 40)
+    out = np.empty((40, N_SUMS))
+    drive_batch_resampled(u, vecs, sim, cfgs, out)
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(20):
+        drive_batch_resampled(u, vecs, sim, cfgs, out)
+    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0) / 20
+
+
 def main() -> None:
     sim = mc.load_simulator("vms")
     ps = mc.ParameterSet.uniform(0.75, 0.3)
     tr = trajectory(10_001)
+    yard = side_by_side(tr, ps, sim)
     mc.drive(tr, ps, sim)  # warm-up (JIT or cache load)
     full = timed(lambda: mc.drive(tr, ps, sim), 50)
     ref = timed(lambda: reference_drive(tr, ps, sim), 3)
     from motioncore.drive import _kernel
     from motioncore.drive.config import pack_config
 
-    n = tr.n
-    bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(19)]
+    from motioncore.drive.config import N_SUMS
+
+    n = tr.n + int(cfg_tail(sim))
+    bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(N_SUMS)]
     g, w, cfg = np.array(ps.gains), np.array(ps.washouts), pack_config(sim)
     kernel = timed(lambda: _kernel.run(tr.accel, g, w, cfg, True, *bufs), 50)
     res: dict[str, object] = {
@@ -67,6 +130,8 @@ def main() -> None:
         "full_drive_100s_100Hz_min_ms": min(full),
         "reference_100s_100Hz_median_ms": statistics.median(ref),
         "speedup_vs_reference": statistics.median(ref) / statistics.median(full),
+        "vs_lfilter_yardstick_10k_steps_no_tail": yard,
+        "batch_minor_page_faults_per_call": batch_faults(tr, ps, sim),
     }
     scaling = {}
     for n in (1_000, 10_000, 100_000, 1_000_000):
@@ -101,7 +166,7 @@ def main() -> None:
     res["batch_64_sets_100s_ms_per_set"] = statistics.median(b) / 64
     res["note"] = ("a shared 2-core VM: timings swing by up to 2x between runs; min shows what the code does "
                    "when it has a core to itself")
-    res["targets"] = {"ms_per_10k_steps": 1.0, "one_hour_100Hz_ms": 50.0}
+    res["targets"] = {"drive_over_yardstick": 1.0, "one_hour_100Hz_ms": 50.0}
     print(json.dumps(res, indent=2))
     out = Path(__file__).parent / "results" / "drive.json"
     out.parent.mkdir(exist_ok=True)

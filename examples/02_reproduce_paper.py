@@ -1,12 +1,22 @@
-"""02 — Reproduce the paper's result: standard versus optimised motion parameters on the Shuttle.
+"""02 — Reproduce the paper's result claim by claim: standard versus optimised on the Shuttle.
 
 Runs the hand-tuning-style standard set (sample_trajectories/shuttle_standard.json, made by
-sample_trajectories/generate/standard_set.py) and the optimiser (margins 1.0 and 0.85) on
-sample_trajectories/shuttle_approach_landing.csv with the shipped VMS config, and writes
-docs/reproduction.md with per-axis RMS errors and % change (paper Fig. 12), E_MC, the twelve
-parameters and their fidelity class (Fig. 7) and the travel used per axis (Fig. 13).
+sample_trajectories/generate/standard_set.py) and the optimiser on
+sample_trajectories/shuttle_approach_landing.csv with the shipped VMS config, in two configurations:
 
-Run: .venv/bin/python examples/02_reproduce_paper.py [--out docs/reproduction.md] [--seed 0]
+* **defaults** — what `motiontune optimize` does: global search (differential evolution + polish),
+  residual-tilt settings tuned, no axis worse than the standard set, feasibility over the run *and*
+  the 30 s settling tail;
+* **paper-faithful** — the paper's problem and method: the twelve parameters only, no per-axis
+  rule, a local interior-point/trust-region method from the standard set (trust-constr, as fmincon);
+  feasibility still includes the settling tail (a set that drifts off the rails after the run is
+  not one anybody would load);
+
+then writes docs/reproduction.md: a table of the paper's claims and whether each holds, per-axis
+RMS (paper Fig. 12), E_MC, parameters and fidelity classes (Fig. 7), travel (Fig. 13), and the
+sensitivity of the result to the standard set's surge gain and to the tilt acceleration limit.
+
+Run: .venv/bin/python examples/02_reproduce_paper.py [--out docs/reproduction.md] [--seed 0] [--quick]
 """
 
 from __future__ import annotations
@@ -14,112 +24,205 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import motioncore as mc
 from motioncore import fidelity
-from motioncore.units import AXES, DEG, FT, ROTATIONAL
+from motioncore.units import AXES, DEG, FT, ROTATIONAL, TRANSLATIONAL
 
-PAPER = {"surge": "−42 %", "sway": "small", "heave": "≈ 0", "roll": "−20 %", "pitch": "−52 %", "yaw": "small"}
+PAPER = {"surge": -42.0, "pitch": -52.0, "roll": -20.0}
+RANK = {"high": 0, "medium": 1, "low": 2}
 
 
 def rms_disp(axis: str, v: float) -> str:
     return f"{v / DEG:.4f} deg/s²" if axis in ROTATIONAL else f"{v / FT:.4f} ft/s²"
 
 
-def section(margin: float, std: mc.ParameterSet, traj: mc.Trajectory, sim: mc.Simulator, seed: int) -> tuple[str, dict[str, object]]:
-    ms = mc.evaluate(mc.drive(traj, std, sim), margin=margin)
-    res = mc.optimize(traj, sim, start=std, margin=margin, seed=seed)
+def kind(a: str) -> str:
+    return "rotation" if a in ROTATIONAL else "translation"
+
+
+def change(ms: mc.Metrics, mo: mc.Metrics, a: str) -> float:
+    s = ms.rms[a]
+    return 100.0 * (mo.rms[a] - s) / s if s > 0 else 0.0
+
+
+CONFIGS: dict[str, dict[str, Any]] = {
+    "defaults": {},
+    "paper-faithful": {"method": "local", "no_worse": False, "tune_tilt": False},
+}
+
+
+def run(traj: mc.Trajectory, sim: mc.Simulator, std: mc.ParameterSet, margin: float, seed: int,
+        cfg: dict[str, Any]) -> mc.OptimizationResult:
+    return mc.optimize(traj, sim, start=std, margin=margin, seed=seed, command="examples/02_reproduce_paper.py",
+                       **cfg)
+
+
+def claims(ms: mc.Metrics, res: mc.OptimizationResult, std: mc.ParameterSet) -> list[tuple[str, str, str, str]]:
+    """(claim, paper, here, verdict) rows.  A percentage claim "holds" when at least three quarters of the
+    paper's improvement is reached, "partly" when the axis improves by less."""
     mo = res.metrics
-    lines = [f"## Margin {margin:g} ({'the paper' if margin == 1.0 else 'operational practice'})", "",
-             f"Optimiser: {res.evaluations} drive evaluations, {res.iterations} iterations, {res.wall_s:.2f} s wall, "
-             f"seed {res.seed}, message “{res.message}”; feasible: **{mo.feasible}** (re-run through the full drive).",
-             "", "| axis | RMS error, standard | RMS error, optimised | change | paper |", "|---|---|---|---|---|"]
-    changes = {}
+    rows: list[tuple[str, str, str, str]] = []
+    rows.append(("E_MC lower than the standard set", "yes (the optimiser's objective)",
+                 f"{ms.emc:.2f} → {mo.emc:.2f} ({100 * (mo.emc - ms.emc) / ms.emc:+.0f} %)",
+                 "holds" if mo.emc < ms.emc else "does not hold"))
+    for a, p in PAPER.items():
+        ch = change(ms, mo, a)
+        verdict = ("holds" if ch <= 0.75 * p else "partly (better, by less)" if ch < -1 else
+                   "as good (no change)" if ch <= 1 else "does not hold (worse)")
+        rows.append((f"{a} RMS error", f"{p:+.0f} %", f"{ch:+.0f} %", verdict))
+    ch = change(ms, mo, "heave")
+    rows.append(("heave RMS error ≈ unchanged", "≈ 0", f"{ch:+.0f} %",
+                 "holds" if abs(ch) <= 10 else "better than claimed" if ch < -10 else "does not hold (worse)"))
+    for a in ("sway", "yaw"):
+        ch = change(ms, mo, a)
+        rows.append((f"{a} better or as good", "better or as good", f"{ch:+.0f} %",
+                     "holds" if ch <= 1 else "does not hold (worse)"))
+    moved = []
+    for i, a in enumerate(TRANSLATIONAL):
+        cs = fidelity.classify(std.gains[i], std.washouts[i], "translation")
+        co = fidelity.classify(res.params.gains[i], res.params.washouts[i], "translation")
+        moved.append((a, cs, co, RANK[co] < RANK[cs] or cs == co == "high"))
+    rows.append(("all three translational axes in a better fidelity region", "yes (Fig. 7)",
+                 ", ".join(f"{a} {cs}→{co}" for a, cs, co, _ in moved),
+                 "holds" if all(m[3] for m in moved) else
+                 f"does not hold ({', '.join(a for a, _, _, ok in moved if not ok)} not better)"))
+    wr_s, wr_o = std.washouts[3], res.params.washouts[3]
+    rows.append(("roll moves to a larger Ω", "yes (into 'low', matched better)", f"Ω {wr_s:.2f} → {wr_o:.2f} rad/s",
+                 "holds" if wr_o > wr_s else "does not hold"))
+    tr = {a: max(mo.travel[a], 0.0) for a in ("surge", "pitch")}
+    rows.append(("surge and pitch travel just inside the limits (Fig. 13)", "yes",
+                 f"surge {tr['surge']:.2f}, pitch {tr['pitch']:.2f} of the limit",
+                 "holds" if all(0.9 <= v <= 1.0 + 1e-9 for v in tr.values()) else
+                 "partly" if any(0.9 <= v <= 1.0 + 1e-9 for v in tr.values()) else "does not hold"))
+    tail_ok = mo.feasible and ms.feasible
+    rows.append(("every set stays feasible over the 30 s settling tail", "(not examined by the paper)",
+                 f"standard: {'yes' if ms.feasible else 'no'}, optimised: {'yes' if mo.feasible else 'no'} "
+                 f"(max tail travel {max(mo.travel_tail.values()):.2f}, max final offset {max(mo.final_offset.values()):.3f})",
+                 "holds" if tail_ok else "does not hold"))
+    return rows
+
+
+def detail(name: str, ms: mc.Metrics, res: mc.OptimizationResult, std: mc.ParameterSet) -> str:
+    mo = res.metrics
+    lines = [f"### {name}", "",
+             f"{res.evaluations} drive evaluations, {res.iterations} iterations, {res.wall_s:.2f} s wall, seed {res.seed}, "
+             f"status `{res.status}`, message “{res.message}”; feasible: **{mo.feasible}** (re-run through the full drive, "
+             f"settling tail included). Per-axis rule: {res.rules['no_worse']['reason']}.", "",
+             "| axis | RMS error, standard | RMS error, optimised | change |", "|---|---|---|---|"]
     for a in AXES:
-        s, o = ms.rms[a], mo.rms[a]
-        ch = 100.0 * (o - s) / s if s > 0 else 0.0
-        changes[a] = ch
-        lines.append(f"| {a} | {rms_disp(a, s)} | {rms_disp(a, o)} | {ch:+.0f} % | {PAPER[a]} |")
-    lines += ["", f"E_MC: standard **{ms.emc:.3f}**, optimised **{mo.emc:.3f}** "
-              f"({100 * (mo.emc - ms.emc) / ms.emc:+.0f} %).", "",
-              "| axis | standard G | standard Ω (rad/s) | class | optimised G | optimised Ω (rad/s) | class | "
-              "travel standard | travel optimised |", "|---|---|---|---|---|---|---|---|---|"]
+        lines.append(f"| {a} | {rms_disp(a, ms.rms[a])} | {rms_disp(a, mo.rms[a])} | {change(ms, mo, a):+.0f} % |")
+    lines += ["", "| axis | standard G | Ω (rad/s) | class | optimised G | Ω (rad/s) | class | travel std / opt | "
+              "tail travel std / opt |", "|---|---|---|---|---|---|---|---|---|"]
     for i, a in enumerate(AXES):
-        kind = "rotation" if a in ROTATIONAL else "translation"
         gs, ws = std.gains[i], std.washouts[i]
         go, wo = res.params.gains[i], res.params.washouts[i]
-        lines.append(f"| {a} | {gs:.3f} | {ws:.3f} | {fidelity.classify(gs, ws, kind)} | {go:.3f} | {wo:.3f} | "
-                     f"{fidelity.classify(go, wo, kind)} | {ms.travel[a]:.2f} | {mo.travel[a]:.2f} |")
-    lines.append("")
-    data = {"margin": margin, "standard": ms.to_dict(), "optimised": mo.to_dict(), "rms_change_percent": changes,
-            "params": res.params.to_dict(), "evaluations": res.evaluations, "wall_s": res.wall_s}
-    return "\n".join(lines), data
+        lines.append(f"| {a} | {gs:.3f} | {ws:.3f} | {fidelity.classify(gs, ws, kind(a))} | {go:.3f} | {wo:.3f} | "
+                     f"{fidelity.classify(go, wo, kind(a))} | {ms.travel[a]:.2f} / {mo.travel[a]:.2f} | "
+                     f"{ms.travel_tail[a]:.2f} / {mo.travel_tail[a]:.2f} |")
+    if res.params.tilt:
+        tl = "; ".join(f"{ax}: low-pass {d.get('lowpass_omega_rad_s', float('nan')):.2f} rad/s, max tilt "
+                       f"{d.get('max_tilt_rad', float('nan')) / DEG:.1f}°" for ax, d in res.params.tilt.items())
+        lines += ["", f"Tuned residual tilt: {tl}."]
+    lines += ["", f"Parameters at a search bound: {', '.join(res.at_bounds) if res.at_bounds else 'none'}.", ""]
+    return "\n".join(lines)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="docs/reproduction.md")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true", help="skip the sensitivity study")
     a = ap.parse_args()
     traj = mc.read_trajectory("sample_trajectories/shuttle_approach_landing.csv")
     std = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")
     sim = mc.load_simulator("vms")
-    parts, data = [], []
-    for margin in (1.0, 0.85):
-        text, d = section(margin, std, traj, sim, a.seed)
-        parts.append(text)
-        data.append(d)
-    head = f"""# Reproduction: standard versus optimised on the Space Shuttle approach and landing
-
-Generated by `.venv/bin/python examples/02_reproduce_paper.py` ({platform.machine()}, seed {a.seed}).
-Trajectory: `sample_trajectories/shuttle_approach_landing.csv` (synthesised per domain §6.4 — see
-`sample_trajectories/README.md`); simulator: shipped `vms` (limiter in `optimizer` mode, position
-limiting off, travel enforced as a constraint, as in the paper); weights: the paper's (surge 10,
-sway 1, heave 10, roll 1, pitch 5, yaw 1). The standard set is `sample_trajectories/shuttle_standard.json`,
-made by the documented hand-tuning imitation `sample_trajectories/generate/standard_set.py` (one axis at a
-time, round values, best Sinacori class within 85 % travel) — not by the optimiser, and not the paper's
-Fig. 7 values, which are only given graphically.
-
-"""
-    out = Path(a.out)
-    body = head + "\n".join(parts) + "\n" + DISCUSSION
-    out.write_text(body, encoding="utf-8")
+    ms = mc.evaluate(mc.drive(traj, std, sim), margin=1.0)
+    data: dict[str, Any] = {"standard": ms.to_dict(), "configs": {}}
+    results = {name: run(traj, sim, std, 1.0, a.seed, cfg) for name, cfg in CONFIGS.items()}
+    table = {name: claims(ms, res, std) for name, res in results.items()}
+    out = ["# Reproduction: the paper's claims, one by one, on the Space Shuttle approach and landing", "",
+           f"Generated by `.venv/bin/python examples/02_reproduce_paper.py` ({platform.machine()}, seed {a.seed}); "
+           "do not edit by hand.", HEAD, "## The claims", "",
+           "| claim | paper | defaults | verdict | paper-faithful | verdict |", "|---|---|---|---|---|---|"]
+    for i, row in enumerate(table["defaults"]):
+        pf = table["paper-faithful"][i]
+        out.append(f"| {row[0]} | {row[1]} | {row[2]} | {row[3]} | {pf[2]} | {pf[3]} |")
+    out += ["", WHY, "## Details (margin 1.0, the paper's)", ""]
+    for name, res in results.items():
+        out.append(detail(name, ms, res, std))
+        data["configs"][name] = res.to_dict()
+    ms85 = mc.evaluate(mc.drive(traj, std, sim), margin=0.85)
+    r85 = run(traj, sim, std, 0.85, a.seed, {})
+    out.append(detail("defaults at margin 0.85 (operational practice)", ms85, r85, std))
+    data["configs"]["defaults@0.85"] = r85.to_dict()
+    if not a.quick:
+        out += ["## Sensitivity", "",
+                "**To the standard set's surge gain** (the hand-tuning picks G_surge = "
+                f"{std.gains[0]:g}; other axes as in the standard set; defaults configuration, margin 1):", "",
+                "| standard G_surge | standard E_MC | optimised E_MC | surge RMS change | pitch RMS change |",
+                "|---|---|---|---|---|"]
+        sens: dict[str, Any] = {"g_surge": [], "tilt_accel": []}
+        for g in (0.5, 0.6, 0.7, 0.8):
+            s2 = replace(std, gains=(g,) + std.gains[1:], name=f"standard-gsurge-{g}")
+            m2 = mc.evaluate(mc.drive(traj, s2, sim))
+            r2 = run(traj, sim, s2, 1.0, a.seed, {})
+            out.append(f"| {g:.1f} | {m2.emc:.2f} | {r2.metrics.emc:.2f} | {change(m2, r2.metrics, 'surge'):+.0f} % | "
+                       f"{change(m2, r2.metrics, 'pitch'):+.0f} % |")
+            sens["g_surge"].append({"g_surge": g, "standard": m2.to_dict(), "optimised": r2.metrics.to_dict()})
+        out += ["", "**To the surge tilt channel's acceleration limit** (default 8 deg/s² [R]; the standard set "
+                "itself as shipped, not re-tuned; defaults configuration, margin 1):", "",
+                "| tilt acceleration limit | standard E_MC | optimised E_MC | surge RMS change | pitch RMS change |",
+                "|---|---|---|---|---|"]
+        for acc in (4.0, 8.0, 16.0):
+            s3 = replace(sim, tilt_surge=replace(sim.tilt_surge, accel_limit_rad_s2=acc * DEG))
+            m3 = mc.evaluate(mc.drive(traj, std, s3))
+            r3 = run(traj, s3, std, 1.0, a.seed, {})
+            out.append(f"| {acc:g} deg/s² | {m3.emc:.2f} | {r3.metrics.emc:.2f} | {change(m3, r3.metrics, 'surge'):+.0f} % | "
+                       f"{change(m3, r3.metrics, 'pitch'):+.0f} % |")
+            sens["tilt_accel"].append({"deg_s2": acc, "standard": m3.to_dict(), "optimised": r3.metrics.to_dict()})
+        data["sensitivity"] = sens
+        out.append("")
+    body = "\n".join(out) + "\n"
+    Path(a.out).write_text(body, encoding="utf-8")
     Path("bench/results").mkdir(parents=True, exist_ok=True)
     Path("bench/results/reproduction.json").write_text(json.dumps(data, indent=2) + "\n")
     print(body)
 
 
-DISCUSSION = """## Where this agrees with the paper, and where it does not
+HEAD = """
+Trajectory: `sample_trajectories/shuttle_approach_landing.csv` (synthesised per domain §6.4, outer glide
+slope at constant EAS; cross-checked against JSBSim's Shuttle in `sample_trajectories/README.md`);
+simulator: shipped `vms` (limiter in `optimizer` mode, travel enforced as a constraint as in the paper,
+30 s settling tail, cab back within 5 % of every limit); weights: the paper's. The standard set
+`sample_trajectories/shuttle_standard.json` is made by the documented hand-tuning imitation
+`sample_trajectories/generate/standard_set.py` (one axis at a time, round values, best Sinacori class
+within 85 % travel during the run and the settling tail) — not by the optimiser, and not the paper's
+Fig. 7 values, which are only given graphically. Since the tilt channel saturates smoothly (no clip
+spikes, `docs/drive.md`), the standard set itself is much better than before (E_MC 27.2 → about 16), so
+the optimiser's margin over it is smaller than it was: that is expected, not tuned away.
+"""
 
-**Agrees.** The optimiser cuts E_MC roughly in half against the hand-tuned set, at both margins, and
-every returned set is feasible when re-run through the full drive. Pitch improves by more than the
-paper's −52 %: the optimiser raises the pitch gain to ~1 with a low washout (high fidelity), as the
-paper's Fig. 7 shows for its optimised rotational points. Heave changes little (the paper: negligible),
-because no washout can deliver the sustained A + g of the pull-up and flare: the optimiser mostly turns
-heave down instead. Sway and yaw errors are tiny in both sets, as in the paper. Roll moves towards
-(or into) a lower-fidelity region with a larger Ω and matches better, as the paper reports, with a few
-per cent of its travel used (paper: ~10 %).
+WHY = """**Why a claim does not hold, where it does not** (read with the details below):
 
-**Does not agree.** Surge gets *worse* here, where the paper's surge improved by 42 %. The reasons we
-can see in our drive and data:
-
-1. On this trajectory surge is almost entirely carried by residual tilt (the sustained deceleration of
-   −0.29 g), not by the ±3 ft rail: a grid over (G_surge, Ω_surge) around the optimum shows the surge
-   error does not depend on Ω_surge at all, only on G_surge through the tilt.
-2. The tilt shares the pitch travel (±14°) with the pitch washout and creates false pitch accelerations
-   (bounded by the tilt acceleration limit, 8 deg/s² [R]). Pitch has weight 5 and a small, spiky demand,
-   so the optimiser buys pitch fidelity by lowering G_surge (less tilt).
-3. Our standard set is not the paper's. The hand-tuning imitation takes the highest gain that fits the
-   travel (G_surge = 0.8, tilt saturated), which is already good for surge and poor for pitch; the
-   paper's standard set (known only graphically, Fig. 7) evidently left surge more room to improve.
-4. The VMS equations for the short axis, its residual tilt and turn coordination are not published;
-   ours are the documented defaults of `docs/drive.md` (tilt limits and the pilot offset are [R]), and
-   the Shuttle profile is synthesised (`sample_trajectories/README.md`): its surge never exceeds
-   0.35 g for long, unlike the paper's Fig. 6.
-
-The tilt settings are configuration, not constants: `motiontune optimize --extended` also tunes the
-residual-tilt low-pass frequency and maximum tilt per axis.
+- *Surge.* On this trajectory the sustained surge (−0.3 g on the outer glide slope) is carried by the
+  residual tilt, not by the ±3 ft rail; the standard set already saturates the tilt (G_surge = 0.8).
+  The optimiser gains on surge mainly by tuning the tilt itself (low-pass frequency and a larger
+  maximum tilt, up to the ±14° pitch limit); with the tilt settings fixed (paper-faithful) surge has
+  much less room. The paper's VMS short-axis equations, residual tilt and turn coordination are not
+  published; ours are the documented defaults of `docs/drive.md` ([R] values), and the paper's standard
+  set is only known graphically.
+- *Surge and heave fidelity regions.* A ±3 ft surge rail cannot carry a high-fidelity (G ≥ 0.6,
+  Ω ≤ 0.41) washout on this trajectory: the translational part ends at a large Ω (low class) while
+  the tilt carries the sustained cue.
+- *Travel just inside the limits.* Pitch is used to the limit by the tilt plus washout; the surge rail
+  is not, because its washout ends at a large Ω.
+- *Paper-faithful.* A local method from the standard set finds the nearest improvement and stops
+  there: it keeps the standard set's structure (and its fidelity classes) and improves less than the
+  global search.
 """
 
 if __name__ == "__main__":
