@@ -114,9 +114,7 @@ def main() -> None:
     full = timed(lambda: mc.drive(tr, ps, sim), 50)
     ref = timed(lambda: reference_drive(tr, ps, sim), 3)
     from motioncore.drive import _kernel
-    from motioncore.drive.config import pack_config
-
-    from motioncore.drive.config import N_SUMS
+    from motioncore.drive.config import N_SUMS, pack_config
 
     n = tr.n + int(cfg_tail(sim))
     bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(N_SUMS)]
