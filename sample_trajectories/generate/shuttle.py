@@ -4,12 +4,13 @@ Run from the repository root::
 
     python sample_trajectories/generate/shuttle.py            # writes sample_trajectories/shuttle_approach_landing.csv
 
-Why synthesised: JSBSim's shipped ``Shuttle`` model does not trim on the 20 deg outer glide slope
-at 300 KEAS (``do_simple_trim`` fails; left alone it pitches down to -38 deg in 10 s), it has no
-speed brake, and its flight control system is a copy of the X-15 SAS, so an autoland that hits
-the paper's timeline would be a project of its own.  Instead this script follows the recipe of
-domain.md section 6.4 (point-mass kinematics from prescribed gamma(t), V(t), alpha(t) from lift),
-6.6 (pilot-station specific force f_P = f_cg + alpha_B x r + omega x (omega x r)) and 6.7
+Why synthesised: JSBSim's shipped ``Shuttle`` model cannot fly the outer glide slope as shipped
+(no equilibrium at 300 KEAS on -20 deg: its X-15-style pitch SAS cannot hold the elevator that
+needs; no speed brake, so it accelerates) and has no landing autopilot.  ``shuttle_jsbsim.py`` flies
+this profile's first 55 s (glide and preflare) in it with two edits to the model; the whole
+approach, flare, touchdowns and rollout are synthesised here, following the recipe of domain.md
+section 6.4 (point-mass kinematics from prescribed gamma(t), V(t), alpha(t) from lift), 6.6
+(pilot-station specific force f_P = f_cg + alpha_B x r + omega x (omega x r)) and 6.7
 (Dryden-like turbulence, fixed seed).
 
 Timeline (paper): 10,000 ft at 0 s, 329 kt groundspeed; preflare at 1,900 ft at 42 s; inner
@@ -48,7 +49,8 @@ Modelling choices (all here, none hidden):
   blend to the -1.5 deg inner glide slope over 8 s (58.4-66.4 s); a final flare from 69.5 s to a
   2.5 ft/s sink at 75 s; the gear arrests the sink over 0.5 s.
 - alpha follows the lift requirement through a short-period lag (2 rad/s, zeta 0.7); theta =
-  gamma + alpha in the air; on the ground theta holds, then derotates at 1 deg/s from 82.5 s
+  gamma + alpha in the air, with gamma over the ground (the headwind makes the air-relative path
+  1.1 deg shallower on the glide; that is not included); on the ground theta holds, then derotates at 1 deg/s from 82.5 s
   to 0 deg at nose-gear touchdown (90 s).
 - Turbulence (seed 20150946): white noise through Dryden shaping filters (H_p for roll
   acceleration, H_w for heave, H_v for sway, all at V = 500 ft/s, b = 78 ft, L_w = 875 ft,
@@ -254,7 +256,9 @@ def damped(t: np.ndarray, t0: float, amp: float, f_hz: float, zeta: float, rise:
     return np.asarray(amp * ramp(t, t0, rise) * np.exp(-zeta * wn * tau) * np.sin(wn * np.sqrt(1 - zeta**2) * tau))
 
 
-def synthesise() -> tuple[Trajectory, dict[str, float]]:
+def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
+    """The trajectory and its solved numbers; ``turbulence=False`` zeroes the turbulence (same seed,
+    same smooth profile), for comparisons such as ``generate/shuttle_compare.py``."""
     t = np.round(np.arange(0.0, T_END + DT / 2, DT), 10)
     v, gamma, h, info = solve_profile(t)
     vdot = np.gradient(v, DT)
@@ -294,6 +298,9 @@ def synthesise() -> tuple[Trajectory, dict[str, float]]:
     dtheta, _, qdot_turb = regulated(t, q_dist * taper)
     scale_p = 0.7 * DEG / float(np.sqrt(np.mean(pdot[: i_td] ** 2)))
     scale_q = 0.25 * DEG / float(np.sqrt(np.mean(qdot_turb[: i_td] ** 2)))
+    if not turbulence:
+        scale_p = scale_q = 0.0
+        r_dist, w_turb, v_turb = 0.0 * r_dist, 0.0 * w_turb, 0.0 * v_turb
     phi, p, pdot = phi * scale_p, p * scale_p, pdot * scale_p
     dtheta, qdot_turb = dtheta * scale_q, qdot_turb * scale_q
 

@@ -87,7 +87,7 @@ def main() -> None:
     args = ap.parse_args()
     paths = args.files or sorted((ROOT / "sample_trajectories").glob("*.csv"))
     print(overall_table(paths))
-    shuttle = [p for p in paths if p.name.startswith("shuttle")]
+    shuttle = [p for p in paths if p.name == "shuttle_approach_landing.csv"]  # the JSBSim glide: shuttle_compare.py
     for p in shuttle:
         print(f"\n{p.name} by phase:\n")
         print(shuttle_table(p))
