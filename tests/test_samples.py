@@ -23,6 +23,7 @@ DOCUMENTED = {
     "c172_roll_rudder.csv": 40.0,
     "b737_crosswind_takeoff.csv": 50.0,
     "f16_roll_pull.csv": 30.0,
+    "shuttle_outer_glide_jsbsim.csv": 55.0,
 }
 
 
@@ -77,6 +78,22 @@ def test_shuttle_has_the_fig6_character() -> None:
     # yaw negligible: inside the 0.1 deg/s^2 canal threshold nearly all the time
     assert np.mean(np.abs(rot[:, 2]) < 0.1) > 0.95
     assert np.max(np.abs(rot[:, 2])) < 0.3
+
+
+def test_jsbsim_shuttle_glide_has_the_constant_eas_surge() -> None:
+    """JSBSim's Shuttle (c.g. aft, speed-brake drag; generate/shuttle_jsbsim.py) on the held -20 deg
+    glide, which lasts until the pull-up at 45.36 s: surge -0.30 to -0.34 g, steady; heave + g small."""
+    tr = load("shuttle_outer_glide_jsbsim.csv")
+    g = tr.accel[:, :3] / G0
+    glide = window(tr, 0.0, 45.3)
+    assert -0.34 <= float(np.mean(g[glide, 0])) <= -0.30
+    assert np.ptp(g[glide, 0]) < 0.01
+    assert np.all(np.abs(g[glide, 2] + 1.0) < 0.06)
+    # a symmetric flight: no lateral cues
+    assert np.max(np.abs(g[:, 1])) < 1e-3 and np.max(np.abs(tr.accel[:, [3, 5]])) / DEG < 0.01
+    # the pull-up: heave + g beyond -0.3 g and a pitch-acceleration spike at its onset
+    assert np.min(g[window(tr, 45.3, 55.0), 2] + 1.0) < -0.3
+    assert np.max(tr.accel[window(tr, 45.3, 47.5), 4]) / DEG > 1.0
 
 
 def load_generator(name: str) -> ModuleType:
