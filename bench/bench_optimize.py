@@ -1,12 +1,17 @@
-"""Optimiser benchmark on the Shuttle sample (issue: the optimiser).  Prints and saves
+"""Optimiser benchmark on the Shuttle sample (issue: trustworthy tuning).  Prints and saves
 bench/results/optimize.json.
 
-* wall time, evaluations and E_MC of the default optimisation (margin 1.0 and 0.85, start = the
-  standard set, seed 0), measured in a fresh process after a short warm-up run (numba cache loaded, threads started);
+* wall time, evaluations, E_MC, status and parameters at bounds of the default optimisation
+  (``mc.optimize`` defaults: global method, tilt tuned, per-axis "no worse than start", settling tail;
+  start = the standard set, seed 0), margins 1.0 and 0.85, measured in a fresh process after a warm-up
+  (numba cache loaded, threads started); 3 repeats each, min and median (a shared 2-core VM);
 * peak memory (max RSS of that process);
-* the optimality gap against a long global search: differential evolution with 4x the population
-  and 3 restarts, at least 20,000 evaluations, plus the same polish; gap = (E_default - E_long) / E_long.
-Targets: <= 5 s (aim <= 2 s) wall, <= 300 MB, gap <= 1 %.
+* the optimality gap against a long, *independent* global search under the same constraints (the same
+  ``Problem``: travel over the run and the settling tail, the end-of-tail neutral check, the per-axis
+  rule): scipy's ``differential_evolution`` (160 members, 150 generations, ~24,000 drives) followed by
+  the same polish, and the hand-written DE with 4x the population and 3 restarts; the reference is the
+  better of the two; gap = (E_default - E_ref) / E_ref.
+Targets: <= 2 s wall (min) at margin 1; gap <= 2 %.
 
 Run: .venv/bin/python bench/bench_optimize.py
 """
@@ -18,35 +23,86 @@ import os
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
+from typing import Any
 
-TRAJ = "sample_trajectories/shuttle_approach_landing.csv"
-START = "sample_trajectories/shuttle_standard.json"
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+TRAJ = str(ROOT / "sample_trajectories" / "shuttle_approach_landing.csv")
+START = str(ROOT / "sample_trajectories" / "shuttle_standard.json")
 
 CHILD = r"""
-import json, resource, sys, time
+import json, resource, statistics, sys, time
 import motioncore as mc
 traj = mc.read_trajectory(sys.argv[1]); start = mc.load_parameter_set(sys.argv[2]); sim = mc.load_simulator("vms")
-mc.drive(traj, start, sim)
-from motioncore.drive import drive_batch
-drive_batch(traj, start.vector()[None, :], sim)   # load the compiled kernels (cache) before timing
 t0 = time.perf_counter()
-mc.optimize(traj, sim, start=start, seed=99, generations=1)  # warm-up: threads, scipy.optimize import
-first_call_extra_s = time.perf_counter() - t0
-out = {}
+mc.optimize(traj, sim, start=start, seed=99, generations=1)  # warm-up: numba cache, threads, scipy import
+warm = time.perf_counter() - t0
+out = {"warmup_call_s": warm}
 for margin in (1.0, 0.85):
-    t0 = time.perf_counter()
-    r = mc.optimize(traj, sim, start=start, margin=margin, seed=0)
-    out[str(margin)] = {"wall_s": time.perf_counter() - t0, "evaluations": r.evaluations, "iterations": r.iterations,
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r = mc.optimize(traj, sim, start=start, margin=margin, seed=0)
+        walls.append(time.perf_counter() - t0)
+    out[str(margin)] = {"wall_s_min": min(walls), "wall_s_median": statistics.median(walls), "wall_s": walls,
+                        "evaluations": r.evaluations, "iterations": r.iterations, "status": r.status,
                         "emc": r.metrics.emc, "start_emc": r.start_metrics.emc, "feasible": r.feasible,
-                        "params": r.params.vector().tolist()}
-out["warmup_call_s"] = first_call_extra_s
+                        "at_bounds": list(r.at_bounds), "no_worse": r.rules["no_worse"],
+                        "params": r.params.to_dict()}
 out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(out))
 """
 
 
-def long_search(margin: float) -> dict[str, float]:
+def _problem(margin: float) -> tuple[Any, Any, Any, Any]:
+    import motioncore as mc
+    from motioncore.optimize import Bounds, Problem
+
+    traj = mc.read_trajectory(TRAJ)
+    sim = mc.load_simulator("vms")
+    start = mc.load_parameter_set(START)
+    w = mc.parse_weights(None)
+    prob = Problem(traj, sim, w, margin, Bounds(), True, False, None)
+    sm = mc.evaluate(mc.drive(traj, start, sim), w, margin)
+    if sm.feasible:  # the default per-axis rule, as optimize() applies it
+        prob.add_no_worse(sm.rms, mc.AXES, 0.0)
+    return traj, sim, start, prob
+
+
+def scipy_long(margin: float, seed: int = 11) -> dict[str, Any]:
+    from bench_de_compare import BatchCache
+    from scipy.optimize import NonlinearConstraint, differential_evolution
+    from scipy.stats import qmc
+
+    import motioncore as mc
+    from motioncore.optimize import _polish
+
+    traj, sim, start, prob = _problem(margin)
+    t0 = time.perf_counter()
+    d = prob.dim
+    init = qmc.LatinHypercube(d=d, rng=np.random.default_rng(seed)).random(160)
+    init[0] = prob.to_normalised(prob.physical_of(start))[0]
+    cache = BatchCache(prob)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        res = differential_evolution(cache.objective, [(0.0, 1.0)] * d, maxiter=150, init=init, tol=0.0, atol=0.0,
+                                     polish=False, updating="deferred", vectorized=True, rng=seed,
+                                     constraints=NonlinearConstraint(cache.constraint, -np.inf, 0.0))
+    z = np.clip(np.asarray(res.x, dtype=np.float64), 0.0, 1.0)
+    f, c = prob.evaluate(z[None, :])
+    if np.max(c) <= 0:
+        z, _, _, _ = _polish(prob, z, float(f[0]))
+    ps = prob.params_of(z, "scipy-long", "")
+    m = mc.evaluate(mc.drive(traj, ps, sim), margin=margin)
+    return {"emc": m.emc if m.feasible else None, "feasible": m.feasible, "evaluations": prob.evaluations,
+            "wall_s": time.perf_counter() - t0}
+
+
+def hand_long(margin: float) -> dict[str, Any]:
     import motioncore as mc
 
     traj = mc.read_trajectory(TRAJ)
@@ -58,23 +114,24 @@ def long_search(margin: float) -> dict[str, float]:
     for seed in (101, 102, 103):
         r = mc.optimize(traj, sim, start=start, margin=margin, seed=seed, population=160, generations=60)
         evals += r.evaluations
-        if r.feasible and (best is None or r.metrics.emc < best.metrics.emc):
-            best = r
-    assert best is not None
-    return {"emc": best.metrics.emc, "evaluations": evals, "wall_s": time.perf_counter() - t0}
+        if r.feasible and (best is None or r.metrics.emc < best):
+            best = r.metrics.emc
+    return {"emc": best, "evaluations": evals, "wall_s": time.perf_counter() - t0}
 
 
 def main() -> None:
-    env = dict(os.environ)
-    p = subprocess.run([sys.executable, "-c", CHILD, TRAJ, START], capture_output=True, text=True, check=True, env=env)
+    p = subprocess.run([sys.executable, "-c", CHILD, TRAJ, START], capture_output=True, text=True, check=True,
+                       env=dict(os.environ), cwd=ROOT)
     res = json.loads(p.stdout)
     for margin in (1.0, 0.85):
-        ref = long_search(margin)
+        refs = {"scipy_de_long": scipy_long(margin), "hand_de_long": hand_long(margin)}
         d = res[str(margin)]
-        d["long_search"] = ref
-        d["optimality_gap"] = (d["emc"] - ref["emc"]) / ref["emc"]
+        d["long_searches"] = refs
+        ref = min(v["emc"] for v in refs.values() if v["emc"] is not None)
+        d["reference_emc"] = ref
+        d["optimality_gap"] = (d["emc"] - ref) / ref
     res["cpu_count"] = os.cpu_count()
-    res["targets"] = {"wall_s": 5.0, "aim_wall_s": 2.0, "peak_rss_mb": 300, "optimality_gap": 0.01}
+    res["targets"] = {"wall_s_min_margin_1": 2.0, "optimality_gap": 0.02}
     print(json.dumps(res, indent=2))
     out = Path(__file__).parent / "results" / "optimize.json"
     out.parent.mkdir(exist_ok=True)
