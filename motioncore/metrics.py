@@ -85,7 +85,8 @@ class Metrics:
                 "normalized": dict(self.normalized), "travel": dict(self.travel),
                 "travel_tail": dict(self.travel_tail), "final_offset": dict(self.final_offset),
                 "feasible": self.feasible, "violations": list(self.violations), "margin": self.margin,
-                "neutral_tolerance": self.neutral_tolerance, "settling_tail_s": self.settling_tail_s,
+                "neutral_tolerance": self.neutral_tolerance if math.isfinite(self.neutral_tolerance) else None,
+                "settling_tail_s": self.settling_tail_s,
                 "position_limited": dict(self.position_limited), "units": metrics_units()}
 
 

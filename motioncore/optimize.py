@@ -62,6 +62,7 @@ CancelFn = Callable[[], bool]
 Status = Literal["converged", "max_iterations", "cancelled", "infeasible"]
 METHODS = ("global", "local")
 FIDELITY_LEVELS = ("high", "medium", "low")
+_LOCAL_MAXITER = 100
 AT_BOUND_FRACTION = 0.01
 """A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
 
@@ -482,7 +483,7 @@ def optimize(
     z_start = prob.to_normalised(prob.physical_of(start))[0]
     best_z = z_start.copy()
     iteration = 0
-    total_iters = (generations + (17 if polish else 0)) if method == "global" else 100
+    total_iters = (generations + (17 if polish else 0)) if method == "global" else _LOCAL_MAXITER
 
     def report(it: int | None = None, final: bool = False) -> None:
         nonlocal iteration
@@ -546,7 +547,8 @@ def optimize(
     report(final=True)
     provenance = {"command": command, "seed": seed, "version": _package_version(),
                   "trajectory": traj.name, "trajectory_hash": trajectory_hash(traj), "simulator": sim.name,
-                  "method": method, "start": start.name}
+                  "method": method, "start": start.name, "margin": margin}
+    params = replace(params, provenance=provenance)
     return OptimizationResult(params=params, metrics=final, start_metrics=start_metrics,
                               evaluations=prob.evaluations, iterations=iteration,
                               wall_s=time.perf_counter() - t0, seed=seed,
@@ -685,13 +687,14 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
 
 
 def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatArray, FloatArray], None],
-           report: Callable[[int], None], maxiter: int = 100) -> tuple[int, bool]:
+           report: Callable[[int], None], maxiter: int = 0) -> tuple[int, bool]:
     """The paper's kind of method: trust-constr (interior point / trust region, like fmincon) from
     the start set, with batch finite-difference gradients.  Tolerances as the paper's fmincon run:
     first-order optimality 1e-3 and a relative step of 1e-2 (on the normalised scale)."""
     from scipy.optimize import Bounds as SBounds
     from scipy.optimize import NonlinearConstraint, minimize
 
+    maxiter = maxiter or _LOCAL_MAXITER
     d = prob.dim
     fg = _fd(prob)
     f0, c0, _, _ = fg(z0)

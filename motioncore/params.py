@@ -69,6 +69,9 @@ def _vec3(v: Any, where: str) -> tuple[float, float, float]:
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
+PARAMS_SCHEMA_VERSION = 2
+"""Version of the parameter-set JSON (2: optional tilt, initial_position_m, provenance)."""
+
 TILT_TUNABLE = ("lowpass_omega_rad_s", "max_tilt_rad")
 """The residual-tilt settings a parameter set may carry (and the optimiser tunes), per horizontal axis."""
 
@@ -95,6 +98,8 @@ class ParameterSet:
         simulator's own tilt channels by :meth:`apply`
     initial_position_m : optional (3,) cab rail position at the start of a run (surge, sway,
         heave), m, applied over the simulator's
+    provenance : optional record of how an optimiser made the set (command, seed, version,
+        trajectory hash, simulator); kept as given, written back with a ``schema_version``
     """
 
     gains: tuple[float, ...]
@@ -104,6 +109,7 @@ class ParameterSet:
     allow_gain_above_one: bool = False
     tilt: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     initial_position_m: tuple[float, float, float] | None = None
+    provenance: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         g = tuple(float(x) for x in self.gains)
@@ -177,12 +183,21 @@ class ParameterSet:
             d["tilt"] = {ax: dict(td) for ax, td in self.tilt.items()}
         if self.initial_position_m is not None:
             d["initial_position_m"] = dict(zip(AXES[:3], self.initial_position_m, strict=True))
+        if self.provenance is not None:
+            d["provenance"] = dict(self.provenance)
+            d["schema_version"] = PARAMS_SCHEMA_VERSION
         return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ParameterSet:
-        _check_keys(d, {"name", "axes", "notes", "allow_gain_above_one", "tilt", "initial_position_m"},
-                    "parameter set")
+        _check_keys(d, {"name", "axes", "notes", "allow_gain_above_one", "tilt", "initial_position_m", "provenance",
+                        "schema_version"}, "parameter set")
+        sv = d.get("schema_version", PARAMS_SCHEMA_VERSION)
+        if isinstance(sv, bool) or not isinstance(sv, int) or not (1 <= sv <= PARAMS_SCHEMA_VERSION):
+            raise ValueError(f"schema_version must be an integer 1..{PARAMS_SCHEMA_VERSION}, got {sv!r}")
+        prov = d.get("provenance")
+        if prov is not None and not isinstance(prov, Mapping):
+            raise ValueError("provenance must be a JSON object")
         axes = d.get("axes")
         _check_keys(axes, set(AXES), "axes")
         assert isinstance(axes, Mapping)
@@ -205,7 +220,8 @@ class ParameterSet:
             tilt = {}
         ip = d.get("initial_position_m")
         return cls(tuple(g), tuple(w), name, notes, allow, tilt,
-                   None if ip is None else _vec3(ip, "initial_position_m"))
+                   None if ip is None else _vec3(ip, "initial_position_m"),
+                   None if prov is None else dict(prov))
 
 
 def load_parameter_set(src: str | os.PathLike[str] | Mapping[str, Any]) -> ParameterSet:
