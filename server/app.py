@@ -54,7 +54,7 @@ def _lifespan(settings: Settings) -> Any:
         st.jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
                              test_jobs=settings.test_jobs,
                              on_result=lambda jid, kind, req, res: save_job_result(store, jid, kind, req, res))
-        st.jobs.start()
+        st.jobs.start(warm=settings.warm_up)
         if settings.viewer:
             try:
                 from .viewer import CabViewer
@@ -150,9 +150,11 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     parts = []
     for err in exc.errors()[:5]:
-        loc = ".".join(str(x) for x in err.get("loc", ()) if x not in ("body",))
+        # a key the client sent is echoed in the location: quote it when it is not printable
+        loc = ".".join(str(x) if str(x).isprintable() else repr(x) for x in err.get("loc", ()) if x not in ("body",))
         parts.append(f"{loc}: {err.get('msg', 'invalid')}" if loc else str(err.get("msg", "invalid")))
-    return JSONResponse({"detail": "; ".join(parts) or "invalid request"}, status_code=422)
+    detail = " ".join(("; ".join(parts) or "invalid request").split())  # always one line
+    return JSONResponse({"detail": detail}, status_code=422)
 
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import shlex
 import sys
 import time
 from collections.abc import Sequence
@@ -40,8 +43,48 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
     return traj, sim
 
 
-def _metrics_json(m: Any) -> dict[str, Any]:
-    return {"emc": m.emc, "rms": m.rms, "travel": m.travel, "feasible": m.feasible}
+UNIT_SYSTEMS = ("si", "paper")
+FIDELITY_LEVELS = ("high", "medium", "low")
+
+
+def _rms_units(units: str) -> dict[str, str]:
+    from motioncore.units import AXES, ROTATIONAL
+
+    if units == "paper":
+        return {a: ("deg/s^2" if a in ROTATIONAL else "ft/s^2") for a in AXES}
+    return {a: ("rad/s^2" if a in ROTATIONAL else "m/s^2") for a in AXES}
+
+
+def _metrics_out(md: dict[str, Any], units: str) -> dict[str, Any]:
+    """A metrics dict (``Metrics.to_dict()``) in the unit system asked for: only ``rms`` carries a
+    unit (travel, travel_tail and final_offset are fractions of the limit, E_MC is a pure number)."""
+    from motioncore.units import ROTATIONAL, unit_factor
+
+    d = dict(md)
+    if units == "paper":
+        d["rms"] = {a: v / unit_factor("deg/s^2" if a in ROTATIONAL else "ft/s^2",
+                                       "angacc" if a in ROTATIONAL else "accel")
+                    for a, v in md["rms"].items()}
+    u = dict(d.get("units") or {})
+    u["rms"] = _rms_units(units)
+    d["units"] = u
+    return d
+
+
+def _json_line(obj: Any) -> str:
+    """One JSON object; non-finite numbers (e.g. the neutral tolerance of a simulator without a
+    settling tail) become null, as in the HTTP API, so that the output is strict JSON."""
+
+    def fin(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {k: fin(v) for k, v in x.items()}
+        if isinstance(x, list | tuple):
+            return [fin(v) for v in x]
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        return x
+
+    return json.dumps(fin(obj), allow_nan=False)
 
 
 def _write_drive_csv(res: Any, path: str) -> None:
@@ -73,37 +116,78 @@ def _write_drive_csv(res: Any, path: str) -> None:
 def cmd_drive(args: argparse.Namespace) -> int:
     import motioncore as mc
 
+    from .param_meta import load_parameter_set
+
     traj, sim = _load_inputs(args)
     try:
-        params = mc.load_parameter_set(args.params)
+        params = load_parameter_set(args.params)
     except ValueError as e:
         raise UsageError(f"params: {e}") from None
     if args.pure_filter:
         sim = sim.pure_filter()
-    res = mc.drive(traj, params, sim)
+    try:
+        res = mc.drive(traj, params, sim)
+    except ValueError as e:  # e.g. the set's tilt / initial position do not fit this simulator
+        raise UsageError(f"params: {e}") from None
     m = mc.evaluate(res)
     if args.out:
         _write_drive_csv(res, args.out)
-    print(json.dumps(_metrics_json(m)))
+    print(_json_line(_metrics_out(m.to_dict(), args.units)))
     return 0
+
+
+def _parse_min_fidelity(text: str | None) -> dict[str, str] | None:
+    """``surge=medium,pitch=high`` -> {"surge": "medium", "pitch": "high"}."""
+    from motioncore.units import AXES
+
+    if text is None or not text.strip():
+        return None
+    out: dict[str, str] = {}
+    for part in text.split(","):
+        if not part.strip():
+            continue
+        axis, sep, level = part.partition("=")
+        axis, level = axis.strip().lower(), level.strip().lower()
+        if not sep or not axis or not level:
+            raise UsageError(f"--min-fidelity: {part.strip()!r} is not AXIS=LEVEL (e.g. surge=medium,pitch=high)")
+        if axis not in AXES:
+            raise UsageError(f"--min-fidelity: unknown axis {axis!r}; axes are {', '.join(AXES)}")
+        if level not in FIDELITY_LEVELS:
+            raise UsageError(f"--min-fidelity: {axis}={level!r}: the level must be one of {', '.join(FIDELITY_LEVELS)}")
+        if axis in out:
+            raise UsageError(f"--min-fidelity: axis {axis!r} given twice")
+        out[axis] = level
+    return out or None
+
+
+def _command_line(argv: Sequence[str] | None) -> str:
+    return shlex.join(["motiontune", *(sys.argv[1:] if argv is None else list(argv))])
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     import motioncore as mc
 
+    from .param_meta import load_parameter_set
+
+    if args.extended and not args.tune_tilt:
+        raise UsageError("--extended (tune the residual tilt, the default) contradicts --no-tune-tilt")
+    if not (0 < args.margin <= 1):
+        raise UsageError(f"--margin must be in (0, 1], got {args.margin}")
+    if args.per_axis_tolerance < 0:
+        raise UsageError(f"--per-axis-tolerance must be >= 0 (a fraction: 0.05 allows 5 % more RMS), "
+                         f"got {args.per_axis_tolerance}")
+    min_fidelity = _parse_min_fidelity(args.min_fidelity)
     traj, sim = _load_inputs(args)
     start = None
     if args.start:
         try:
-            start = mc.load_parameter_set(args.start)
+            start = load_parameter_set(args.start)
         except ValueError as e:
             raise UsageError(f"start: {e}") from None
     try:
         weights = mc.parse_weights(args.weights)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    if not (0 < args.margin <= 1):
-        raise UsageError(f"--margin must be in (0, 1], got {args.margin}")
 
     last = [0.0]
 
@@ -118,20 +202,49 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                          f"best E_MC {p['best_emc']:.5g}  worst constraint {p['worst_constraint']:+.3g}")
         sys.stderr.flush()
 
-    res = mc.optimize(traj, sim, start=start, weights=weights, margin=args.margin, seed=args.seed,
-                      progress=progress, extended=args.extended)
+    try:
+        res = mc.optimize(traj, sim, start=start, weights=weights, margin=args.margin, seed=args.seed,
+                          progress=progress, tune_tilt=args.tune_tilt,
+                          tune_initial_position=args.tune_initial_position,
+                          no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
+                          min_fidelity=min_fidelity, method=args.method, command=args.command_line)
+    except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
+        sys.stderr.write("\n")
+        raise UsageError(f"optimize: {e}") from None
     sys.stderr.write("\n")
+    d = res.to_dict()
+    rule = d.get("rules", {}).get("no_worse", {})
+    if rule:
+        state = "on" if rule.get("active") else "off"
+        why = str(rule.get("reason", "")).removeprefix(state).strip(" ()")
+        sys.stderr.write(f"per-axis rule (no worse than the start set): {state}{f' ({why})' if why else ''}\n")
+    if res.at_bounds:
+        sys.stderr.write(f"warning: at a search bound (widen the bound or check the set): "
+                         f"{', '.join(res.at_bounds)}\n")
+    if res.status != "converged":
+        sys.stderr.write(f"{res.status}: {res.message}\n")
+    best = dict(d["params"])
+    best["schema_version"] = d["schema_version"]
+    best["provenance"] = d["provenance"]
     try:
         with open(args.out, "w", encoding="utf-8") as f:
-            json.dump(res.params.to_dict(), f, indent=2)
+            json.dump(best, f, indent=2)
+            f.write("\n")
     except OSError as e:
         raise UsageError(f"cannot write {args.out}: {e.strerror}") from None
-    out = _metrics_json(res.metrics)
-    out.update({"params": res.params.to_dict(), "evaluations": res.evaluations, "iterations": res.iterations,
-                "wall_s": res.wall_s, "seed": res.seed, "start": _metrics_json(res.start_metrics),
-                "message": res.message})
-    print(json.dumps(out))
-    return 0 if res.metrics.feasible else 1
+    metrics = _metrics_out(d["metrics"], args.units)
+    start_m = _metrics_out(d["start_metrics"], args.units)
+    # product spec section 5: the metric fields of `drive` at the top, then params, evaluations,
+    # iterations, wall_s, seed, start; then everything else of the optimiser's result as it is
+    out: dict[str, Any] = {k: v for k, v in metrics.items() if k != "units"}
+    out.update({k: v for k, v in d.items() if k not in ("units",)})
+    out["metrics"] = metrics
+    out["start_metrics"] = start_m
+    out["start"] = start_m
+    out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
+                    "metrics": "see metrics.units"}
+    print(_json_line(out))
+    return 0 if res.feasible else 1
 
 
 def cmd_fidelity(args: argparse.Namespace) -> int:
@@ -181,6 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
         d.add_argument("trajectory")
         d.add_argument("--simulator", default="vms")
         d.add_argument("--mapping", default=None, help="jsbsim | flightgear | MAP.json")
+        d.add_argument("--units", choices=UNIT_SYSTEMS, default="si",
+                       help="units of the printed RMS errors: si (m/s^2, rad/s^2; default) or paper "
+                            "(ft/s^2, deg/s^2); travel figures are fractions of the limit either way")
         if name == "drive":
             d.add_argument("--params", required=True)
             d.add_argument("--pure-filter", action="store_true")
@@ -191,8 +307,22 @@ def build_parser() -> argparse.ArgumentParser:
             d.add_argument("--weights", default=None)
             d.add_argument("--margin", type=_finite, default=1.0)
             d.add_argument("--seed", type=int, default=0)
+            d.add_argument("--method", choices=("global", "local"), default="global",
+                           help="global: differential evolution + polish (default); local: trust-constr from the "
+                                "start set, the paper's kind of method")
+            d.add_argument("--no-per-axis", dest="per_axis", action="store_false",
+                           help="turn off the default per-axis rule: no axis' RMS error worse than the start set's "
+                                "(on by default when the start set is feasible)")
+            d.add_argument("--per-axis-tolerance", type=_finite, default=0.0, metavar="X",
+                           help="allow each axis' RMS up to (1 + X) x the start set's (default 0)")
+            d.add_argument("--min-fidelity", default=None, metavar="AXIS=LEVEL,...",
+                           help="least fidelity class per axis, e.g. surge=medium,pitch=high")
+            d.add_argument("--no-tune-tilt", dest="tune_tilt", action="store_false",
+                           help="keep the simulator's residual-tilt settings (tuned by default)")
+            d.add_argument("--tune-initial-position", action="store_true",
+                           help="also tune the cab's initial position per translational axis")
             d.add_argument("--extended", action="store_true",
-                           help="also optimise the residual-tilt parameters")
+                           help="tune the residual tilt too (the default now; kept for old scripts)")
             d.add_argument("--out", required=True)
             d.set_defaults(func=cmd_optimize)
 
@@ -213,6 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        args.command_line = _command_line(argv)
         return int(args.func(args))
     except UsageError as e:
         sys.stderr.write(str(e).splitlines()[0] + "\n")
@@ -220,6 +351,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
+    except BrokenPipeError:  # stdout closed early (e.g. `| head`): not an error worth a traceback
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keep the interpreter's final flush quiet
+        except OSError:
+            pass
+        return 141
 
 
 if __name__ == "__main__":

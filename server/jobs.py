@@ -17,6 +17,10 @@ Bounds: at most ``max_running`` jobs execute at once (the pool size) and at most
 ``max_queued`` more wait; past that :meth:`JobManager.submit` raises :class:`JobsBusy` (429).
 Progress is persisted at most every :data:`PERSIST_INTERVAL_S` per job (and always at the
 end); every progress message is fanned out to the job's SSE listeners.
+
+Warm workers: :meth:`JobManager.start` starts the pool processes in the background and runs
+:func:`server.worker.warm_up` once in each (imports, numba caches, scipy), so an optimisation
+from the dashboard costs what the optimiser costs — not a process spawn plus a cache load.
 """
 
 from __future__ import annotations
@@ -84,8 +88,9 @@ class JobRunner(Protocol):
 
 class ProcessJobRunner:
     """``ProcessPoolExecutor`` with the spawn context, plus a ``SyncManager`` for the progress
-    queue and the cancel events.  Processes start lazily (the first submit), so server startup
-    stays fast.  Workers and the manager exit by themselves if the server process dies."""
+    queue and the cancel events.  Processes start on the first submit, or ahead of it with
+    :meth:`warm` (the server does that in a background thread, so its startup stays fast).
+    Workers and the manager exit by themselves if the server process dies."""
 
     def __init__(self, max_workers: int = 2) -> None:
         self._ctx = get_context("spawn")
@@ -133,6 +138,15 @@ class ProcessJobRunner:
     def started(self) -> bool:
         return self._manager is not None
 
+    def warm(self, timeout_s: float = 120.0) -> list[dict[str, Any]]:
+        """Start the manager and every pool process now, and load the optimiser into each
+        (:func:`server.worker.warm_up`: imports, numba caches, scipy), so that a user's first job
+        pays none of it.  Blocking; returns one ``{pid, warm_s}`` per process."""
+        m = self._ensure_manager()
+        barrier = m.Barrier(self._max_workers)
+        futs = [self.submit(worker.warm_up, barrier, 30.0) for _ in range(self._max_workers)]
+        return [f.result(timeout=timeout_s) for f in futs]
+
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False, timeout: float = 5.0) -> None:
         pool, self._pool = self._pool, None
         if pool is not None:
@@ -179,10 +193,37 @@ class JobManager:
         self._listeners: dict[str, set[tuple[asyncio.AbstractEventLoop, asyncio.Queue[tuple[str, Any]]]]] = {}
         self._pump: threading.Thread | None = None
         self._stopping = threading.Event()
+        self._ready = threading.Event()
+        self._warm_thread: threading.Thread | None = None
 
     # lifecycle -------------------------------------------------------------------------
-    def start(self) -> None:
-        """Nothing heavy: the runner starts its processes on the first submit."""
+    @property
+    def ready(self) -> bool:
+        """True once the workers are warm (or when the runner has no warm-up: they start on demand)."""
+        return self._ready.is_set()
+
+    def start(self, warm: bool = True) -> None:
+        """Return at once; with ``warm`` (and a runner that can) start the worker processes in a
+        background thread and load the optimiser into each, so the first job starts hot."""
+        warm_fn = getattr(self.runner, "warm", None)
+        if not warm or warm_fn is None:
+            self._ready.set()
+            return
+
+        def run() -> None:
+            t0 = time.monotonic()
+            try:
+                info = warm_fn()
+                log.info("job workers warm in %.1f s: %s", time.monotonic() - t0,
+                         ", ".join(f"pid {i['pid']} {i['warm_s']:.1f} s" for i in info))
+            except Exception as e:  # noqa: BLE001 - jobs still run, only the first one is slower
+                if not self._stopping.is_set():
+                    log.warning("warming the job workers failed: %s", e)
+            finally:
+                self._ready.set()
+
+        self._warm_thread = threading.Thread(target=run, name="motiontune-jobs-warm", daemon=True)
+        self._warm_thread.start()
 
     def shutdown(self) -> None:
         """Stop: running and queued jobs end as 'interrupted' (they can be re-run)."""

@@ -37,6 +37,8 @@ class Health(BaseModel):
     status: Literal["ok"] = "ok"
     version: str
     trajectories: int
+    jobs_ready: bool = Field(default=False, description="the job workers are started and warm (numba caches "
+                                                         "loaded): an optimisation starts at once")
 
 
 class TrajectoryPublic(BaseModel):
@@ -64,7 +66,8 @@ class AxisParams(BaseModel):
 
 
 class ParameterSetBody(BaseModel):
-    """Product spec section 4 parameter set."""
+    """Product spec section 4 parameter set (optionally with tilt, initial position, and an
+    optimiser's schema_version and provenance)."""
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"example": {
         "name": "standard",
@@ -74,12 +77,29 @@ class ParameterSetBody(BaseModel):
     axes: dict[str, AxisParams]
     notes: str = Field(default="", max_length=10_000)
     allow_gain_above_one: bool = False
+    tilt: dict[str, dict[str, float]] | None = Field(
+        default=None, description='residual tilt over the simulator\'s: {"surge": {"lowpass_omega_rad_s": 1.2, '
+                                  '"max_tilt_rad": 0.2}, "sway": {...}}')
+    initial_position_m: dict[str, float] | list[float] | None = Field(
+        default=None, description='cab start position, m: {"surge": 0, "sway": 0, "heave": 0}')
+    schema_version: int | None = Field(default=None, description="an optimiser's output: its schema version")
+    provenance: dict[str, Any] | None = Field(
+        default=None, description="an optimiser's output: command, seed, version, trajectory hash, simulator")
 
     def core_dict(self) -> dict[str, Any]:
-        d = self.model_dump()
+        """The part the core validates (``ParameterSet.from_dict``)."""
+        d = self.model_dump(exclude={"schema_version", "provenance"})
         if not d["allow_gain_above_one"]:
             d.pop("allow_gain_above_one")
+        for k in ("tilt", "initial_position_m"):
+            if d[k] is None:
+                d.pop(k)
         return d
+
+    def meta(self) -> dict[str, Any]:
+        """schema_version / provenance, kept next to the set when given."""
+        return {k: v for k, v in (("schema_version", self.schema_version), ("provenance", self.provenance))
+                if v is not None}
 
 
 class DocPublic(BaseModel):
@@ -110,6 +130,10 @@ class DriveRequest(BaseModel):
     max_points: int = Field(default=1500, ge=10, le=200_000)
 
 
+AxisName = Literal["surge", "sway", "heave", "roll", "pitch", "yaw"]
+FidelityLevel = Literal["high", "medium", "low"]
+
+
 class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: str = Field(default="optimize", description="'optimize'")
@@ -119,7 +143,19 @@ class JobCreate(BaseModel):
     weights: dict[str, float] | None = None
     margin: float = Field(default=1.0, gt=0.0, le=1.0)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
-    extended: bool = False
+    method: Literal["global", "local"] = Field(
+        default="global", description="global: differential evolution + polish; local: trust-constr from the start set")
+    per_axis: bool = Field(
+        default=True, description="the per-axis rule 'no axis worse than the start set' as the core decides by "
+                                  "default (on when the start set is feasible); false turns it off")
+    per_axis_tolerance: float = Field(default=0.0, ge=0.0, le=10.0,
+                                      description="each axis' RMS may reach (1 + this) x the start set's")
+    min_fidelity: dict[AxisName, FidelityLevel] | None = Field(
+        default=None, description="least fidelity class per axis, e.g. {\"surge\": \"medium\"}")
+    tune_tilt: bool = Field(default=True, description="also tune the residual tilt (low-pass, max tilt) per "
+                                                      "horizontal axis")
+    tune_initial_position: bool = Field(default=False, description="also tune the cab's initial position")
+    extended: bool | None = Field(default=None, description="old name of tune_tilt; when given it wins")
     name: str | None = Field(default=None, max_length=200, description="name of the saved result parameter set")
     duration_s: float | None = Field(default=None, ge=0.0, le=600.0, description="test jobs only")
 

@@ -12,12 +12,14 @@ Runs once per data dir (recorded in the ``meta`` table as ``seeded``):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from pathlib import Path
 
 import motioncore as mc
 
+from .param_meta import split_meta
 from .store import Store
 
 __all__ = ["seed_store", "PAPER_ILLUSTRATIVE"]
@@ -62,11 +64,11 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
                 counts["skipped"] += 1
                 continue
             try:
-                ps = mc.ParameterSet.from_dict(d)
+                core, meta = split_meta(d)
+                ps = mc.ParameterSet.from_dict(core)
                 if "name" not in d:
-                    ps = mc.ParameterSet(ps.gains, ps.washouts, p.stem.removesuffix(".params"), ps.notes,
-                                         ps.allow_gain_above_one)
-                store.add_parameter_set(ps, origin="seed")
+                    ps = dataclasses.replace(ps, name=p.stem.removesuffix(".params"))
+                store.add_parameter_set(ps, origin="seed", meta=meta)
                 counts["parameter_sets"] += 1
                 continue
             except ValueError:

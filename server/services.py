@@ -7,6 +7,7 @@ and may be CPU-bound: routes call it through ``run_in_threadpool``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 from collections import OrderedDict
@@ -19,6 +20,7 @@ import numpy.typing as npt
 import motioncore as mc
 from motioncore import fidelity
 
+from .param_meta import parameter_set_from_dict, split_meta
 from .store import NotFound, Store
 
 __all__ = ["ServiceError", "TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
@@ -145,10 +147,10 @@ class Services:
                 body = self.store.get_parameter_set(ref)["body"]
             except NotFound:
                 raise ServiceError(404, f"{what}: parameter set {ref!r} not found") from None
-            return mc.ParameterSet.from_dict(body)
+            return parameter_set_from_dict(body)
         if isinstance(ref, Mapping):
             try:
-                return mc.ParameterSet.from_dict(ref)
+                return parameter_set_from_dict(ref)
             except ValueError as e:
                 raise ServiceError(422, f"{what}: {e}") from None
         raise ServiceError(422, f"{what}: give a parameter-set id or a parameter-set object")
@@ -209,14 +211,19 @@ class Services:
 
     # drive -----------------------------------------------------------------------------
     def drive(self, req: Mapping[str, Any]) -> dict[str, Any]:
-        """The interactive drive: series decimated for the screen, metrics at full resolution."""
+        """The interactive drive: series decimated for the screen, metrics at full resolution.
+
+        The run's histories share ``time``; the settling tail after it (rest input, the
+        simulator's ``settling_tail_s``) comes separately in ``tail``, decimated to the same
+        density, so a plot can draw it after the run.
+        """
         traj = self.trajectories.get(str(req["trajectory"]))
         params = self.parameter_set(req["params"])
         sim = self.simulator(req.get("simulator"))
         weights = self.weights(req.get("weights"))
         margin = float(req.get("margin") or 1.0)
         max_points = int(req.get("max_points") or 1500)
-        res = mc.drive(traj, params, sim)
+        res = self._drive(traj, params, sim, "params")
         metrics = mc.evaluate(res, weights, margin)
         series: dict[str, FloatArray] = {}
         for k, arr in (("desired", res.desired), ("produced", res.produced)):
@@ -226,48 +233,83 @@ class Services:
             series[f"position.{a}"] = res.position[:, i]
         series["tilt.pitch"] = res.tilt_pitch
         series["tilt.roll"] = res.tilt_roll
-        compare = None
+        tail: dict[str, FloatArray] = {f"position.{a}": res.tail_position[:, i] for i, a in enumerate(mc.AXES)}
+        compare: dict[str, Any] | None = None
+        cres = None
         if req.get("compare") is not None:
             cparams = self.parameter_set(req["compare"], "compare")
-            cres = mc.drive(traj, cparams, sim)
+            cres = self._drive(traj, cparams, sim, "compare")
             cmetrics = mc.evaluate(cres, weights, margin)
             for a, v in _axis_series(cres.produced).items():
                 series[f"cproduced.{a}"] = v
             for i, a in enumerate(mc.AXES):
                 series[f"cposition.{a}"] = cres.position[:, i]
+                if cres.tail_position.shape[0] == res.tail_position.shape[0]:
+                    tail[f"cposition.{a}"] = cres.tail_position[:, i]
             compare = {"params": cparams.to_dict(), "metrics": metrics_dict(cmetrics),
-                       "fidelity": fidelity_classes(cparams, sim)}
+                       "fidelity": fidelity_classes(cparams, res.simulator)}
         t, dec = decimate_minmax(res.time, series, max_points)
+        n, nt = int(res.time.size), int(res.tail_time.size)
+        # the tail at the run's density: as many points per second of tail as per second of run
+        tail_points = max(10, min(max_points, int(round(max_points * nt / max(n, 1)))))
+        tt, tdec = decimate_minmax(res.tail_time, tail, tail_points) if nt else (res.tail_time, tail)
 
-        def group(prefix: str) -> dict[str, list[float]]:
-            return {a: _rounded(dec[f"{prefix}.{a}"]) for a in mc.AXES}
+        def group(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, list[float]]:
+            return {a: _rounded(d[f"{prefix}.{a}"]) for a in mc.AXES}
 
+        t_end = float(res.time[-1]) if n else 0.0
         out: dict[str, Any] = {
             "time": _rounded(t),
             "desired": group("desired"),
             "produced": group("produced"),
             "position": group("position"),
             "tilt": {"pitch": _rounded(dec["tilt.pitch"]), "roll": _rounded(dec["tilt.roll"])},
-            "limits": {a: float(v) for a, v in zip(mc.AXES, sim.position_limits(), strict=True)},
+            "tail": {"start_s": t_end, "duration_s": float(res.simulator.settling_tail_s), "n": nt,
+                     "time": _rounded(tt), "position": group("position", tdec),
+                     "final_position": {a: float(v) for a, v in zip(mc.AXES, res.final_position, strict=True)}},
+            "limits": {a: float(v) for a, v in zip(mc.AXES, res.simulator.position_limits(), strict=True)},
             "metrics": metrics_dict(metrics),
-            "fidelity": fidelity_classes(params, sim),
+            "fidelity": fidelity_classes(params, res.simulator),
             "params": params.to_dict(),
             "simulator": sim.name,
-            "n": int(res.time.size),
+            "n": n,
             "units": {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2", "position": "m | rad",
-                      "heave": "A_heave + g (0 at rest)"},
+                      "heave": "A_heave + g (0 at rest)", "tail.start_s": "s", "tail.duration_s": "s"},
             "compare": None,
         }
         if compare is not None:
             compare["produced"] = group("cproduced")
             compare["position"] = group("cposition")
+            ctail = None
+            if cres is not None and nt and "cposition.surge" in tdec:
+                ctail = {"position": group("cposition", tdec),
+                         "final_position": {a: float(v) for a, v in zip(mc.AXES, cres.final_position, strict=True)}}
+            compare["tail"] = ctail
             out["compare"] = compare
         return out
 
+    @staticmethod
+    def _drive(traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulator, what: str) -> mc.DriveResult:
+        try:
+            return mc.drive(traj, params, sim)
+        except ValueError as e:  # the set's tilt / initial position do not fit this simulator
+            raise ServiceError(422, f"{what}: {e}") from None
+
 
 def metrics_dict(m: mc.Metrics) -> dict[str, Any]:
-    d = m.to_dict()
-    return {k: d[k] for k in ("emc", "rms", "travel", "feasible", "normalized", "margin", "position_limited")}
+    """The core's metrics JSON as it is (schema_version, units, travel, travel_tail, final_offset,
+    violations, ...; docs/api.md 'Metrics'), with non-finite numbers as null."""
+    return dict(_finite_json(m.to_dict()))
+
+
+def _finite_json(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _finite_json(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite_json(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
 
 
 def fidelity_classes(params: mc.ParameterSet, sim: mc.Simulator) -> dict[str, str]:
@@ -323,26 +365,52 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
     sim = services.simulator(req.get("simulator"))
     start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
     services.weights(req.get("weights"))
+    if start is not None:
+        try:
+            start.apply(sim)
+        except ValueError as e:
+            raise ServiceError(422, f"start: {e}") from None
+    per_axis = req.get("per_axis", True)
+    summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
+               for k, v in request.items() if k not in ("kind", "name")}
     payload = {
         "time": traj.time, "accel": traj.accel, "name": traj.name,
         "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
         "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
-        "extended": bool(req.get("extended", False)),
+        "method": str(req.get("method") or "global"),
+        "no_worse": None if per_axis is None or per_axis else False,
+        "no_worse_tolerance": float(req.get("per_axis_tolerance") or 0.0),
+        "min_fidelity": dict(req.get("min_fidelity") or {}) or None,
+        "tune_tilt": bool(req.get("tune_tilt", True)),
+        "tune_initial_position": bool(req.get("tune_initial_position", False)),
+        "extended": None if req.get("extended") is None else bool(req["extended"]),
+        "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
     }
     return request, payload
 
 
 def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, Any],
                     result: dict[str, Any]) -> dict[str, Any]:
-    """When an optimise job finishes, its best set becomes a stored parameter set."""
+    """When an optimise job is done, its best set becomes a stored parameter set — if it is feasible.
+
+    The result is the core's ``OptimizationResult.to_dict()``; this adds ``parameter_set_id`` (the
+    stored set's id, or null when nothing was saved: an ``infeasible`` result).  The stored set
+    carries the result's tilt / initial position, ``schema_version`` and ``provenance``.
+    Cancelled jobs never get here (nothing is saved for them).
+    """
     if kind != "optimize" or "params" not in result:
         return result
-    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
-    ps = mc.ParameterSet.from_dict(result["params"])
-    notes = (f"optimised by job {job_id}: seed {result.get('seed')}, margin {request.get('margin', 1.0)}, "
-             f"E_MC {result.get('metrics', {}).get('emc')}; {result.get('message', '')}").strip()
-    ps = mc.ParameterSet(ps.gains, ps.washouts, str(name), notes, ps.allow_gain_above_one)
     result = dict(result)
-    result["params"] = ps.to_dict()
-    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer")
+    if result.get("status") == "infeasible" or not result.get("feasible", False):
+        result["parameter_set_id"] = None
+        return result
+    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
+    core, _ = split_meta(result["params"])
+    ps = mc.ParameterSet.from_dict(core)
+    emc = result.get("metrics", {}).get("emc")
+    notes = (f"optimised by job {job_id} ({result.get('method', 'global')}): seed {result.get('seed')}, "
+             f"margin {request.get('margin', 1.0)}, E_MC {emc}; {result.get('message', '')}").strip()
+    ps = dataclasses.replace(ps, name=str(name), notes=notes)
+    meta = {k: result[k] for k in ("schema_version", "provenance") if result.get(k) is not None}
+    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer", meta=meta)
     return result

@@ -238,8 +238,10 @@ class Store:
             if c.execute(f"DELETE FROM {table} WHERE id=?", (did,)).rowcount == 0:  # noqa: S608
                 raise NotFound(did)
 
-    def add_parameter_set(self, ps: mc.ParameterSet, origin: str = "user", doc_id: str | None = None) -> str:
-        return self._add_doc("parameter_sets", ps.to_dict(), origin, "params", doc_id)
+    def add_parameter_set(self, ps: mc.ParameterSet, origin: str = "user", doc_id: str | None = None,
+                          meta: dict[str, Any] | None = None) -> str:
+        """Store ``ps`` (its section 4 JSON, plus ``meta``: an optimiser's schema_version / provenance)."""
+        return self._add_doc("parameter_sets", {**ps.to_dict(), **(meta or {})}, origin, "params", doc_id)
 
     def list_parameter_sets(self) -> list[dict[str, Any]]:
         return self._list_docs("parameter_sets")
@@ -247,8 +249,8 @@ class Store:
     def get_parameter_set(self, did: str) -> dict[str, Any]:
         return self._get_doc("parameter_sets", did)
 
-    def put_parameter_set(self, did: str, ps: mc.ParameterSet) -> None:
-        self._put_doc("parameter_sets", did, ps.to_dict())
+    def put_parameter_set(self, did: str, ps: mc.ParameterSet, meta: dict[str, Any] | None = None) -> None:
+        self._put_doc("parameter_sets", did, {**ps.to_dict(), **(meta or {})})
 
     def delete_parameter_set(self, did: str) -> None:
         self._delete_doc("parameter_sets", did)

@@ -5,6 +5,9 @@ Kept import-light (no FastAPI, no viser): a spawned worker imports this module a
 ``channel.put((job_id, type, data))`` reports (``type`` is ``"started"`` or ``"progress"``) and
 ``cancel.is_set()`` asks whether to stop.  It returns ``{"status": "done"|"cancelled", "result":
 {...}}``; an exception marks the job failed with the exception's one-line message.
+
+An optimisation's ``result`` is ``OptimizationResult.to_dict()`` as the core made it; the job's
+status comes from the result's typed ``status`` (:data:`JOB_STATUS_OF_RESULT`).
 """
 
 from __future__ import annotations
@@ -15,13 +18,12 @@ import threading
 import time
 from typing import Any, Protocol
 
-__all__ = ["run_job", "watch_parent", "jsonable", "JOB_KINDS", "TEST_JOB_KINDS"]
+__all__ = ["run_job", "watch_parent", "jsonable", "warm_up", "job_status_of", "JOB_KINDS", "TEST_JOB_KINDS"]
 
 JOB_KINDS = ("optimize",)
 TEST_JOB_KINDS = ("sleep",)
 PROGRESS_INTERVAL_S = 0.2
 CANCEL_POLL_S = 0.05
-HISTORY_KEEP = 400
 
 
 class Channel(Protocol):
@@ -94,7 +96,7 @@ def run_job(job_id: str, kind: str, payload: dict[str, Any], channel: Channel, c
         return {"status": "cancelled", "result": None, "message": "cancelled before it started"}
     rep.put("started", {"pid": os.getpid()})
     if kind == "optimize":
-        return _optimize(payload, rep)
+        return _optimize(job_id, payload, rep)
     if kind == "sleep":
         return _sleep(payload, rep)
     raise ValueError(f"unknown job kind {kind!r}")
@@ -119,7 +121,23 @@ def _sleep(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
         i += 1
 
 
-def _optimize(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
+JOB_STATUS_OF_RESULT: dict[str, str] = {
+    "converged": "done",
+    "max_iterations": "done",
+    "infeasible": "done",   # finished; flagged by result.status / result.feasible, no parameter set saved
+    "cancelled": "cancelled",
+}
+"""Job status from the optimiser's typed ``OptimizationResult.status`` (never from its message)."""
+
+
+def job_status_of(result_status: str) -> str:
+    try:
+        return JOB_STATUS_OF_RESULT[result_status]
+    except KeyError:
+        raise RuntimeError(f"the optimiser returned an unknown status {result_status!r}") from None
+
+
+def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
     import numpy as np
 
     import motioncore as mc
@@ -132,24 +150,47 @@ def _optimize(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
     sim = mc.Simulator.from_dict(payload["simulator"])
     start = mc.ParameterSet.from_dict(payload["start"]) if payload.get("start") else None
     weights = payload.get("weights")
+    extended = payload.get("extended")
     res = optimize(traj, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
                    seed=int(payload["seed"]), progress=rep.progress, cancel=rep.cancelled,
-                   extended=bool(payload.get("extended", False)))
-    history = list(getattr(res, "history", []) or [])
-    if len(history) > HISTORY_KEEP:
-        step = math.ceil(len(history) / HISTORY_KEEP)
-        history = history[::step] + [history[-1]]
-    result = {
-        "params": res.params.to_dict(),
-        "metrics": res.metrics.to_dict(),
-        "start_metrics": res.start_metrics.to_dict(),
-        "evaluations": res.evaluations,
-        "iterations": res.iterations,
-        "wall_s": res.wall_s,
-        "seed": res.seed,
-        "feasible": res.feasible,
-        "message": res.message,
-        "history": history,
-    }
-    status = "cancelled" if str(res.message).strip().lower() == "cancelled" else "done"
-    return {"status": status, "result": jsonable(result), "message": res.message}
+                   extended=None if extended is None else bool(extended),
+                   tune_tilt=bool(payload.get("tune_tilt", True)),
+                   tune_initial_position=bool(payload.get("tune_initial_position", False)),
+                   no_worse=payload.get("no_worse"), no_worse_tolerance=float(payload.get("no_worse_tolerance", 0.0)),
+                   min_fidelity=payload.get("min_fidelity") or None, method=str(payload.get("method", "global")),
+                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip())
+    return {"status": job_status_of(res.status), "result": jsonable(res.to_dict()), "message": res.message}
+
+
+def warm_up(barrier: Any = None, timeout_s: float = 30.0) -> dict[str, Any]:
+    """Load what an optimisation needs into this worker process before a user's job arrives:
+    the core's imports, the numba caches of the drive and the batch kernels, scipy's optimisers
+    (a tiny drive and two tiny optimisations on a 1 s trajectory).  Then wait on ``barrier``, so
+    that each pool process takes exactly one warm-up task (a process waiting there cannot take a
+    second one); the wait ends after ``timeout_s`` whatever happens, and a warm-up that fails
+    still reaches it (the error is re-raised afterwards), so no worker is held up for long."""
+    t0 = time.perf_counter()
+    try:
+        import numpy as np
+
+        import motioncore as mc
+        from motioncore import optimize
+
+        t = np.arange(0.0, 1.0, 0.01)
+        a = np.zeros((t.size, 6))
+        a[:, 2] = -mc.G0
+        a[20:40, 0] = 1.0
+        traj = mc.Trajectory(t, a, "warm-up")
+        sim = mc.load_simulator("vms")
+        mc.evaluate(mc.drive(traj, mc.ParameterSet.uniform(0.75, 0.3), sim))
+        optimize(traj, sim, population=8, generations=2, polish=True, seed=0)
+        optimize(traj, sim, population=8, generations=1, polish=False, seed=0, tune_tilt=False)
+        import scipy.optimize  # noqa: F401 - the local method's trust-constr
+    finally:
+        warm_s = time.perf_counter() - t0
+        if barrier is not None:
+            try:
+                barrier.wait(timeout_s)
+            except Exception:  # noqa: BLE001 - a broken barrier only means another worker was slow
+                pass
+    return {"pid": os.getpid(), "warm_s": warm_s}

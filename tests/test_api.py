@@ -35,6 +35,7 @@ def test_health(client: httpx.Client) -> None:
     assert r.status_code == 200
     body = r.json()
     assert body["status"] == "ok" and isinstance(body["version"], str) and body["trajectories"] >= 0
+    assert isinstance(body["jobs_ready"], bool)
 
 
 def test_seeded_at_first_start(client: httpx.Client) -> None:
@@ -169,6 +170,42 @@ def test_parameter_set_crud_and_export(client: httpx.Client) -> None:
     assert client.put(f"/api/parameter-sets/{pid}", json=body).status_code == 404
 
 
+TILTED = {"name": "Tilted", "axes": {a: {"gain": 0.6, "washout": 0.5} for a in AXES},
+          "tilt": {"surge": {"lowpass_omega_rad_s": 0.8, "max_tilt_rad": 0.1}, "sway": {"max_tilt_rad": 0.05}},
+          "initial_position_m": {"surge": 0.1, "sway": 0.0, "heave": -0.2}}
+
+
+def test_parameter_set_with_tilt_initial_position_and_provenance(client: httpx.Client, traj_id: str) -> None:
+    body = dict(TILTED, schema_version=2, provenance={"command": "motiontune optimize x.csv", "seed": 3})
+    r = client.post("/api/parameter-sets", json=body)
+    assert r.status_code == 201, r.text
+    pid = r.json()["id"]
+    got = client.get(f"/api/parameter-sets/{pid}").json()["body"]
+    assert got["tilt"] == TILTED["tilt"] and got["initial_position_m"] == TILTED["initial_position_m"]
+    assert got["schema_version"] == 2 and got["provenance"]["seed"] == 3
+    exported = json.loads(client.get(f"/api/parameter-sets/{pid}/export").text)
+    assert exported["provenance"] == body["provenance"] and exported["tilt"] == TILTED["tilt"]
+    # the set drives with its own tilt and start position, by id and inline alike
+    plain = {"name": "plain", "axes": TILTED["axes"]}
+    a = client.post("/api/drive", json={"trajectory": traj_id, "params": pid}).json()
+    b = client.post("/api/drive", json={"trajectory": traj_id, "params": got}).json()
+    c = client.post("/api/drive", json={"trajectory": traj_id, "params": plain}).json()
+    assert a["metrics"] == b["metrics"] and a["params"]["tilt"] == TILTED["tilt"]
+    assert a["position"]["surge"][0] == pytest.approx(0.1, abs=1e-3) and c["position"]["surge"][0] == 0
+    assert a["metrics"]["emc"] != c["metrics"]["emc"]
+    # invalid extras are refused with the core's message, nothing stored
+    bad = dict(TILTED, tilt={"heave": {"max_tilt_rad": 0.1}})
+    r = client.post("/api/parameter-sets", json=bad)
+    assert r.status_code == 422 and "tilt" in r.json()["detail"]
+    r = client.post("/api/parameter-sets", json=dict(TILTED, provenance="yesterday"))
+    assert r.status_code == 422
+    # a start position beyond the simulator's limit: a 422 from the drive, not a 500
+    far = dict(TILTED, initial_position_m={"surge": 5.0, "sway": 0.0, "heave": 0.0})
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": far})
+    assert r.status_code == 422 and "initial_position_m.surge" in r.json()["detail"]
+    assert client.delete(f"/api/parameter-sets/{pid}").status_code == 204
+
+
 def test_simulator_crud(client: httpx.Client) -> None:
     vms = client.get("/api/simulators/vms").json()["body"]
     assert vms["limits"]["surge"]["position_m"] == pytest.approx(3 * 0.3048)
@@ -197,6 +234,26 @@ def test_drive(client: httpx.Client, traj_id: str) -> None:
     assert d["limits"]["surge"] == pytest.approx(3 * 0.3048)
     m = d["metrics"]
     assert {"emc", "rms", "travel", "feasible", "normalized"} <= set(m) and m["emc"] > 0
+    # the metrics shape (docs/api.md 'Metrics'): named keys, the settling tail, units, schema version
+    assert {"travel_tail", "final_offset", "violations", "units", "schema_version", "neutral_tolerance",
+            "settling_tail_s"} <= set(m)
+    assert set(m["travel_tail"]) == set(AXES) and set(m["final_offset"]) == set(AXES)
+    assert isinstance(m["violations"], list) and m["feasible"] == (m["violations"] == [])
+    assert m["units"]["rms"]["surge"] == "m/s^2" and m["units"]["settling_tail_s"] == "s"
+    # the settling tail: positions after the run, decimated like the run, starting where the run ends
+    tail = d["tail"]
+    assert tail["start_s"] == pytest.approx(d["time"][-1]) and tail["duration_s"] == m["settling_tail_s"] == 30
+    nt = len(tail["time"])
+    assert 10 <= nt <= 400 and tail["n"] == 3000
+    assert tail["time"][0] > tail["start_s"] and tail["time"][-1] == pytest.approx(tail["start_s"] + 30, abs=0.011)
+    assert all(b >= a for a, b in zip(tail["time"][:-1], tail["time"][1:], strict=True))
+    assert set(tail["position"]) == set(AXES) and all(len(v) == nt for v in tail["position"].values())
+    for a in AXES:  # min/max decimation keeps the tail's peak: it is the tail travel of the metrics
+        peak = max(abs(v) for v in tail["position"][a])
+        assert peak == pytest.approx(m["travel_tail"][a] * d["limits"][a], abs=2e-6), a
+        assert abs(tail["final_position"][a]) == pytest.approx(m["final_offset"][a] * d["limits"][a], abs=1e-9)
+    assert set(d["compare"]["tail"]["position"]) == set(AXES)
+    assert len(d["compare"]["tail"]["position"]["surge"]) == nt
     assert set(d["fidelity"].values()) <= {"high", "medium", "low"}
     # heave as A + g: about 0 around rest
     assert abs(np.mean(d["desired"]["heave"])) < 1.0
@@ -209,6 +266,17 @@ def test_drive(client: httpx.Client, traj_id: str) -> None:
                                          "weights": {"surge": 1}, "margin": 0.85}).json()
     assert d2["metrics"]["margin"] == 0.85 and d2["compare"] is None
     assert d2["limits"]["surge"] < d["limits"]["surge"]
+
+
+def test_drive_on_a_simulator_without_settling_tail(client: httpx.Client, traj_id: str) -> None:
+    vms = client.get("/api/simulators/vms").json()["body"]
+    r = client.post("/api/drive", json={"trajectory": traj_id, "params": "paper-illustrative",
+                                        "compare": "paper-illustrative", "simulator": dict(vms, settling_tail_s=0)})
+    assert r.status_code == 200, r.text
+    d = r.json()
+    assert d["tail"]["n"] == 0 and d["tail"]["time"] == [] and d["tail"]["duration_s"] == 0
+    assert all(v == [] for v in d["tail"]["position"].values())
+    assert d["metrics"]["neutral_tolerance"] is None and d["metrics"]["settling_tail_s"] == 0
 
 
 def test_drive_errors(client: httpx.Client, traj_id: str) -> None:

@@ -66,3 +66,29 @@ def test_random_parameter_sets_and_drive_bodies_never_500(client: httpx.Client, 
     r = client.post("/api/drive", content=json.dumps({"trajectory": "shuttle_approach_landing", "params": extra}),
                     headers={"content-type": "application/json"})
     assert r.status_code in (200, 400, 404, 422), r.text
+
+
+job_options = st.fixed_dictionaries({}, optional={
+    "method": st.one_of(st.sampled_from(["global", "local"]), json_values),
+    "per_axis": st.one_of(st.booleans(), json_values),
+    "per_axis_tolerance": st.one_of(st.floats(allow_nan=False, allow_infinity=False), json_values),
+    "min_fidelity": st.one_of(st.dictionaries(st.sampled_from(["surge", "pitch", "warp"]),
+                                              st.sampled_from(["high", "medium", "low", "ultra"]), max_size=3),
+                              json_values),
+    "tune_tilt": st.one_of(st.booleans(), json_values),
+    "tune_initial_position": st.one_of(st.booleans(), json_values),
+    "extended": st.one_of(st.none(), st.booleans(), json_values),
+})
+
+
+@SETTINGS
+@given(opts=job_options)
+def test_random_job_options_never_500(client: httpx.Client, opts: dict[str, object]) -> None:
+    """Optimisation options: a bad one is a 422 naming it; a good set reaches the trajectory lookup
+    (404 for this unknown id) — never a 500, and no job is created."""
+    before = len(client.get("/api/jobs").json())
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": "no-such-trajectory", **opts})
+    assert r.status_code in (404, 422), r.text
+    detail = r.json()["detail"]
+    assert isinstance(detail, str) and detail and "\n" not in detail
+    assert len(client.get("/api/jobs").json()) == before

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -18,14 +19,27 @@ def run(*args: str, cwd: str | None = None) -> subprocess.CompletedProcess[str]:
                           cwd=cwd)
 
 
+AXES_ORDER = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+AXES = set(AXES_ORDER)
+PULSE = "sample_trajectories/double_pulse_surge.csv"
+
+
 def test_drive_prints_metrics_and_writes_csv(tmp_path: Path) -> None:
     out = tmp_path / "out.csv"
     p = run("drive", SHUTTLE, "--params", STANDARD, "--out", str(out))
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
-    assert set(m) == {"emc", "rms", "travel", "feasible"}
-    assert set(m["rms"]) == {"surge", "sway", "heave", "roll", "pitch", "yaw"}
-    assert m["feasible"] is True and m["emc"] > 0
+    # product spec section 5 fields, then the settling tail's and the units under their own names
+    assert {"emc", "rms", "travel", "feasible", "travel_tail", "final_offset", "violations", "units",
+            "schema_version"} <= set(m)
+    for k in ("rms", "travel", "travel_tail", "final_offset"):
+        assert set(m[k]) == AXES, k
+        assert all(isinstance(v, float) for v in m[k].values()), k
+    assert m["feasible"] is True and m["emc"] > 0 and m["violations"] == []
+    assert max(m["travel_tail"].values()) <= 1 and max(m["final_offset"].values()) <= m["neutral_tolerance"]
+    assert m["units"]["rms"] == {"surge": "m/s^2", "sway": "m/s^2", "heave": "m/s^2", "roll": "rad/s^2",
+                                 "pitch": "rad/s^2", "yaw": "rad/s^2"}
+    assert "fraction" in m["units"]["travel_tail"] and "fraction" in m["units"]["final_offset"]
     header = out.read_text().splitlines()[0]
     assert header.startswith("time [s],desired_surge [m/s^2]") and "cab_pitch [rad]" in header
     assert len(out.read_text().splitlines()) == 9501 + 1
@@ -39,6 +53,38 @@ def test_drive_pure_filter_and_simulator_file(tmp_path: Path) -> None:
     a = json.loads(run("drive", SHUTTLE, "--params", STANDARD, "--simulator", str(sim)).stdout)
     b = json.loads(run("drive", SHUTTLE, "--params", STANDARD, "--simulator", "hexapod", "--pure-filter").stdout)
     assert a["emc"] != b["emc"]
+
+
+def test_drive_units_paper_converts_rms_only() -> None:
+    si = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "si").stdout)
+    paper = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "paper").stdout)
+    assert paper["units"]["rms"]["surge"] == "ft/s^2" and paper["units"]["rms"]["pitch"] == "deg/s^2"
+    assert paper["rms"]["surge"] == pytest.approx(si["rms"]["surge"] / 0.3048, rel=1e-12)
+    assert paper["rms"]["pitch"] == pytest.approx(si["rms"]["pitch"] * 180 / math.pi, rel=1e-12)
+    # fractions of the limit and E_MC have no unit: the same numbers in both systems
+    for k in ("emc", "travel", "travel_tail", "final_offset", "feasible", "violations"):
+        assert paper[k] == si[k], k
+    assert paper["units"]["travel"] == si["units"]["travel"]
+
+
+def _strict(text: str) -> dict[str, object]:
+    def refuse(c: str) -> None:
+        raise AssertionError(f"not strict JSON: {c}")
+
+    return json.loads(text, parse_constant=refuse)  # type: ignore[no-any-return]
+
+
+def test_drive_without_settling_tail_prints_strict_json(tmp_path: Path) -> None:
+    import motioncore as mc
+
+    sim = mc.load_simulator("vms").to_dict()
+    sim["settling_tail_s"] = 0
+    path = tmp_path / "notail.sim.json"
+    path.write_text(json.dumps(sim))
+    p = run("drive", PULSE, "--params", STANDARD, "--simulator", str(path))
+    assert p.returncode == 0, p.stderr
+    m = _strict(p.stdout)
+    assert m["settling_tail_s"] == 0 and m["neutral_tolerance"] is None  # no end-of-tail check
 
 
 def test_fidelity_commands() -> None:
@@ -60,6 +106,14 @@ def test_fidelity_commands() -> None:
         (("fidelity", "boundary", "--axis", "translation", "--level", "high", "--omega", "-2"), "omega"),
         (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--weights", "surge=abc"), "not a number"),
         (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--margin", "1.5"), "margin"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--method", "newton"), "--method: invalid choice"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--min-fidelity", "surge=ultra"), "level must be one of"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--min-fidelity", "warp=high"), "unknown axis 'warp'"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--min-fidelity", "surge"), "AXIS=LEVEL"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--per-axis-tolerance", "-0.1"), "per-axis-tolerance"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--per-axis-tolerance", "lots"), "not a number"),
+        (("optimize", SHUTTLE, "--out", "/tmp/x.json", "--extended", "--no-tune-tilt"), "contradicts"),
+        (("drive", SHUTTLE, "--params", STANDARD, "--units", "furlongs"), "--units: invalid choice"),
         (("nosuchcommand",), "invalid choice"),
     ],
 )
@@ -81,17 +135,97 @@ def test_bad_csv_message_names_row_and_column(tmp_path: Path) -> None:
 
 def test_optimize_writes_best_set_and_reports(tmp_path: Path) -> None:
     out = tmp_path / "best.json"
-    p = run("optimize", "sample_trajectories/double_pulse_surge.csv", "--start", STANDARD, "--margin", "0.85",
-            "--seed", "4", "--weights", "surge=10,pitch=5", "--out", str(out))
+    args = ("optimize", PULSE, "--start", STANDARD, "--margin", "0.85", "--seed", "4", "--weights",
+            "surge=10,pitch=5", "--out", str(out))
+    p = run(*args)
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
+    # product spec section 5 fields
     for k in ("emc", "rms", "travel", "feasible", "params", "evaluations", "iterations", "wall_s", "seed", "start"):
-        assert k in m
+        assert k in m, k
+    # ... and everything of the optimiser's result
+    for k in ("schema_version", "status", "message", "method", "metrics", "start_metrics", "at_bounds", "rules",
+              "history", "provenance", "simulator", "units", "travel_tail", "final_offset", "violations"):
+        assert k in m, k
     assert m["seed"] == 4 and m["feasible"] and max(m["travel"].values()) <= 0.85 + 1e-9
-    assert m["emc"] <= m["start"]["emc"]
+    assert max(m["travel_tail"].values()) <= 0.85 + 1e-9 and m["violations"] == []
+    assert m["status"] in ("converged", "max_iterations") and m["method"] == "global"
+    assert m["emc"] <= m["start"]["emc"] and m["start"] == m["start_metrics"]
+    assert m["emc"] == m["metrics"]["emc"] and m["rms"] == m["metrics"]["rms"]
+    assert isinstance(m["at_bounds"], list) and all(isinstance(a, str) and "." in a for a in m["at_bounds"])
+    assert set(m["at_bounds"]) <= set(m["rules"]["parameters"])
+    # the default per-axis rule: on exactly when the start set is feasible at this margin; the JSON says why
+    rule = m["rules"]["no_worse"]
+    assert rule["active"] is m["start"]["feasible"] and rule["reason"].startswith("default")
+    if rule["active"]:
+        assert set(rule["axes"]) == AXES
+        for a in AXES:  # ... and it held
+            assert m["rms"][a] <= m["start"]["rms"][a] * (1 + 1e-6) + 1e-12, a
+    else:
+        assert rule["axes"] == [] and "not feasible" in rule["reason"]
+    assert m["rules"]["tune_tilt"] is True and m["rules"]["tune_initial_position"] is False
+    # provenance names the command as it was typed
+    prov = m["provenance"]
+    assert prov["command"] == "motiontune " + " ".join(args)
+    assert prov["seed"] == 4 and prov["simulator"] == "vms" and len(prov["trajectory_hash"]) == 16
+    assert m["units"]["rms"]["surge"] == "m/s^2" and m["units"]["wall_s"] == "s"
+    # the written set: section 4 form with its tilt, schema_version and provenance
     best = json.loads(out.read_text())
-    assert set(best["axes"]) == {"surge", "sway", "heave", "roll", "pitch", "yaw"}
+    assert set(best["axes"]) == AXES
+    assert set(best["tilt"]) == {"surge", "sway"} and best["tilt"] == m["params"]["tilt"]
+    assert best["schema_version"] == m["schema_version"] and best["provenance"] == prov
     assert "best E_MC" in p.stderr  # the progress bar
-    # the written set reproduces the reported metrics through `drive`
-    d = json.loads(run("drive", "sample_trajectories/double_pulse_surge.csv", "--params", str(out)).stdout)
+    # parameters at a bound are a warning line on stderr
+    warn = [ln for ln in p.stderr.splitlines() if ln.startswith("warning: at a search bound")]
+    assert len(warn) == (1 if m["at_bounds"] else 0)
+    if m["at_bounds"]:
+        assert all(a in warn[0] for a in m["at_bounds"])
+    # the written set reproduces the reported metrics through `drive` (tilt included)
+    d = json.loads(run("drive", PULSE, "--params", str(out)).stdout)
     assert d["rms"] == pytest.approx(m["rms"])
+    assert d["travel_tail"] == pytest.approx(m["travel_tail"])
+
+
+def test_optimize_default_per_axis_rule_holds(tmp_path: Path) -> None:
+    """At margin 1 the standard set is feasible on the pulse: the rule is on and no axis gets worse."""
+    p = run("optimize", PULSE, "--start", STANDARD, "--seed", "1", "--out", str(tmp_path / "b.json"))
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout)
+    assert m["start"]["feasible"] is True
+    rule = m["rules"]["no_worse"]
+    assert rule == {"active": True, "axes": sorted(AXES, key=list(AXES_ORDER).index), "tolerance": 0.0,
+                    "reason": rule["reason"]} and "default" in rule["reason"]
+    for a in AXES:
+        assert m["rms"][a] <= m["start"]["rms"][a] * (1 + 1e-6) + 1e-12, a
+    assert "per-axis rule (no worse than the start set): on" in p.stderr
+
+
+def test_optimize_local_method_and_rules_off(tmp_path: Path) -> None:
+    out = tmp_path / "best.json"
+    p = run("optimize", PULSE, "--start", STANDARD, "--method", "local", "--no-per-axis", "--per-axis-tolerance",
+            "0.1", "--min-fidelity", "surge=medium,pitch=high", "--no-tune-tilt", "--out", str(out))
+    assert p.returncode in (0, 1), p.stderr
+    m = json.loads(p.stdout)
+    assert m["method"] == "local" and m["provenance"]["method"] == "local"
+    assert m["status"] in ("converged", "max_iterations", "infeasible")
+    rule = m["rules"]["no_worse"]
+    assert rule["active"] is False and rule["axes"] == [] and "off" in rule["reason"]
+    assert m["rules"]["min_fidelity"] == {"surge": "medium", "pitch": "high"}
+    assert "fidelity.surge" in m["rules"]["constraints"] and "no_worse.surge" not in m["rules"]["constraints"]
+    assert m["rules"]["tune_tilt"] is False and not any(n.startswith("tilt.") for n in m["rules"]["parameters"])
+    assert "tilt" not in m["params"] and "tilt" not in json.loads(out.read_text())
+    assert "per-axis rule (no worse than the start set): off" in p.stderr
+    assert isinstance(m["at_bounds"], list)
+
+
+def test_optimize_initial_position_and_extended_alias(tmp_path: Path) -> None:
+    out = tmp_path / "best.json"
+    p = run("optimize", PULSE, "--start", STANDARD, "--tune-initial-position", "--extended", "--out", str(out))
+    assert p.returncode in (0, 1), p.stderr
+    m = json.loads(p.stdout)
+    assert m["rules"]["tune_initial_position"] is True and m["rules"]["tune_tilt"] is True
+    assert {"initial_position.surge", "initial_position.sway", "initial_position.heave"} <= set(m["rules"]["parameters"])
+    best = json.loads(out.read_text())
+    assert set(best["initial_position_m"]) == {"surge", "sway", "heave"} and "tilt" in best
+    d = json.loads(run("drive", PULSE, "--params", str(out)).stdout)
+    assert d["emc"] == pytest.approx(m["emc"])

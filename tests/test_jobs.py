@@ -78,10 +78,27 @@ def test_optimize_job_life_with_sse(client: httpx.Client, small_traj: str) -> No
     assert res["seed"] == 3 and res["evaluations"] > 0 and "metrics" in res and "start_metrics" in res
     assert res["metrics"]["emc"] <= res["start_metrics"]["emc"] + 1e-9
     assert res["metrics"]["margin"] == 0.9
+    # the core's OptimizationResult.to_dict() as it is
+    for k in ("schema_version", "status", "message", "feasible", "method", "params", "at_bounds", "rules",
+              "history", "provenance", "simulator", "units", "iterations", "wall_s"):
+        assert k in res, k
+    assert res["status"] in ("converged", "max_iterations") and res["feasible"] is True
+    assert res["method"] == "global" and isinstance(res["at_bounds"], list)
+    assert res["rules"]["no_worse"]["active"] is res["start_metrics"]["feasible"]
+    assert res["rules"]["tune_tilt"] is True and "tilt" in res["params"]
+    assert f"job {jid}" in res["provenance"]["command"] and res["provenance"]["trajectory_hash"]
+    assert {"travel_tail", "final_offset", "violations", "units"} <= set(res["metrics"])
     ps = client.get(f"/api/parameter-sets/{res['parameter_set_id']}")
     assert ps.status_code == 200
     assert ps.json()["body"]["name"] == f"optimized-{small_traj}-{jid}"
     assert ps.json()["origin"] == "optimizer"
+    # the stored set re-drives as the optimiser saw it: its tilt, plus where it came from
+    body = ps.json()["body"]
+    assert body["tilt"] == res["params"]["tilt"] and body["axes"] == res["params"]["axes"]
+    assert body["provenance"] == res["provenance"] and body["schema_version"] == res["schema_version"]
+    d = client.post("/api/drive", json={"trajectory": small_traj, "params": res["parameter_set_id"],
+                                        "margin": 0.9}).json()
+    assert d["metrics"]["emc"] == pytest.approx(res["metrics"]["emc"], rel=1e-9)
     job = client.get(f"/api/jobs/{jid}").json()
     assert job["status"] == "done" and job["progress"]["fraction"] == 1.0
     assert any(j["id"] == jid for j in client.get("/api/jobs").json())
@@ -97,6 +114,99 @@ def test_job_request_errors(client: httpx.Client, small_traj: str) -> None:
     assert r.status_code == 422 and "kind" in r.json()["detail"]
     assert client.get("/api/jobs/99999").status_code == 404
     assert client.get("/api/jobs/abc").status_code == 404
+
+
+def test_optimize_job_with_options(client: httpx.Client, small_traj: str) -> None:
+    opts = {"method": "local", "per_axis": False, "per_axis_tolerance": 0.05, "min_fidelity": {"surge": "medium"},
+            "tune_tilt": False, "tune_initial_position": True}
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": small_traj, "start": "paper-illustrative",
+                                       "seed": 1, **opts})
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    job = wait_status(client, jid, TERMINAL, timeout=120)
+    assert job["status"] == "done", job
+    for k, v in opts.items():  # the request is recorded as given
+        assert job["request"][k] == v, k
+    res = job["result"]
+    assert res["method"] == "local" and res["provenance"]["method"] == "local"
+    assert res["rules"]["no_worse"]["active"] is False and "off" in res["rules"]["no_worse"]["reason"]
+    assert res["rules"]["no_worse"]["tolerance"] == 0.05
+    assert res["rules"]["min_fidelity"] == {"surge": "medium"} and "fidelity.surge" in res["rules"]["constraints"]
+    assert res["rules"]["tune_tilt"] is False and res["rules"]["tune_initial_position"] is True
+    assert "tilt" not in res["params"] and set(res["params"]["initial_position_m"]) == {"surge", "sway", "heave"}
+    assert {"initial_position.surge", "initial_position.heave"} <= set(res["rules"]["parameters"])
+    if res["feasible"]:
+        body = client.get(f"/api/parameter-sets/{res['parameter_set_id']}").json()["body"]
+        assert body["initial_position_m"] == res["params"]["initial_position_m"]
+    # `extended` is kept as the old name of tune_tilt (and wins when given)
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": small_traj, "extended": True,
+                                       "tune_tilt": False, "seed": 2})
+    assert r.status_code == 202, r.text
+    job = wait_status(client, r.json()["id"], TERMINAL, timeout=120)
+    assert job["status"] == "done" and job["result"]["rules"]["tune_tilt"] is True, job
+
+
+@pytest.mark.parametrize("opts,needle", [
+    ({"method": "newton"}, "method"),
+    ({"min_fidelity": {"surge": "ultra"}}, "min_fidelity"),
+    ({"min_fidelity": {"warp": "high"}}, "min_fidelity"),
+    ({"per_axis_tolerance": -0.1}, "per_axis_tolerance"),
+    ({"tune_tilt": "sometimes"}, "tune_tilt"),
+    ({"bogus_option": 1}, "bogus_option"),
+])
+def test_optimize_job_option_errors(client: httpx.Client, small_traj: str, opts: dict[str, Any], needle: str) -> None:
+    before = len(client.get("/api/jobs").json())
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": small_traj, **opts})
+    assert r.status_code == 422 and needle in r.json()["detail"], r.text
+    assert len(client.get("/api/jobs").json()) == before
+
+
+def _narrow_vms(client: httpx.Client) -> dict[str, Any]:
+    """The vms simulator with a 0.1 mm surge rail: no parameter set can be feasible on it."""
+    vms = client.get("/api/simulators/vms").json()["body"]
+    lim = dict(vms["limits"], surge=dict(vms["limits"]["surge"], position_m=1e-4))
+    return dict(vms, name="vms-narrow", limits=lim)
+
+
+def _optimized_sets(client: httpx.Client) -> list[str]:
+    return sorted(p["id"] for p in client.get("/api/parameter-sets").json() if p["origin"] == "optimizer")
+
+
+def test_cancel_before_a_feasible_set_ends_cancelled_and_saves_nothing(client: httpx.Client) -> None:
+    r = client.post("/api/trajectories", files={"file": ("jobs_long.csv", csv_bytes(90.0), "text/csv")})
+    assert r.status_code == 201, r.text
+    tid = r.json()["id"]
+    before = _optimized_sets(client)
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": tid, "simulator": _narrow_vms(client)})
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    wait_status(client, jid, {"running"}, timeout=60)
+    t0 = time.monotonic()
+    while not client.get(f"/api/jobs/{jid}").json()["progress"] and time.monotonic() - t0 < 30:
+        time.sleep(0.05)  # let it get into the search
+    assert client.delete(f"/api/jobs/{jid}").status_code == 200
+    job = wait_status(client, jid, TERMINAL, timeout=60)
+    assert job["status"] == "cancelled", job
+    res = job["result"]
+    assert res is not None and res["status"] == "cancelled" and res["feasible"] is False
+    assert "before a feasible set" in res["message"]
+    assert res["metrics"]["violations"] and res["metrics"]["travel"]["surge"] > 1
+    assert not res.get("parameter_set_id")
+    assert _optimized_sets(client) == before
+    client.delete(f"/api/trajectories/{tid}")
+
+
+def test_infeasible_optimisation_is_done_flagged_and_not_saved(client: httpx.Client, small_traj: str) -> None:
+    before = _optimized_sets(client)
+    r = client.post("/api/jobs", json={"kind": "optimize", "trajectory": small_traj, "simulator": _narrow_vms(client),
+                                       "seed": 0})
+    assert r.status_code == 202, r.text
+    job = wait_status(client, r.json()["id"], TERMINAL, timeout=180)
+    assert job["status"] == "done", job
+    res = job["result"]
+    assert res["status"] == "infeasible" and res["feasible"] is False and "no feasible set" in res["message"]
+    assert res["parameter_set_id"] is None and res["metrics"]["violations"]
+    assert _optimized_sets(client) == before
 
 
 def test_cancel_running_and_queued(client: httpx.Client) -> None:
@@ -228,3 +338,78 @@ def test_serve_refuses_public_host_without_token(tmp_path: Path) -> None:
                        timeout=30)
     assert r.returncode == 2 and "token" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "d").exists()
+
+
+def test_jobs_ready_after_warm_up(client: httpx.Client) -> None:
+    """The workers are started and warmed in the background: /api/health says when."""
+    t0 = time.monotonic()
+    while not client.get("/api/health").json()["jobs_ready"]:
+        assert time.monotonic() - t0 < 120, "the job workers never became ready"
+        time.sleep(0.1)
+
+
+# ----------------------------------------------------------------------------------------------
+# the worker in-process: job status from the optimiser's typed status
+
+
+def test_every_optimiser_status_maps_to_a_job_status() -> None:
+    from typing import get_args
+
+    from motioncore.optimize import Status
+    from server.worker import JOB_STATUS_OF_RESULT, job_status_of
+
+    assert set(JOB_STATUS_OF_RESULT) == set(get_args(Status))
+    assert job_status_of("cancelled") == "cancelled"
+    assert {job_status_of(s) for s in ("converged", "max_iterations", "infeasible")} == {"done"}
+    with pytest.raises(RuntimeError, match="unknown status"):
+        job_status_of("exploded")
+
+
+class _Channel:
+    def __init__(self) -> None:
+        self.items: list[Any] = []
+
+    def put(self, item: Any) -> None:
+        self.items.append(item)
+
+
+class _CancelAfter:
+    """A cancel flag that turns on at its n-th poll."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.polls = 0
+
+    def is_set(self) -> bool:
+        self.polls += 1
+        return self.polls > self.n
+
+
+def test_worker_reports_cancel_by_status_not_message() -> None:
+    """Cancelled before a feasible set: the core's message is 'cancelled before a feasible set was
+    found' (not 'cancelled'); the job must still end cancelled, with the result as the core made it."""
+    import numpy as np
+
+    import motioncore as mc
+    from server import worker
+
+    t = np.arange(0.0, 20.0, 0.01)
+    a = np.zeros((t.size, 6))
+    a[:, 0] = np.sin(t)
+    a[:, 2] = -mc.G0
+    sim = mc.load_simulator("vms").to_dict()
+    sim["limits"]["surge"]["position_m"] = 1e-4
+    payload = {"time": t, "accel": a, "name": "cancel-test", "simulator": sim, "start": None, "weights": None,
+               "margin": 1.0, "seed": 0, "method": "global", "no_worse": None, "no_worse_tolerance": 0.0,
+               "min_fidelity": None, "tune_tilt": True, "tune_initial_position": False, "extended": None,
+               "command": "{}"}
+    worker.CANCEL_POLL_S, saved = 0.0, worker.CANCEL_POLL_S
+    try:
+        out = worker.run_job("7", "optimize", payload, _Channel(), _CancelAfter(3))
+    finally:
+        worker.CANCEL_POLL_S = saved
+    assert out["status"] == "cancelled"
+    res = out["result"]
+    assert res["status"] == "cancelled" and res["feasible"] is False
+    assert res["message"].startswith("cancelled before a feasible set")
+    assert "job 7" in res["provenance"]["command"]

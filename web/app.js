@@ -33,6 +33,7 @@ const S = {
   margin: 1,
   drive: null,
   t: 0,
+  atBounds: {},   // parameter-set id -> names of parameters an optimisation left at a search bound
 };
 
 // Exposed for the browser tests and the benchmark (read-only use).
@@ -63,7 +64,9 @@ const fidelity = new FidelityCharts($("fid-translation"), $("fid-rotation"), onD
 const table = new ParamsTable($("ptable").querySelector("tbody"), onCellEdit);
 const overlays = new Overlays($("overlays"), (t) => viewer.seek(t, true));
 const travel = new TravelPlots($("travel"), (t) => viewer.seek(t, true));
-const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"), emc: $("emc"), bars: $("travel-bars") });
+table.attachExtras($("pextras").querySelector("tbody"));
+const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"), emc: $("emc"), bars: $("travel-bars"),
+                                   tail: $("tail-table"), violations: $("violations") });
 const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
   fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
@@ -71,9 +74,12 @@ const trajPanel = new TrajectoryPanel({
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
                             slider: $("time-slider"), label: $("time-label") }, onTime);
 MT.viewer = viewer;
+MT.refreshSets = () => refreshSets();   // tests: redraw the tables after changing state (e.g. atBounds)
 const optimize = new OptimizePanel({
   weights: $("weights"), margin: $("margin"), seed: $("seed"), slot: $("result-slot"),
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
+  result: $("opt-result"), method: $("opt-method"), perAxis: $("opt-per-axis"), perAxisTol: $("opt-per-axis-tol"),
+  minFid: $("opt-min-fid"), tuneTilt: $("opt-tune-tilt"), tuneInit: $("opt-tune-init"),
 }, {
   getRequest: () => (S.traj && S.a ? { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim } : null),
   onDone: onOptimized,
@@ -117,12 +123,22 @@ function findSet(id) {
   return S.sets.find((s) => String(s.id) === String(id)) ?? null;
 }
 
-/** A stored parameter set as {id, name, axes, notes, origin}, whether the server wraps the
- *  section 4 JSON in `body` (its DocPublic form) or returns it flat. */
+/** A stored parameter set as {id, name, axes, notes, origin, tilt?, initial_position_m?,
+ *  schema_version?, provenance?}, whether the server wraps the section 4 JSON in `body` (its
+ *  DocPublic form) or returns it flat.  Everything the set carries is kept, so that a dragged
+ *  copy re-drives with the same residual tilt and start position. */
 function normaliseSet(doc) {
   const body = doc.body && doc.body.axes ? doc.body : doc;
-  return { id: doc.id, name: doc.name ?? body.name, axes: clone(body.axes), notes: body.notes ?? "",
-           origin: doc.origin ?? null };
+  const set = { id: doc.id, name: doc.name ?? body.name, axes: clone(body.axes), notes: body.notes ?? "",
+                origin: doc.origin ?? null };
+  for (const k of ["tilt", "initial_position_m", "allow_gain_above_one", "schema_version", "provenance"]) {
+    if (body[k] !== undefined && body[k] !== null) set[k] = clone(body[k]);
+  }
+  return set;
+}
+
+function boundsOf(set) {
+  return set && !set.modified && set.id !== undefined && set.id !== null ? S.atBounds[String(set.id)] ?? [] : [];
 }
 
 async function loadSets() {
@@ -140,7 +156,9 @@ function chooseDefaults() {
 }
 
 function refreshSets({ full = true, axis = null } = {}) {
-  table.update(S.a, S.b, classes(S.a));
+  const bounds = { a: boundsOf(S.a), b: boundsOf(S.b) };
+  table.update(S.a, S.b, classes(S.a), bounds, S.units);
+  $("bounds-hint").hidden = !(bounds.a.length || bounds.b.length);
   return full ? fidelity.render(S.a, S.b) : fidelity.moveA(S.a, axis);
 }
 
@@ -219,9 +237,9 @@ $("save-a").addEventListener("click", async () => {
 async function onOptimized(job, slot) {
   const r = job.result ?? {};
   await loadSets();
-  let set = r.parameter_set_id !== undefined && r.parameter_set_id !== null ? findSet(r.parameter_set_id) : null;
-  if (!set && r.params) set = { ...r.params, name: r.params.name ?? `optimized (job ${job.id})` };
-  if (!set) { setMessage("error", "The job finished but returned no parameter set."); return; }
+  const set = r.parameter_set_id !== undefined && r.parameter_set_id !== null ? findSet(r.parameter_set_id) : null;
+  if (!set) { setMessage("error", "The job finished but its parameter set is not in the store."); return; }
+  S.atBounds[String(set.id)] = [...(r.at_bounds ?? [])];
   if (slot === "A") {
     S.b = clone(S.a);
     S.a = clone(set);
@@ -337,7 +355,7 @@ function names() {
 function renderPanels() {
   const d = S.drive;
   if (!d) return Promise.resolve();
-  return Promise.all([metrics.render(d, S.units, names(), S.margin), travel.render(d, S.units)]);
+  return Promise.all([metrics.render(d, S.units, names(), S.margin), travel.render(d, S.units, S.margin)]);
 }
 
 function renderDrive() {
@@ -371,6 +389,7 @@ for (const b of document.querySelectorAll(".seg button")) {
     for (const o of document.querySelectorAll(`.seg button[data-unit="${b.dataset.unit}"]`)) {
       o.classList.toggle("on", o === b);
     }
+    refreshSets();
     renderDrive();
   });
 }

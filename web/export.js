@@ -24,11 +24,21 @@ export function safeName(s) {
   return String(s || "parameters").replace(/[^\w.-]+/g, "_").replace(/^_+|_+$/g, "") || "parameters";
 }
 
-/** The product-spec section 4 form of a parameter set. */
+/** The product-spec section 4 form of a parameter set: name, axes, notes, and what else the set
+ *  carries (residual tilt, initial position).  An unedited optimiser result keeps its
+ *  schema_version and provenance; an edited one is no longer what the optimiser made. */
 export function paramSetJson(set) {
   const axes = {};
   for (const a of AXES) axes[a] = { gain: set.axes[a].gain, washout: set.axes[a].washout };
-  return { name: set.name, axes, notes: set.notes ?? "" };
+  const out = { name: set.name, axes, notes: set.notes ?? "" };
+  if (set.allow_gain_above_one) out.allow_gain_above_one = true;
+  if (set.tilt && Object.keys(set.tilt).length) out.tilt = JSON.parse(JSON.stringify(set.tilt));
+  if (set.initial_position_m) out.initial_position_m = JSON.parse(JSON.stringify(set.initial_position_m));
+  if (!set.modified) {
+    if (set.schema_version !== undefined) out.schema_version = set.schema_version;
+    if (set.provenance) out.provenance = JSON.parse(JSON.stringify(set.provenance));
+  }
+  return out;
 }
 
 function svgBars(rows, axes, unit, hasB) {
@@ -106,11 +116,14 @@ export async function buildReport(ctx) {
   }).join("");
   const rmsTable = rows.map((r) => `<tr><td>${r.axis}</td><td>${esc(r.unit)}</td><td>${fmt(r.a, 4)}</td>` +
     (hasB ? `<td>${fmt(r.b, 4)}</td><td>${r.pct === null ? "–" : `${r.pct > 0 ? "+" : ""}${r.pct.toFixed(1)} %`}</td>` : "") + `</tr>`).join("");
+  const pc = (v) => (v === undefined || v === null ? "–" : `${(v * 100).toFixed(1)} %`);
   const travelTable = AXES.map((a) => {
     const lim = toDisplay(drive.limits?.[a], a, "position", units);
-    return `<tr><td>${a}</td><td>±${fmt(lim, 3)} ${esc(label(a, "position", units))}</td><td>${(ma.travel[a] * 100).toFixed(1)} %</td>` +
-      (hasB ? `<td>${(mb.travel[a] * 100).toFixed(1)} %</td>` : "") + `</tr>`;
+    return `<tr><td>${a}</td><td>±${fmt(lim, 3)} ${esc(label(a, "position", units))}</td><td>${pc(ma.travel[a])}</td>` +
+      `<td>${pc(ma.travel_tail?.[a])}</td><td>${pc(ma.final_offset?.[a])}</td>` +
+      (hasB ? `<td>${pc(mb.travel[a])}</td><td>${pc(mb.travel_tail?.[a])}</td><td>${pc(mb.final_offset?.[a])}</td>` : "") + `</tr>`;
   }).join("");
+  const violations = [["A", ma], ["B", hasB ? mb : null]].flatMap(([w, m]) => (m?.violations ?? []).map((v) => `<li>${w}: ${esc(v)}</li>`)).join("");
   const emcPct = hasB ? pctChange(ma.emc, mb.emc) : null;
   const data = { generated: new Date().toISOString(), trajectory, simulator, margin, weights,
                  setA: paramSetJson(setA), setB: setB ? paramSetJson(setB) : null,
@@ -136,13 +149,15 @@ travel margin ${esc(margin)} · weights ${esc(AXES.map((a) => `${a} ${weights[a]
 <div class="row">${img(imgs.fidT, "translational fidelity chart")}${img(imgs.fidR, "rotational fidelity chart")}</div>
 <h2>Error metric E<sub>MC</sub></h2>
 <p class="kpi"><span class="a">A ${fmt(ma.emc, 5)}</span>${hasB ? ` &nbsp; <span class="b">B ${fmt(mb.emc, 5)}</span> &nbsp; (${emcPct === null ? "–" : `${emcPct > 0 ? "+" : ""}${emcPct.toFixed(1)} %`})` : ""}</p>
-<p>Feasible (travel ≤ margin): A ${ma.feasible ? "yes" : "no"}${hasB ? `, B ${mb.feasible ? "yes" : "no"}` : ""}</p>
+<p>Feasible (travel and settling-tail travel ≤ margin, back near neutral at the end of the tail): A ${ma.feasible ? "yes" : "no"}${hasB ? `, B ${mb.feasible ? "yes" : "no"}` : ""}</p>
+${violations ? `<ul>${violations}</ul>` : ""}
 <h2>RMS acceleration error per axis</h2>
 <div class="row"><div>${svgBars(rows, AXES.slice(0, 3), label("surge", "accel", units), hasB)}</div><div>${svgBars(rows, AXES.slice(3), label("roll", "accel", units), hasB)}</div>
 <table><tr><th>axis</th><th>unit</th><th>A</th>${hasB ? "<th>B</th><th>B vs A</th>" : ""}</tr>${rmsTable}</table></div>
 <h2>Travel used (max |position| / limit)</h2>
 <div class="row">${svgTravel(ma.travel, hasB ? mb.travel : null, margin)}
-<table><tr><th>axis</th><th>limit</th><th>A</th>${hasB ? "<th>B</th>" : ""}</tr>${travelTable}</table></div>
+<table><tr><th>axis</th><th>limit</th><th>A run</th><th>A tail</th><th>A final offset</th>${hasB ? "<th>B run</th><th>B tail</th><th>B final offset</th>" : ""}</tr>${travelTable}</table></div>
+<p class="muted">Tail: the ${fmt(ma.settling_tail_s ?? 0, 3)} s settling tail after the run, on rest input; final offset: distance from neutral at its end (fraction of the limit).</p>
 <h2>Pilot-station accelerations (desired black, A blue, B red; heave as A+g)</h2>
 ${img(imgs.overlays, "acceleration overlays")}
 <h2>Cab travel</h2>

@@ -1,5 +1,7 @@
 // Metrics: per-axis RMS error for sets A and B with % change (the paper's Fig. 12, as a
-// grouped bar chart and a table), E_MC of both, and travel used per axis against its limit.
+// grouped bar chart and a table), E_MC of both, travel used per axis against its limit, and the
+// settling tail after the run: tail travel and the final offset from neutral (both fractions of
+// the limit), with every violated feasibility constraint listed.
 
 import { AXES, TRANSLATIONAL, ROTATIONAL, fmt, label, toDisplay } from "./units.js";
 import { COLORS, PLOT_CONFIG } from "./plots.js";
@@ -29,18 +31,22 @@ export function rmsRows(drive, units) {
 }
 
 export class MetricsPanel {
-  constructor({ chart, table, emc, bars }) {
+  constructor({ chart, table, emc, bars, tail, violations }) {
     this.chart = chart;
     this.table = table;
     this.emc = emc;
     this.bars = bars;
+    this.tailEl = tail;
+    this.violationsEl = violations;
   }
 
   render(drive, units, names, margin) {
     const rows = rmsRows(drive, units);
     this._table(rows, names);
     this._emc(drive, names, margin);
+    this._violations(drive, names);
     this._bars(drive, margin, names);
+    this._tail(drive, margin, names);
     return this._chart(rows, units, names, !!drive.compare);
   }
 
@@ -91,14 +97,44 @@ export class MetricsPanel {
 
   _emc(drive, names, margin) {
     const a = drive.metrics, b = drive.compare?.metrics;
-    const feas = (m) => m.feasible
-      ? `<span class="better">within travel (margin ${margin})</span>`
-      : `<span class="worse">exceeds travel</span>`;
+    const feas = (m) => {
+      const v = m.violations ?? [];
+      if (m.feasible) return `<span class="better">feasible: travel and tail within margin ${margin}</span>`;
+      return `<span class="worse" title="${esc(v.join("\n"))}">infeasible: ${v.length || "a"} violation${v.length === 1 ? "" : "s"}</span>`;
+    };
     const p = b ? pctChange(a.emc, b.emc) : null;
     this.emc.innerHTML =
       `<div class="kpi a"><div class="k">E<sub>MC</sub> set A · ${esc(names.a)}</div><div class="v" id="emc-a">${fmt(a.emc, 4)}</div><div class="s">${feas(a)}</div></div>` +
       `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div></div>` +
       `<div class="kpi"><div class="k">B vs A</div><div class="v ${p !== null && p < 0 ? "better" : p > 0 ? "worse" : ""}">${pctText(p)}</div><div class="s">lower is better</div></div>`;
+  }
+
+  _violations(drive, names) {
+    const items = [];
+    for (const [who, m, cls] of [["A", drive.metrics, "a"], ["B", drive.compare?.metrics, "b"]]) {
+      for (const v of m?.violations ?? []) items.push(`<li class="${cls}"><b>${who}</b> ${esc(v)}</li>`);
+    }
+    this.violationsEl.innerHTML = items.length ? `<ul>${items.join("")}</ul>` : "";
+    this.violationsEl.title = items.length ? `A = ${names.a}; B = ${names.b}` : "";
+  }
+
+  _tail(drive, margin, names) {
+    const ma = drive.metrics, mb = drive.compare?.metrics;
+    if (!ma.travel_tail) { this.tailEl.innerHTML = ""; return; }
+    const tol = ma.neutral_tolerance ?? Infinity;   // null: no tail, no end-of-tail check
+    const pct = (v) => (v === null || v === undefined ? "–" : `${(v * 100).toFixed(v < 0.1 ? 1 : 0)} %`);
+    const cell = (v, lim, id) => `<td class="${v > lim + 1e-12 ? "worse" : ""}" data-k="${id}">${pct(v)}</td>`;
+    const head = `<thead><tr><th>after the run</th><th style="color:${COLORS.a}" title="${esc(names.a)}">tail travel A</th>` +
+      `<th style="color:${COLORS.a}">final offset A</th>` +
+      (mb ? `<th style="color:${COLORS.b}" title="${esc(names.b)}">tail travel B</th><th style="color:${COLORS.b}">final offset B</th>` : "") +
+      `</tr></thead>`;
+    const body = AXES.map((axis) => `<tr data-axis="${axis}"><td>${axis}</td>` +
+      cell(ma.travel_tail[axis], margin, "tail-a") + cell(ma.final_offset[axis], tol, "final-a") +
+      (mb ? cell(mb.travel_tail?.[axis], margin, "tail-b") + cell(mb.final_offset?.[axis], tol, "final-b") : "") +
+      `</tr>`).join("");
+    const cap = `<caption>Settling tail: ${fmt(ma.settling_tail_s, 3)} s at rest after the run. Tail travel ≤ margin ${margin}; ` +
+      (Number.isFinite(tol) ? `final offset (from neutral, fraction of the limit) ≤ ${fmt(tol, 2)}.` : "no end-of-tail check (no settling tail).") + `</caption>`;
+    this.tailEl.innerHTML = cap + head + `<tbody>${body}</tbody>`;
   }
 
   _bars(drive, margin, names) {

@@ -1,17 +1,43 @@
-// Optimise panel: weights, travel margin, seed, start / cancel, and a progress bar fed by the
-// job's Server-Sent Events stream (GET /api/jobs/{id}/events).  The server saves the result as
-// a new parameter set and returns its id; onDone(job, slot) makes it set A or B.
+// Optimise panel: weights, travel margin, seed, the options (method, the per-axis "no worse than
+// set A" rule and its tolerance, least fidelity per axis, tilt / initial-position tuning),
+// start / cancel, and a progress bar fed by the job's Server-Sent Events stream
+// (GET /api/jobs/{id}/events).  When the job ends, the result card shows its status, E_MC
+// against the start, the per-axis rule's state and reason, and the parameters left at a search
+// bound.  A feasible result is saved by the server as a new parameter set; onDone(job, slot)
+// makes it set A or B.  An infeasible or cancelled result is shown but not saved.
 
 import * as api from "./api.js";
 import { AXES, fmt } from "./units.js";
 
 export const DEFAULT_WEIGHTS = { surge: 10, sway: 1, heave: 10, roll: 1, pitch: 5, yaw: 1 };
 const FINAL = new Set(["done", "failed", "cancelled", "interrupted"]);
+const STATUS_TEXT = { converged: "converged", max_iterations: "stopped at the iteration limit",
+                      infeasible: "no feasible set found", cancelled: "cancelled" };
+
+function esc(s) {
+  return String(s ?? "").replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+}
 
 export class OptimizePanel {
-  constructor({ weights, margin, seed, slot, start, cancel, progress, status }, { getRequest, onDone, onMargin, onWeights }) {
+  constructor({ weights, margin, seed, slot, start, cancel, progress, status, result, method, perAxis, perAxisTol,
+                minFid, tuneTilt, tuneInit }, { getRequest, onDone, onMargin, onWeights }) {
     Object.assign(this, { weightsEl: weights, marginEl: margin, seedEl: seed, slotEl: slot, startBtn: start,
-                          cancelBtn: cancel, progressEl: progress, statusEl: status, getRequest, onDone });
+                          cancelBtn: cancel, progressEl: progress, statusEl: status, resultEl: result,
+                          methodEl: method, perAxisEl: perAxis, perAxisTolEl: perAxisTol, tuneTiltEl: tuneTilt,
+                          tuneInitEl: tuneInit, getRequest, onDone });
+    this.minFid = {};
+    for (const axis of AXES) {
+      const lab = document.createElement("label");
+      lab.textContent = axis;
+      const sel = document.createElement("select");
+      sel.id = `minfid-${axis}`;
+      sel.setAttribute("aria-label", `least fidelity ${axis}`);
+      sel.innerHTML = `<option value="">any</option><option value="medium">≥ medium</option><option value="high">high</option>`;
+      lab.append(sel);
+      minFid.append(lab);
+      this.minFid[axis] = sel;
+    }
+    perAxis.addEventListener("change", () => { perAxisTol.disabled = !perAxis.checked; });
     this.inputs = {};
     for (const axis of AXES) {
       const lab = document.createElement("label");
@@ -61,14 +87,30 @@ export class OptimizePanel {
     this._status(`running · ${parts.join(" · ")}`);
   }
 
+  /** The options as the jobs API takes them (docs/api.md, "Jobs"). */
+  options() {
+    const tol = Number(this.perAxisTolEl.value);
+    const minFidelity = {};
+    for (const axis of AXES) if (this.minFid[axis].value) minFidelity[axis] = this.minFid[axis].value;
+    return {
+      method: this.methodEl.value === "local" ? "local" : "global",
+      per_axis: this.perAxisEl.checked,
+      per_axis_tolerance: Number.isFinite(tol) && tol > 0 ? tol / 100 : 0,
+      min_fidelity: Object.keys(minFidelity).length ? minFidelity : null,
+      tune_tilt: this.tuneTiltEl.checked,
+      tune_initial_position: this.tuneInitEl.checked,
+    };
+  }
+
   async start() {
     const req = this.getRequest();
     if (!req) return;
     const body = { kind: "optimize", ...req, weights: this.weights(), margin: this.margin(),
-                   seed: Math.trunc(Number(this.seedEl.value) || 0) };
+                   seed: Math.trunc(Number(this.seedEl.value) || 0), ...this.options() };
     this.startBtn.disabled = true;
     this._progress(0);
     this._status("submitting…");
+    this.resultEl.hidden = true;
     try {
       const job = await api.post("api/jobs", body);
       this.job = job;
@@ -128,18 +170,53 @@ export class OptimizePanel {
     this._close();
     this.startBtn.disabled = false;
     this.cancelBtn.disabled = true;
-    if (job.status === "done") {
+    const r = job.result ?? null;
+    const m = r?.metrics, s = r?.start_metrics;
+    const emc = m ? ` · E_MC ${fmt(m.emc, 4)}` + (s ? ` (start ${fmt(s.emc, 4)})` : "") : "";
+    if (job.status === "done" && r && r.parameter_set_id) {
       this._progress(1, "done");
-      const r = job.result ?? {};
-      const m = r.metrics, s = r.start_metrics;
-      let text = "done";
-      if (m) text += ` · E_MC ${fmt(m.emc, 4)}` + (s ? ` (start ${fmt(s.emc, 4)})` : "") + (m.feasible === false ? " · infeasible" : "");
-      this._status(text);
+      this._status(`done · ${STATUS_TEXT[r.status] ?? r.status}${emc}`);
+      this._result(job);
       await this.onDone(job, this.slotEl.value);
+    } else if (job.status === "done") {
+      this._progress(1, "failed");
+      this._status(`done · infeasible, not saved${emc}`);
+      this._result(job);
     } else {
       this._progress(1, job.status === "cancelled" ? "cancelled" : "failed");
-      this._status(`${job.status}${job.error ? `: ${job.error}` : ""}`);
+      this._status(`${job.status}${job.error ? `: ${job.error}` : ""}${job.status === "cancelled" && r ? ` · best so far${emc}, not saved` : ""}`);
+      if (r) this._result(job);
     }
+  }
+
+  /** The result card: status, method, E_MC vs start, feasibility, the per-axis rule, bounds. */
+  _result(job) {
+    const r = job.result;
+    const el = this.resultEl;
+    if (!r) { el.hidden = true; return; }
+    const m = r.metrics ?? {}, s = r.start_metrics ?? {};
+    const rule = r.rules?.no_worse;
+    const minFid = r.rules?.min_fidelity ?? {};
+    const bounds = r.at_bounds ?? [];
+    const feas = r.feasible ? `<span class="better">feasible</span>`
+                            : `<span class="worse">infeasible</span>`;
+    const viol = (m.violations ?? []).slice(0, 4).map((v) => `<li>${esc(v)}</li>`).join("");
+    const saved = r.parameter_set_id ? `saved as <b>${esc(r.parameter_set_id)}</b>` : "not saved";
+    el.innerHTML =
+      `<div class="res-head"><span class="res-status ${esc(r.status)}" data-status="${esc(r.status)}">${esc(STATUS_TEXT[r.status] ?? r.status)}</span>` +
+      ` · ${esc(r.method ?? "global")} · ${feas} · ${saved}</div>` +
+      `<div>E<sub>MC</sub> ${fmt(m.emc, 4)} <span class="muted">(start ${fmt(s.emc, 4)})</span>` +
+      ` · ${r.evaluations ?? "–"} evaluations · ${fmt(r.wall_s, 3)} s</div>` +
+      (rule ? `<div class="res-rule" data-active="${rule.active ? "1" : "0"}">per-axis rule <b>${rule.active ? "on" : "off"}</b>` +
+              (rule.active && rule.tolerance ? ` (+${fmt(rule.tolerance * 100, 3)} %)` : "") +
+              `: <span class="muted">${esc(rule.reason)}</span></div>` : "") +
+      (Object.keys(minFid).length ? `<div>least fidelity: ${esc(Object.entries(minFid).map(([a, l]) => `${a} ${l}`).join(", "))}</div>` : "") +
+      `<div class="res-bounds">${bounds.length
+        ? `<span class="flag">⚑</span> at a search bound: ${bounds.map((b) => `<code class="chip">${esc(b)}</code>`).join(" ")}`
+        : "no parameter at a search bound"}</div>` +
+      (viol ? `<ul class="res-viol">${viol}</ul>` : "") +
+      (r.message && !["converged", "max_iterations"].includes(r.status) ? `<div class="muted res-msg">${esc(r.message)}</div>` : "");
+    el.hidden = false;
   }
 
   async cancel() {

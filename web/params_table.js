@@ -1,8 +1,35 @@
 // The twelve-number parameter table (G and Omega per axis), synced both ways with the
 // fidelity charts: editing a cell calls onEdit(axis, field, value); update() refreshes the
 // cells after a drag (without stealing focus from a cell being typed in).
+//
+// Below it, read-only, what else a set may carry: its residual-tilt settings and the cab's
+// initial position (applied over the simulator's; "sim" = the simulator's own).  Parameters an
+// optimisation left at a search bound are flagged (⚑) in both tables.
 
-import { AXES, fmt } from "./units.js";
+import { AXES, fmt, label, toDisplay } from "./units.js";
+
+const FLAG = "⚑";
+const BOUND_TITLE = "at a search bound of the optimisation that made this set: the optimum may lie beyond it";
+
+/** Rows of the extras table: [bound name, label, getter(set) -> SI value or undefined, display kind]. */
+const EXTRAS = [
+  ["tilt.surge.lowpass_omega_rad_s", "tilt surge low-pass ω", (s) => s.tilt?.surge?.lowpass_omega_rad_s, "omega"],
+  ["tilt.surge.max_tilt_rad", "tilt surge max", (s) => s.tilt?.surge?.max_tilt_rad, "pitch"],
+  ["tilt.sway.lowpass_omega_rad_s", "tilt sway low-pass ω", (s) => s.tilt?.sway?.lowpass_omega_rad_s, "omega"],
+  ["tilt.sway.max_tilt_rad", "tilt sway max", (s) => s.tilt?.sway?.max_tilt_rad, "roll"],
+  ["initial_position.surge", "start surge", (s) => s.initial_position_m?.surge, "surge"],
+  ["initial_position.sway", "start sway", (s) => s.initial_position_m?.sway, "sway"],
+  ["initial_position.heave", "start heave", (s) => s.initial_position_m?.heave, "heave"],
+];
+
+function unitOf(kind, units) {
+  return kind === "omega" ? "rad/s" : label(kind, "position", units);
+}
+
+function shown(v, kind, units) {
+  if (v === undefined || v === null) return null;
+  return kind === "omega" ? v : toDisplay(v, kind, "position", units);
+}
 
 const LIMITS = { gain: [0.001, 1], washout: [0, 20] };
 
@@ -60,9 +87,11 @@ export class ParamsTable {
     this.onEdit(axis, field, v);
   }
 
-  /** Refresh cells from set A / set B; `classes` maps axis -> fidelity level of set A. */
-  update(setA, setB, classes) {
+  /** Refresh cells from set A / set B; `classes` maps axis -> fidelity level of set A;
+   *  `bounds` = {a: [...], b: [...]} names of parameters at a search bound ("surge.gain", ...). */
+  update(setA, setB, classes, bounds = { a: [], b: [] }, units = null) {
     this.current = setA;
+    const ba = new Set(bounds.a ?? []), bb = new Set(bounds.b ?? []);
     for (const axis of AXES) {
       for (const field of ["gain", "washout"]) {
         const inp = this.inputs[axis][field];
@@ -70,13 +99,43 @@ export class ParamsTable {
         const text = v === null ? "" : String(Math.round(v * 1000) / 1000);
         if (inp.value !== text && !(document.activeElement === inp && Number(inp.value) === v)) inp.value = text;
         inp.classList.remove("invalid");
+        const at = ba.has(`${axis}.${field}`);
+        inp.classList.toggle("at-bound", at);
+        inp.title = at ? BOUND_TITLE : "";
+        inp.parentElement.dataset.bound = at ? "1" : "";
       }
       const c = this.cells[axis];
       const level = classes?.[axis] ?? "";
       c.fid.className = `badge ${level}`;
       c.fid.textContent = level;
-      c.bg.textContent = setB ? fmt(setB.axes[axis].gain, 3) : "–";
-      c.bw.textContent = setB ? fmt(setB.axes[axis].washout, 3) : "–";
+      for (const [cell, field] of [[c.bg, "gain"], [c.bw, "washout"]]) {
+        const at = bb.has(`${axis}.${field}`);
+        cell.textContent = setB ? (at ? `${FLAG} ` : "") + fmt(setB.axes[axis][field], 3) : "–";
+        cell.classList.toggle("at-bound", !!setB && at);
+        cell.title = setB && at ? BOUND_TITLE : "";
+      }
     }
+    if (this.extras) this._extras(setA, setB, ba, bb, units ?? { length: "ft", angle: "deg" });
+  }
+
+  /** The tilt / initial-position table (tbody element). */
+  attachExtras(tbody) { this.extras = tbody; }
+
+  _extras(setA, setB, ba, bb, units) {
+    const rows = EXTRAS.filter(([, , get]) => (setA && get(setA) !== undefined) || (setB && get(setB) !== undefined));
+    if (!rows.length) {
+      this.extras.innerHTML = `<tr><td colspan="3" class="muted">both sets use the simulator's residual tilt and start position</td></tr>`;
+      return;
+    }
+    const cell = (set, name, get, kind, marks, cls) => {
+      if (!set) return `<td class="${cls}">–</td>`;
+      const v = shown(get(set), kind, units);
+      const at = marks.has(name);
+      return `<td class="${cls}${at ? " at-bound" : ""}" data-param="${name}"${at ? ` title="${BOUND_TITLE}"` : ""}>` +
+        (v === null ? `<span class="muted">sim</span>` : `${at ? `${FLAG} ` : ""}${fmt(v, 3)}`) + `</td>`;
+    };
+    this.extras.innerHTML = rows.map(([name, text, get, kind]) =>
+      `<tr data-param="${name}"><td>${text} <span class="muted">[${unitOf(kind, units)}]</span></td>` +
+      cell(setA, name, get, kind, ba, "a") + cell(setB, name, get, kind, bb, "b") + `</tr>`).join("");
   }
 }

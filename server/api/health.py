@@ -19,4 +19,4 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 @router.get("/health", response_model=Health)
 async def health(st: StateDep) -> Health:
     n = await run_in_threadpool(st.store.count_trajectories)
-    return Health(version=VERSION, trajectories=n)
+    return Health(version=VERSION, trajectories=n, jobs_ready=st.jobs is not None and st.jobs.ready)

@@ -24,7 +24,7 @@ async def list_parameter_sets(st: StateDep) -> list[dict[str, Any]]:
 @router.post("", status_code=201, response_model=DocPublic)
 async def create_parameter_set(st: StateDep, body: ParameterSetBody) -> dict[str, Any]:
     ps = validate(mc.ParameterSet.from_dict, body.core_dict(), "parameter set")
-    did = await run_in_threadpool(st.store.add_parameter_set, ps, "user")
+    did = await run_in_threadpool(st.store.add_parameter_set, ps, "user", None, body.meta())
     return await run_in_threadpool(st.store.get_parameter_set, did)
 
 
@@ -37,7 +37,7 @@ async def get_parameter_set(st: StateDep, did: str) -> dict[str, Any]:
 async def put_parameter_set(st: StateDep, did: str, body: ParameterSetBody) -> dict[str, Any]:
     ps = validate(mc.ParameterSet.from_dict, body.core_dict(), "parameter set")
     try:
-        await run_in_threadpool(st.store.put_parameter_set, did, ps)
+        await run_in_threadpool(st.store.put_parameter_set, did, ps, body.meta())
     except NotFound:
         raise HTTPException(404, f"parameter set {did!r} not found") from None
     return await run_in_threadpool(st.store.get_parameter_set, did)

@@ -66,6 +66,23 @@ def test_page_loads_without_console_errors(page, mt_server) -> None:  # type: ig
     assert re.match(r"^[\d.]+", page.locator("#emc-a").inner_text())
     assert re.match(r"^[\d.]+", page.locator("#emc-b").inner_text())
     assert page.locator("#travel-bars .track").count() == 6
+    # the settling tail: on the travel plots after the run (shaded, labelled), and in the metrics
+    travel = page.evaluate("""(() => { const el = document.getElementById('travel'), d = window.__mt.state.drive;
+        return {bands: el.layout.shapes.filter((s) => s.name === 'settling tail' && s.type === 'rect')
+                                     .map((s) => [s.x0, s.x1]),
+                labels: el.layout.annotations.filter((a) => a.text.startsWith('settling tail (rest')).length,
+                xmax: el.layout.xaxis.range[1], tEnd: d.time.at(-1), tail: d.tail.time.at(-1),
+                npts: el.data.find((tr) => tr.name === 'set A' && tr.yaxis === 'y').x.length,
+                nrun: d.time.length, ntail: d.tail.time.length}; })()""")
+    assert len(travel["bands"]) == 6 and travel["labels"] >= 1, travel
+    assert all(b == [travel["tEnd"], travel["tail"]] for b in travel["bands"]), travel
+    assert travel["xmax"] == travel["tail"] and travel["tail"] > travel["tEnd"] + 20
+    assert travel["npts"] == travel["nrun"] + travel["ntail"]  # the curve goes on into the tail
+    assert page.locator("#tail-table tbody tr").count() == 6
+    assert page.locator("#tail-table tr[data-axis=surge] td[data-k=tail-a]").inner_text().endswith("%")
+    # the limit lines span the run and the tail
+    lim = page.evaluate("document.getElementById('travel').data.filter((t) => t.yaxis === 'y' && t.line.dash === 'dash' && !t.name).map((t) => t.x)")
+    assert lim and all(x == [0, travel["tail"]] for x in lim)
     page.wait_for_timeout(1500)   # let the viewer iframe and the first polls settle
     shot(page, "dashboard")
     assert page.mt_log.problems() == [], page.mt_log.problems()
@@ -220,7 +237,134 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert page.locator("#emc-b").inner_text() not in ("", "–")
     pct = page.locator("#rms-table tr[data-axis=surge] td").nth(4).inner_text()
     assert pct.endswith("%"), pct
+    # the result card: status, the per-axis rule's state and reason, the parameters at a bound
+    card = page.locator("#opt-result")
+    assert card.is_visible()
+    job = page.evaluate("fetch('api/jobs', {credentials: 'same-origin'}).then((r) => r.json()).then((j) => j[0])")
+    res = job["result"]
+    assert page.locator("#opt-result .res-status").get_attribute("data-status") == res["status"]
+    rule = res["rules"]["no_worse"]
+    assert page.locator("#opt-result .res-rule").get_attribute("data-active") == ("1" if rule["active"] else "0")
+    assert rule["reason"] in card.inner_text()
+    # every parameter left at a bound is flagged on set B (the result), nowhere else
+    flagged = page.evaluate("""[...document.querySelectorAll('#ptable td.b.at-bound, #pextras td.b.at-bound')].length""")
+    assert flagged == len(res["at_bounds"]), (flagged, res["at_bounds"])
+    assert page.locator("#ptable input.at-bound, #pextras td.a.at-bound").count() == 0
+    for name in res["at_bounds"]:
+        assert name in card.inner_text()
+    # the result set carries its tuned tilt, shown next to the table
+    assert page.evaluate("window.__mt.state.b.tilt") == res["params"]["tilt"]
+    assert page.locator("#pextras tr[data-param='tilt.surge.max_tilt_rad'] td.b").inner_text() != "sim"
     shot(page, "optimised")
+    assert page.mt_log.problems() == []
+
+
+def test_bound_flags_follow_the_set(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    """Flags are drawn from state.atBounds for an unedited set; editing the set drops them."""
+    open_dashboard(page, mt_server)
+    page.evaluate("""(() => { const s = window.__mt.state;
+        s.atBounds[String(s.a.id)] = ['surge.gain', 'heave.washout'];
+        s.atBounds[String(s.b.id)] = ['yaw.washout'];
+        window.__mt.refreshSets(); })()""")
+    assert page.locator("#ptable input.at-bound").count() == 2
+    assert "at-bound" in (page.get_attribute("#ptable input[data-axis=surge][data-field=gain]", "class") or "")
+    assert "at-bound" in (page.get_attribute("#ptable input[data-axis=heave][data-field=washout]", "class") or "")
+    assert page.locator("#ptable td.b.at-bound").count() == 1
+    assert page.locator("#ptable tr[data-axis=yaw] td.b.at-bound").inner_text().startswith("⚑")
+    assert page.locator("#bounds-hint").is_visible()
+    cell = page.locator("#ptable input[data-axis=roll][data-field=gain]")
+    cell.fill("0.5")
+    cell.press("Enter")
+    page.wait_for_function("window.__mt.state.a.modified === true")
+    assert page.locator("#ptable input.at-bound").count() == 0   # an edited set is no longer the optimiser's
+    assert page.locator("#ptable td.b.at-bound").count() == 1
+    assert page.mt_log.problems() == []
+
+
+def test_optimisation_options_reach_the_job(page, mt_server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    upload(page, small_pulse_csv(tmp_path / "opt_options.csv"))
+    page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
+    page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
+    assert not page.locator("#opt-method").is_visible()   # the options are folded away at first
+    page.click("#opt-options summary")
+    assert page.locator("#opt-per-axis").is_checked() and page.locator("#opt-tune-tilt").is_checked()
+    assert not page.locator("#opt-tune-init").is_checked()
+    assert page.input_value("#minfid-surge") == ""
+    page.select_option("#opt-method", "local")
+    page.uncheck("#opt-per-axis")
+    assert page.locator("#opt-per-axis-tol").is_disabled()
+    page.select_option("#minfid-pitch", "medium")
+    page.uncheck("#opt-tune-tilt")
+    page.check("#opt-tune-init")
+    shot(page, "optimise-options")
+    with page.expect_request(lambda r: r.url.endswith("/api/jobs") and r.method == "POST") as req:
+        page.click("#opt-start")
+    body = json.loads(req.value.post_data or "{}")
+    assert body["method"] == "local" and body["per_axis"] is False and body["min_fidelity"] == {"pitch": "medium"}
+    assert body["tune_tilt"] is False and body["tune_initial_position"] is True
+    page.wait_for_function("document.getElementById('opt-status').textContent.match(/^(done|failed|cancelled)/)",
+                           timeout=240_000)
+    job = page.evaluate("fetch('api/jobs', {credentials: 'same-origin'}).then((r) => r.json()).then((j) => j[0])")
+    assert job["request"]["method"] == "local" and job["request"]["per_axis"] is False
+    res = job["result"]
+    assert res["method"] == "local" and res["rules"]["no_worse"]["active"] is False
+    assert res["rules"]["min_fidelity"] == {"pitch": "medium"} and res["rules"]["tune_tilt"] is False
+    assert page.locator("#opt-result .res-rule").get_attribute("data-active") == "0"
+    assert "per-axis rule off" in page.locator("#opt-result").inner_text()
+    assert "least fidelity: pitch medium" in page.locator("#opt-result").inner_text()
+    assert page.mt_log.problems() == []
+
+
+def test_set_with_tilt_and_start_position_round_trips(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    """A set carrying tilt and an initial position keeps them through selection, a drag and Save."""
+    open_dashboard(page, mt_server)
+    axes = {"surge": (0.7, 0.4), "sway": (0.6, 0.8), "heave": (0.5, 1.2), "roll": (0.7, 0.4), "pitch": (0.6, 0.8),
+            "yaw": (0.5, 1.2)}
+    body = {"name": "tilted-start", "axes": {a: {"gain": g, "washout": w} for a, (g, w) in axes.items()},
+            "tilt": {"surge": {"lowpass_omega_rad_s": 0.7, "max_tilt_rad": 0.12}, "sway": {"max_tilt_rad": 0.06}},
+            "initial_position_m": {"surge": 0.15, "sway": 0.0, "heave": -0.1}}
+    made = page.evaluate("""(b) => fetch('api/parameter-sets', {method: 'POST', credentials: 'same-origin',
+        headers: {'content-type': 'application/json'}, body: JSON.stringify(b)}).then((r) => r.json())""", body)
+    open_dashboard(page, mt_server)   # reload: the new set is in the pickers
+    before = page.evaluate("window.__mt.drives")
+    page.select_option("#set-a", made["id"])
+    page.wait_for_function("(n) => window.__mt.drives > n && window.__mt.state.drive.params.name === 'tilted-start'",
+                           arg=before)
+    assert page.evaluate("window.__mt.state.a.tilt") == body["tilt"]
+    d = page.evaluate("window.__mt.state.drive")
+    assert d["params"]["tilt"] == body["tilt"] and d["params"]["initial_position_m"] == body["initial_position_m"]
+    assert d["position"]["surge"][0] == pytest.approx(0.15, abs=2e-3)   # the cab starts where the set says
+    # shown beside the table, in display units (ft, deg)
+    start_cell = page.locator("#pextras tr[data-param='initial_position.surge'] td.a").inner_text()
+    assert float(start_cell) == pytest.approx(0.15 / 0.3048, rel=1e-2)
+    # drag a point: the edited set is sent in full, with its tilt and start position
+    p = point_position(page, "fid-translation", "heave")
+    n0 = page.evaluate("window.__mt.latencies.length")
+    with page.expect_request(lambda r: r.url.endswith("/api/drive") and r.method == "POST"
+                             and '"modified"' not in (r.post_data or "")
+                             and json.loads(r.post_data or "{}").get("params", {}).get("axes") is not None) as req:
+        page.mouse.move(p["x"], p["y"])
+        page.mouse.down()
+        for k in range(1, 6):
+            page.mouse.move(p["x"] + 8 * k, p["y"] + 4 * k)
+            page.wait_for_timeout(25)
+        page.mouse.up()
+    sent = json.loads(req.value.post_data or "{}")["params"]
+    assert sent["tilt"] == body["tilt"] and sent["initial_position_m"] == body["initial_position_m"]
+    page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n0)
+    page.wait_for_function("window.__mt.state.drive.params.axes.heave.washout !== 1.2")
+    d = page.evaluate("window.__mt.state.drive.params")
+    assert d["tilt"] == body["tilt"] and d["initial_position_m"] == body["initial_position_m"]
+    assert "(edited)" in page.locator("#set-a option:checked").inner_text()
+    # save the edited copy: the stored set keeps them too
+    page.fill("#save-name", "tilted-start-edited")
+    page.click("#save-a")
+    page.wait_for_selector("#sets-messages .msg.ok")
+    sets = page.evaluate("fetch('api/parameter-sets', {credentials: 'same-origin'}).then((r) => r.json())")
+    saved = next(s for s in sets if s["name"] == "tilted-start-edited")["body"]
+    assert saved["tilt"] == body["tilt"] and saved["initial_position_m"] == body["initial_position_m"]
+    assert saved["axes"]["heave"]["washout"] != 1.2
     assert page.mt_log.problems() == []
 
 
