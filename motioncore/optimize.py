@@ -242,6 +242,8 @@ class Problem:
         self.log = np.array([dm.log for dm in self.dims])
         self.lo = np.array([math.log(dm.lo) if dm.log else dm.lo for dm in self.dims])
         self.hi = np.array([math.log(dm.hi) if dm.log else dm.hi for dm in self.dims])
+        self._lo_phys = np.array([dm.lo for dm in self.dims])
+        self._hi_phys = np.array([dm.hi for dm in self.dims])
         self.denom = denominators(self.u, floors)
         self.limits = sim.position_limits()
         self.tolerance = neutral_tolerance_of(sim)
@@ -274,7 +276,8 @@ class Problem:
     def to_physical(self, z: FloatArray) -> FloatArray:
         y = self.lo + np.clip(np.atleast_2d(z), 0.0, 1.0) * (self.hi - self.lo)
         y[:, self.log] = np.exp(y[:, self.log])
-        return np.asarray(y, dtype=np.float64)
+        # exp(log(b)) may land an ulp outside b: clip to the physical bounds exactly
+        return np.asarray(np.clip(y, self._lo_phys, self._hi_phys), dtype=np.float64)
 
     def to_normalised(self, y: FloatArray) -> FloatArray:
         q = np.array(y, dtype=np.float64, ndmin=2)

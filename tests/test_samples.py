@@ -151,3 +151,22 @@ def test_jsbsim_flights_exercise_lateral_and_yaw() -> None:
     assert deg(f16, 3) > 100 and deg(f16, 5) > 5
     for tr in (c172, f16):  # trimmed flight at the start: heave about -1 g
         assert np.mean(tr.accel[:100, 2]) == pytest.approx(-G0, rel=0.05)
+
+
+def test_shipped_optimised_set_is_current_feasible_and_no_worse_than_the_standard() -> None:
+    """sample_trajectories/shuttle_optimised.json (the dashboard's first set B) is the optimiser's result
+    on the current Shuttle sample (its provenance hash matches), feasible over the settling tail, and no
+    axis is worse than the standard set."""
+    import motioncore as mc
+    from motioncore.optimize import trajectory_hash
+
+    tr = mc.read_trajectory(SAMPLES / "shuttle_approach_landing.csv")
+    opt = mc.load_parameter_set(SAMPLES / "shuttle_optimised.json")
+    std = mc.load_parameter_set(SAMPLES / "shuttle_standard.json")
+    assert opt.provenance is not None and opt.provenance["trajectory_hash"] == trajectory_hash(tr)
+    assert opt.tilt and "02_reproduce_paper" in opt.provenance["command"]
+    vms = mc.load_simulator("vms")
+    mo, ms = mc.evaluate(mc.drive(tr, opt, vms)), mc.evaluate(mc.drive(tr, std, vms))
+    assert mo.feasible and mo.emc < ms.emc
+    for a in mc.AXES:
+        assert mo.rms[a] <= ms.rms[a] * (1 + 1e-9), a
