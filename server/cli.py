@@ -87,24 +87,40 @@ def _json_line(obj: Any) -> str:
     return json.dumps(fin(obj), allow_nan=False)
 
 
-def _write_drive_csv(res: Any, path: str) -> None:
+def _write_drive_csv(res: Any, path: str, units: str) -> None:
+    """Time, desired and produced pilot-station accelerations and cab position for the six axes, every
+    header labelled with its unit (``units``: paper = ft/s^2, deg/s^2, ft, deg; si = m/s^2, rad/s^2, m,
+    rad); the rows of the settling tail follow the run's, marked ``in_tail = 1`` (desired = rest)."""
     import numpy as np
 
-    from motioncore.units import AXES, ROTATIONAL, TRANSLATIONAL
+    from motioncore.units import AXES, DEG, FT, G0, ROTATIONAL
 
-    head = ["time [s]"]
-    cols = [res.time]
-    for kind, arr in (("desired", res.desired), ("produced", res.produced)):
+    paper = units == "paper"
+    nt = res.tail_time.size
+    rest = np.zeros((nt, 6))
+    rest[:, 2] = -G0
+    time = np.r_[res.time, res.tail_time]
+    desired = np.vstack([res.desired, rest])
+    produced = np.vstack([res.produced, res.tail_produced])
+    position = np.vstack([res.position, res.tail_position])
+    head = ["time [s]", "in_tail [0/1]"]
+    cols = [time, np.r_[np.zeros(res.time.size), np.ones(nt)]]
+    for kind, arr in (("desired", desired), ("produced", produced)):
         for i, a in enumerate(AXES):
+            rot = a in ROTATIONAL
+            unit = ("deg/s^2" if rot else "ft/s^2") if paper else ("rad/s^2" if rot else "m/s^2")
+            scale = (1 / DEG if rot else 1 / FT) if paper else 1.0
             if a == "heave":
-                head.append(f"{kind}_heave_plus_g [m/s^2]")
-                cols.append(arr[:, i] + 9.80665)
+                head.append(f"{kind}_heave_plus_g [{unit}]")
+                cols.append((arr[:, i] + G0) * scale)
             else:
-                head.append(f"{kind}_{a} [{'m/s^2' if a in TRANSLATIONAL else 'rad/s^2'}]")
-                cols.append(arr[:, i])
+                head.append(f"{kind}_{a} [{unit}]")
+                cols.append(arr[:, i] * scale)
     for i, a in enumerate(AXES):
-        head.append(f"cab_{a} [{'m' if a not in ROTATIONAL else 'rad'}]")
-        cols.append(res.position[:, i])
+        rot = a in ROTATIONAL
+        unit = ("deg" if rot else "ft") if paper else ("rad" if rot else "m")
+        head.append(f"cab_{a} [{unit}]")
+        cols.append(position[:, i] * ((1 / DEG if rot else 1 / FT) if paper else 1.0))
     try:
         with open(path, "w", encoding="utf-8") as f:
             f.write(",".join(head) + "\n")
@@ -131,7 +147,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
         raise UsageError(f"params: {e}") from None
     m = mc.evaluate(res)
     if args.out:
-        _write_drive_csv(res, args.out)
+        _write_drive_csv(res, args.out, args.units)
     print(_json_line(_metrics_out(m.to_dict(), args.units)))
     return 0
 
@@ -282,31 +298,38 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
 
     s = sub.add_parser("serve", help="start the API, the dashboard and the 3D viewer")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
-    s.add_argument("--data-dir", default="data")
+    s.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1, loopback only)")
+    s.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
+    s.add_argument("--data-dir", default="data", help="directory of the SQLite store (default ./data)")
     s.add_argument("--token", default=None, help="access token (or MOTIONTUNE_TOKEN); required off loopback")
     s.add_argument("--viewer-port", type=int, default=0, help="3D viewer port (0 picks a free one)")
     s.set_defaults(func=cmd_serve)
 
     for name in ("drive", "optimize"):
-        d = sub.add_parser(name)
-        d.add_argument("trajectory")
-        d.add_argument("--simulator", default="vms")
-        d.add_argument("--mapping", default=None, help="jsbsim | flightgear | MAP.json")
-        d.add_argument("--units", choices=UNIT_SYSTEMS, default="si",
-                       help="units of the printed RMS errors: si (m/s^2, rad/s^2; default) or paper "
-                            "(ft/s^2, deg/s^2); travel figures are fractions of the limit either way")
+        d = sub.add_parser(name, help=("drive a trajectory with a parameter set and print its metrics"
+                                       if name == "drive" else "find the best parameter set under the travel limits"))
+        d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+        d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
+        d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
+                                                      "(default: the canonical CSV)")
+        d.add_argument("--units", choices=UNIT_SYSTEMS, default="paper",
+                       help="units of the printed RMS errors and of the --out CSV: paper (ft/s^2, deg/s^2, ft, deg; "
+                            "default, as the input CSVs and the dashboard) or si (m/s^2, rad/s^2, m, rad); travel "
+                            "figures are fractions of the limit either way")
         if name == "drive":
-            d.add_argument("--params", required=True)
-            d.add_argument("--pure-filter", action="store_true")
-            d.add_argument("--out", default=None)
+            d.add_argument("--params", required=True, help="parameter set JSON (product section 4)")
+            d.add_argument("--pure-filter", action="store_true",
+                           help="tilt, coordination, limiter and pilot offset off: each axis is exactly the paper's filter")
+            d.add_argument("--out", default=None, help="write the time histories (run, then settling tail) to this CSV")
             d.set_defaults(func=cmd_drive)
         else:
-            d.add_argument("--start", default=None)
-            d.add_argument("--weights", default=None)
-            d.add_argument("--margin", type=_finite, default=1.0)
-            d.add_argument("--seed", type=int, default=0)
+            d.add_argument("--start", default=None,
+                           help="starting parameter set JSON (default: the paper's illustrative G 0.75, Omega 0.3 rad/s)")
+            d.add_argument("--weights", default=None,
+                           help="E_MC weights, e.g. surge=10,sway=1 (default the paper's: 10,1,10,1,5,1)")
+            d.add_argument("--margin", type=_finite, default=1.0,
+                           help="fraction of each travel limit allowed, run and settling tail (default 1.0; 0.85 in practice)")
+            d.add_argument("--seed", type=int, default=0, help="random seed (default 0; same seed, same answer)")
             d.add_argument("--method", choices=("global", "local"), default="global",
                            help="global: differential evolution + polish (default); local: trust-constr from the "
                                 "start set, the paper's kind of method")
@@ -323,19 +346,20 @@ def build_parser() -> argparse.ArgumentParser:
                            help="also tune the cab's initial position per translational axis")
             d.add_argument("--extended", action="store_true",
                            help="tune the residual tilt too (the default now; kept for old scripts)")
-            d.add_argument("--out", required=True)
+            d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
 
-    f = sub.add_parser("fidelity")
+    f = sub.add_parser("fidelity", help="modified-Sinacori boundaries and classes in (G, Omega) space")
     fs = f.add_subparsers(dest="fid_cmd", required=True, parser_class=_Parser)
-    b = fs.add_parser("boundary")
-    b.add_argument("--axis", choices=("translation", "rotation"), required=True)
-    b.add_argument("--level", choices=("high", "medium"), required=True)
-    b.add_argument("--omega", type=_finite, required=True)
-    c = fs.add_parser("classify")
-    c.add_argument("--axis", choices=("translation", "rotation"), required=True)
-    c.add_argument("--gain", type=_finite, required=True)
-    c.add_argument("--omega", type=_finite, required=True)
+    b = fs.add_parser("boundary", help="the gain on a boundary at a washout frequency (null beyond its end)")
+    b.add_argument("--axis", choices=("translation", "rotation"), required=True, help="kind of axis")
+    b.add_argument("--level", choices=("high", "medium"), required=True,
+                   help="high = the high/medium boundary, medium = the medium/low one")
+    b.add_argument("--omega", type=_finite, required=True, help="washout frequency Omega, rad/s")
+    c = fs.add_parser("classify", help="the fidelity class of a (G, Omega) point")
+    c.add_argument("--axis", choices=("translation", "rotation"), required=True, help="kind of axis")
+    c.add_argument("--gain", type=_finite, required=True, help="attenuation gain G (dimensionless)")
+    c.add_argument("--omega", type=_finite, required=True, help="washout frequency Omega, rad/s")
     f.set_defaults(func=cmd_fidelity)
     return p
 

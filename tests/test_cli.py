@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SHUTTLE = "sample_trajectories/shuttle_approach_landing.csv"
@@ -37,12 +38,23 @@ def test_drive_prints_metrics_and_writes_csv(tmp_path: Path) -> None:
         assert all(isinstance(v, float) for v in m[k].values()), k
     assert m["feasible"] is True and m["emc"] > 0 and m["violations"] == []
     assert max(m["travel_tail"].values()) <= 1 and max(m["final_offset"].values()) <= m["neutral_tolerance"]
-    assert m["units"]["rms"] == {"surge": "m/s^2", "sway": "m/s^2", "heave": "m/s^2", "roll": "rad/s^2",
-                                 "pitch": "rad/s^2", "yaw": "rad/s^2"}
+    # paper units by default (as the input CSVs and the dashboard), every quantity labelled
+    assert m["units"]["rms"] == {"surge": "ft/s^2", "sway": "ft/s^2", "heave": "ft/s^2", "roll": "deg/s^2",
+                                 "pitch": "deg/s^2", "yaw": "deg/s^2"}
     assert "fraction" in m["units"]["travel_tail"] and "fraction" in m["units"]["final_offset"]
-    header = out.read_text().splitlines()[0]
-    assert header.startswith("time [s],desired_surge [m/s^2]") and "cab_pitch [rad]" in header
-    assert len(out.read_text().splitlines()) == 9501 + 1
+    lines = out.read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:3] == ["time [s]", "in_tail [0/1]", "desired_surge [ft/s^2]"] and "cab_pitch [deg]" in header
+    assert all(h.endswith("]") for h in header)
+    # the run (9501 samples at 100 Hz), then the 30 s settling tail, marked
+    assert len(lines) == 1 + 9501 + 3000
+    assert lines[9501].split(",")[1] == "0" and lines[9502].split(",")[1] == "1"
+    si = tmp_path / "si.csv"
+    run("drive", SHUTTLE, "--params", STANDARD, "--out", str(si), "--units", "si")
+    assert "desired_surge [m/s^2]" in si.read_text().splitlines()[0]
+    a = np.loadtxt(out, delimiter=",", skiprows=1)
+    b = np.loadtxt(si, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(a[:, 2] * 0.3048, b[:, 2], rtol=1e-8)
 
 
 def test_drive_pure_filter_and_simulator_file(tmp_path: Path) -> None:
@@ -168,7 +180,7 @@ def test_optimize_writes_best_set_and_reports(tmp_path: Path) -> None:
     prov = m["provenance"]
     assert prov["command"] == "motiontune " + " ".join(args)
     assert prov["seed"] == 4 and prov["simulator"] == "vms" and len(prov["trajectory_hash"]) == 16
-    assert m["units"]["rms"]["surge"] == "m/s^2" and m["units"]["wall_s"] == "s"
+    assert m["units"]["rms"]["surge"] == "ft/s^2" and m["units"]["wall_s"] == "s"
     # the written set: section 4 form with its tilt, schema_version and provenance
     best = json.loads(out.read_text())
     assert set(best["axes"]) == AXES
