@@ -25,10 +25,16 @@ this rate) and ``description``.
 Column names match exactly, or else ignoring case, surrounding blanks, a bracketed unit in the
 log's header and JSBSim's ``/fdm/jsbsim/`` property prefix.
 
+The log is read by the shared CSV layer (:mod:`motioncore.csvio`: UTF-8, comma, tab or semicolon
+separated, ASCII decimal numbers, vectorised) and finished by the section-3 table rules
+(:func:`motioncore.table.from_table`, with the physical bounds).  A header that is a known
+preset's while another mapping (or none) was given gets a hint naming the preset
+(:func:`recognise_log`, :func:`mapping_hint`).
+
 Rules applied to the log (product spec section 3), each reported as a warning:
 
 - Only mapped columns are read; unmapped columns (text, empty, anything) are ignored.  A mapped
-  column that is entirely empty is an error naming it.
+  column that is entirely empty is an error naming it; so is an empty cell in a mapped column.
 - Consecutive rows equal in every mapped column are dropped as exact duplicates.  A row that
   repeats the previous row's time with different values (loggers do this at start-up) is
   dropped too, keeping the first row of that time.  Time going backwards is an error.
@@ -57,30 +63,37 @@ Presets (:data:`PRESETS`):
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from .trajectory import (
-    MAX_BYTES,
-    Trajectory,
+from .csvio import (
+    Header,
+    Layout,
+    Source,
     TrajectoryError,
-    check_row_count,
-    check_table_present,
+    delimiter_name,
+    drop_consecutive_duplicates,
+    read_table,
+)
+from .table import (
+    MAX_ACCEL_G,
+    MAX_ANGULAR_ACCEL_DEG_S2,
+    Trajectory,
+    duration_problems,
     from_table,
-    parse_cell,
+    header_problems,
 )
 from .units import AXES, G0, ROTATIONAL, normalise_unit, unit_factor
 
-__all__ = ["PRESETS", "ChannelMap", "LogMapping", "load_mapping", "import_log"]
+__all__ = ["PRESETS", "ChannelMap", "LogMapping", "load_mapping", "import_log", "recognise_log", "mapping_hint"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -280,24 +293,6 @@ def load_mapping(spec: str | os.PathLike[str] | Mapping[str, object] | LogMappin
 # log reading
 
 
-def _decode(data: bytes | str) -> str:
-    if isinstance(data, str):
-        size, text = len(data.encode("utf-8", errors="surrogatepass")), data
-    else:
-        size = len(data)
-        if size <= MAX_BYTES:
-            try:
-                text = data.decode("utf-8-sig")
-            except UnicodeDecodeError as e:
-                raise TrajectoryError("the file is not UTF-8 text", row=data[: e.start].count(b"\n") + 1,
-                                      fix="save it as UTF-8 CSV (comma-separated)") from None
-    if size > MAX_BYTES:
-        raise TrajectoryError(f"the file is {size / 2**20:.1f} MB, larger than 50 MB", fix="decimate it or split it")
-    if "\x00" in text:
-        raise TrajectoryError("the file contains NUL bytes; it is not CSV text", fix="save it as UTF-8 CSV")
-    return text
-
-
 def _match_key(name: str) -> str:
     k = name.strip().lower()
     if k.startswith(_JSBSIM_PREFIX):
@@ -314,85 +309,60 @@ def _header_unit(cell: str) -> str | None:
     return None
 
 
-def _find_column(header: list[str], channel: str, column: str) -> int:
+def _find_column(header: Sequence[str], channel: str, column: str, row: int = 1) -> int:
     if column in header:
-        return header.index(column)
+        return list(header).index(column)
     want = _match_key(column)
     hits = [i for i, h in enumerate(header) if _match_key(h) == want]
     if len(hits) == 1:
         return hits[0]
     if len(hits) > 1:
-        raise TrajectoryError(f"several columns match {column!r} (mapped to {channel})", row=1, column=column,
+        raise TrajectoryError(f"several columns match {column!r} (mapped to {channel})", row=row, column=column,
                               fix="rename the columns so the mapped one is unique")
     shown = ", ".join(header[:12]) + (", ..." if len(header) > 12 else "")
     raise TrajectoryError(f"the column mapped to {channel} is not in the log (its header has: {shown})",
-                          row=1, column=column, fix="correct the column name in the mapping or choose another preset")
+                          row=row, column=column, fix="correct the column name in the mapping or choose another preset")
 
 
-def _read_log(text: str, mapping: LogMapping) -> tuple[list[str], list[int], FloatArray, npt.NDArray[np.int64]]:
-    """Header, mapped column indices (time first), numeric table of mapped columns, line numbers."""
-    first = next((ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
-    delim = ","
-    if "," not in first:
-        delim = "\t" if "\t" in first else ";" if ";" in first else ","
-    reader = csv.reader(io.StringIO(text), delimiter=delim)
-    header: list[str] | None = None
-    idx: list[int] = []
-    names: list[str] = []
-    values: list[list[float]] = []
-    lines: list[int] = []
-    filled = [False] * len(_CHANNELS)
-    try:
-        for row in reader:
-            line = reader.line_num
-            if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
-                continue
-            if header is None:
-                header = [c.strip() for c in row]
-                idx = [_find_column(header, ch, mapping.channels[ch].column) for ch in _CHANNELS]
-                names = [header[i] for i in idx]
-                continue
-            if len(row) > len(header) and any(c.strip() for c in row[len(header):]):
-                raise TrajectoryError(f"has {len(row)} cells but the header has {len(header)}", row=line,
-                                      fix="give every row one value per column")
-            vals: list[float] = []
-            for k, i in enumerate(idx):
-                cell = row[i].strip() if i < len(row) else ""
-                if not cell:
-                    vals.append(math.nan)
-                    continue
-                filled[k] = True
-                vals.append(parse_cell(cell, line, names[k]))
-            values.append(vals)
-            lines.append(line)
-            check_row_count(len(values), line)
-    except csv.Error as e:
-        raise TrajectoryError(f"not valid CSV ({e})", row=reader.line_num, fix="save it as comma-separated text") from None
-    check_table_present(header is not None, bool(values))
-    assert header is not None
-    for k, ok in enumerate(filled):
-        if not ok:
-            raise TrajectoryError(f"the column mapped to {_CHANNELS[k]} is empty", row=lines[0], column=names[k],
-                                  fix="map the channel to a column that holds data")
-    table = np.asarray(values, dtype=np.float64)
-    line_arr = np.asarray(lines, dtype=np.int64)
-    holes = np.isnan(table)
-    if holes.any():
-        r, c = (int(a[0]) for a in np.nonzero(holes))
-        raise TrajectoryError("the cell is empty", row=int(line_arr[r]), column=names[c],
-                              fix="fill in the value or remove the row")
-    return header, idx, table, line_arr
+_PRESET_LABELS = {"jsbsim": "JSBSim", "flightgear": "FlightGear-style"}
+
+
+def recognise_log(header: Sequence[str]) -> str | None:
+    """The preset whose log this header is (its time column and at least 4 of its 6 channel
+    columns are there, matched as mappings match), or None."""
+    keys = {_match_key(h) for h in header}
+    for name, raw in PRESETS.items():
+        m = _validate(raw)
+        hits = sum(_match_key(m.channels[ch].column) in keys for ch in AXES)
+        if hits >= 4 and _match_key(m.channels["time"].column) in keys:
+            return name
+    return None
+
+
+def mapping_hint(preset: str) -> str:
+    """The fix for a file that is a known log read without (or with the wrong) mapping."""
+    label = _PRESET_LABELS.get(preset, preset)
+    return (f"the header is that of a {label} log: read it with the mapping preset '{preset}' "
+            f"(--mapping {preset} on the command line, mapping={preset} on upload)")
+
+
+def _wrong_format_hint(header: Sequence[str], m: LogMapping) -> str | None:
+    preset = recognise_log(header)
+    if preset is not None and _validate(PRESETS[preset]).channels != m.channels:
+        return mapping_hint(preset)
+    if not header_problems(header):
+        return "the file is a canonical trajectory CSV: read it without a mapping"
+    return None
 
 
 def _dedupe(table: FloatArray, lines: npt.NDArray[np.int64], time_col: str,
             warn: list[str]) -> tuple[FloatArray, npt.NDArray[np.int64]]:
     """Drop consecutive exact duplicates and same-time rows (keeping the first); reject time going back."""
+    table, lines, n_dup, first = drop_consecutive_duplicates(table, lines)
+    if n_dup:
+        warn.append(f"dropped {n_dup} exact duplicate row(s) (first at row {first})")
     if table.shape[0] < 2:
         return table, lines
-    same = np.concatenate([[False], np.all(table[1:] == table[:-1], axis=1)])
-    if same.any():
-        warn.append(f"dropped {int(same.sum())} exact duplicate row(s) (first at row {int(lines[same][0])})")
-        table, lines = table[~same], lines[~same]
     t = table[:, 0]
     back = np.nonzero(np.diff(t) < 0)[0]
     if back.size:
@@ -407,16 +377,23 @@ def _dedupe(table: FloatArray, lines: npt.NDArray[np.int64], time_col: str,
     return table, lines
 
 
-def import_log(data: bytes | str, mapping: str | os.PathLike[str] | Mapping[str, object] | LogMapping,
-               *, name: str = "trajectory") -> Trajectory:
-    """Read a foreign log (CSV bytes or text) through ``mapping`` into a :class:`Trajectory`.
+def import_log(data: Source, mapping: str | os.PathLike[str] | Mapping[str, object] | LogMapping,
+               *, name: str = "trajectory", max_bytes: int | None = None, max_rows: int | None = None,
+               max_accel_g: float | None = MAX_ACCEL_G,
+               max_angular_accel_deg_s2: float | None = MAX_ANGULAR_ACCEL_DEG_S2,
+               reader: Literal["fast", "reference"] = "fast") -> Trajectory:
+    """Read a foreign log through ``mapping`` into a :class:`Trajectory`.
 
     Parameters
     ----------
-    data : the log's content; comma, tab or semicolon separated, one header row.
+    data : the log's content (bytes or text) or a binary file object; comma, tab or semicolon
+        separated, one header row.
     mapping : a preset name (see :data:`PRESETS`), a mapping JSON path or text, a dict or a
         :class:`LogMapping`.
     name : the trajectory's name.
+    max_bytes, max_rows : limits (None: none; the server passes its upload limits).
+    max_accel_g, max_angular_accel_deg_s2 : physical bounds (see :func:`motioncore.table.from_table`).
+    reader : ``"fast"`` or ``"reference"`` (see :mod:`motioncore.csvio`).
 
     Returns
     -------
@@ -426,19 +403,63 @@ def import_log(data: bytes | str, mapping: str | os.PathLike[str] | Mapping[str,
     Raises
     ------
     TrajectoryError
-        For every malformed log or mapping; the message names the row, the column and a fix.
+        For every malformed log or mapping; the message names the row, the column and a fix, and
+        holds every problem found before reading had to stop.
     """
     m = load_mapping(mapping)
-    text = _decode(data)
-    header, idx, table, lines = _read_log(text, m)
-    source = {ch: header[i] for ch, i in zip(_CHANNELS, idx, strict=True)}
+    idx: dict[str, int] = {}
+    header_probs: list[TrajectoryError] = []
+
+    def layout(h: Header) -> Layout:
+        for ch in _CHANNELS:
+            try:
+                idx[ch] = _find_column(h.cells, ch, m.channels[ch].column, h.line)
+            except TrajectoryError as e:
+                header_probs.append(e)
+        if header_probs:
+            hint = _wrong_format_hint(h.cells, m)
+            if hint:
+                p = header_probs[0]
+                header_probs[0] = TrajectoryError(p.problem, row=p.row, column=p.column, fix=f"{p.fix}; {hint}")
+        return Layout(tuple(idx[ch] for ch in _CHANNELS if ch in idx), exact_width=False, empty_ok=True)
+
+    try:
+        table = read_table(data, layout, max_bytes=max_bytes, max_rows=max_rows, reader=reader)
+    except TrajectoryError as e:
+        raise TrajectoryError.combine([*header_probs, e]) from None
+    present = [ch for ch in _CHANNELS if ch in idx]
+    names = table.names
+    values, lines = table.values, table.lines
+    problems = list(header_probs)
+    holes = np.isnan(values)
+    if holes.any():
+        empty = np.flatnonzero(holes.all(axis=0))
+        for e_col in empty.tolist():
+            problems.append(TrajectoryError(f"the column mapped to {present[e_col]} is empty", row=int(lines[0]),
+                                            column=names[e_col], fix="map the channel to a column that holds data"))
+        if not empty.size:
+            h_row, h_col = (int(a[0]) for a in np.nonzero(holes))
+            problems.append(TrajectoryError("the cell is empty", row=int(lines[h_row]), column=names[h_col],
+                                            fix="fill in the value or remove the row"))
+    elif problems and "time" in idx:  # the mapping does not fit: say what else is wrong with the log
+        tf = _time_factor(m, names[0])
+        t = values[:, 0] * tf if tf is not None else np.empty(0)
+        if t.size >= 2 and bool(np.all(np.diff(t) >= 0)):
+            problems += duration_problems(float(t[-1] - t[0]))
+    del holes
+    if problems:
+        raise TrajectoryError.combine(problems)
+    header = list(table.header.cells)
+    source = {ch: header[i] for ch, i in idx.items()}
     warn: list[str] = []
-    table, lines = _dedupe(table, lines, source["time"], warn)
+    if table.header.delimiter != ",":
+        warn.append(f"columns are separated by {delimiter_name(table.header.delimiter)} (detected from the header)")
+    table_v, lines = _dedupe(values, lines, source["time"], warn)
 
     canon: list[str] = []
     for k, ch in enumerate(_CHANNELS):
         cm = m.channels[ch]
-        unit = cm.unit if cm.unit is not None else _header_unit(header[idx[k]])
+        unit = cm.unit if cm.unit is not None else _header_unit(header[idx[ch]])
         if ch == "time":
             base = "time"
         elif cm.kind == "rate":
@@ -449,15 +470,15 @@ def import_log(data: bytes | str, mapping: str | os.PathLike[str] | Mapping[str,
             base = ch
         canon.append(f"{base} [{normalise_unit(unit)}]" if unit else base)
         if cm.scale != 1.0:
-            table[:, k] *= cm.scale
+            table_v[:, k] *= cm.scale
             warn.append(f"column {source[ch]!r} multiplied by {cm.scale:g} (mapping scale)")
     rename = dict(zip(canon, (source[ch] for ch in _CHANNELS), strict=True))
     try:
-        traj = from_table(canon, table, name=name, line_numbers=lines, warnings=warn,
-                          rate_window_s=m.rate_smoothing_s)
+        traj = from_table(canon, table_v, name=name, line_numbers=lines, warnings=warn,
+                          rate_window_s=m.rate_smoothing_s, header_row=table.header.line,
+                          max_accel_g=max_accel_g, max_angular_accel_deg_s2=max_angular_accel_deg_s2, consume=True)
     except TrajectoryError as e:
-        col = rename.get(e.column, e.column) if e.column is not None else None
-        raise TrajectoryError(e.problem, row=e.row, column=col, fix=e.fix) from None
+        raise e.with_columns(lambda c: rename.get(c, c)) from None
     msgs = []
     for w in traj.warnings:
         for c, s in rename.items():
@@ -473,3 +494,10 @@ def import_log(data: bytes | str, mapping: str | os.PathLike[str] | Mapping[str,
         out = Trajectory(out.time, out.accel, name,
                          (*msgs, f"resampled from {src:.6g} Hz to {m.resample_hz:g} Hz by linear interpolation"))
     return out
+
+
+def _time_factor(m: LogMapping, column: str) -> float | None:
+    try:
+        return unit_factor(m.channels["time"].unit or _header_unit(column) or "s", "time")
+    except ValueError:
+        return None

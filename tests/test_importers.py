@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from motioncore.importers import PRESETS, LogMapping, import_log, load_mapping
-from motioncore.trajectory import TrajectoryError, read_trajectory
+from motioncore.trajectory import MAX_BYTES, TrajectoryError, read_trajectory
 from motioncore.units import DEG, FT, G0
 
 DATA = Path(__file__).parent / "data"
@@ -189,10 +189,11 @@ def test_short_long_empty_and_binary_inputs() -> None:
     assert "shorter than 2 s" in str(err(small_log(n=100)))
     assert "empty" in str(err(""))
     assert "no data rows" in str(err("t,ax,ay,az,p,q,r\n"))
-    e = err(b"t,ax\n\xff\xfe\n")
-    assert "UTF-8" in str(e) and e.row == 2
+    e = err(b"t,ax,ay,az,p,q,r\n0,0,0,-1,0,0,0\n\xff\xfe\n")
+    assert "UTF-8" in str(e) and e.row == 3
     assert "NUL" in str(err("t,ax\x00\n"))
-    assert "larger than 50 MB" in str(err(b" " * (50 * 1024 * 1024 + 1)))
+    with pytest.raises(TrajectoryError, match="larger than 50 MB"):
+        import_log(b" " * (50 * 1024 * 1024 + 1), FG_MAPPING, max_bytes=MAX_BYTES)
 
 
 def test_unit_inference_failure_names_heave_column() -> None:
@@ -269,3 +270,52 @@ def test_fuzz_bytes_and_mappings(data: bytes, mapping: object) -> None:
         import_log(data, mapping)  # type: ignore[arg-type]
     except TrajectoryError as e:
         assert str(e)
+
+
+# --------------------------------------------------------------------------------------------
+# the shared CSV layer as the importers use it (issues 10 and 14)
+
+
+@pytest.mark.parametrize("sep,name", [(";", "';'"), ("\t", "tabs")])
+def test_semicolon_and_tab_logs_are_read_and_reported(sep: str, name: str) -> None:
+    comma = import_log(small_log(), FG_MAPPING)
+    other = import_log(small_log().replace(",", sep), FG_MAPPING)
+    np.testing.assert_array_equal(other.accel, comma.accel)
+    assert f"columns are separated by {name} (detected from the header)" in other.warnings
+
+
+def test_the_wrong_preset_or_a_canonical_file_gets_a_hint() -> None:
+    e = err(FG.read_bytes(), "jsbsim")
+    assert e.row == 1 and "mapping preset 'flightgear'" in e.fix and "--mapping flightgear" in e.fix
+    canonical = (Path(__file__).parents[1] / "sample_trajectories" / "double_pulse_surge.csv").read_bytes()
+    assert "read it without a mapping" in err(canonical, "flightgear").fix
+
+
+def test_every_problem_of_a_log_in_one_message() -> None:
+    e = err(small_log(n=100).replace("t,ax", "t,axx"))
+    assert [p.problem.split(" (")[0] for p in e.problems] == ["the column mapped to surge is not in the log",
+                                                              "the trajectory lasts 0.99 s, shorter than 2 s"]
+    assert (e.row, e.column) == (1, "ax")
+    # a header problem and a bad cell in a column that is read (one that is not read does not matter)
+    e = err(small_log().replace("t,ax", "t,axx").replace("0.0500,0.01,0.0", "0.0500,0.01,abc"))
+    assert [(p.row, p.column) for p in e.problems] == [(1, "ax"), (7, "ay")]
+    assert "'abc' is not a number" in str(e)
+    e = err(small_log().replace("t,ax", "t,axx").replace("0.0500,0.01", "0.0500,abc"))
+    assert [(p.row, p.column) for p in e.problems] == [(1, "ax")]
+
+
+def test_limits_and_bounds_through_a_mapping_name_the_log_column() -> None:
+    with pytest.raises(TrajectoryError, match=r"^row 12: more than 10 data rows"):
+        import_log(small_log(), FG_MAPPING, max_rows=10)
+    text = small_log().replace("0.0500,0.01,", "0.0500,200,")  # 200 g surge at row 7
+    e = err(text)
+    assert (e.row, e.column) == (7, "ax") and "beyond the physical bound of 100 g" in e.problem
+    assert import_log(text, FG_MAPPING, max_accel_g=None).accel[5, 0] == pytest.approx(200 * G0)
+
+
+def test_a_log_from_a_file_object_or_a_path_is_streamed(tmp_path: Path) -> None:
+    ref = import_log(JSB.read_bytes(), "jsbsim")
+    with open(JSB, "rb") as f:
+        np.testing.assert_array_equal(import_log(f, "jsbsim").accel, ref.accel)
+    np.testing.assert_array_equal(read_trajectory(JSB, "jsbsim", reader="reference").accel, ref.accel)
+    np.testing.assert_array_equal(read_trajectory(JSB, "jsbsim").accel, ref.accel)
