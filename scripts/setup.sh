@@ -10,12 +10,13 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-extras="."
-[ "$want_test" = 1 ] && extras=".[test,jsbsim]"
-stamp=".venv/.motiontune-installed-$(sha1sum pyproject.toml | cut -c1-12)-$want_test"
+# exact versions with hashes (refresh: .venv/bin/python scripts/lock.py); the project itself on top
+lock="requirements.lock.txt"
+[ "$want_test" = 1 ] && lock="requirements-test.lock.txt"
+stamp=".venv/.motiontune-installed-$(cat pyproject.toml "$lock" | sha1sum | cut -c1-12)-$want_test"
 if [ ! -f "$stamp" ]; then
-  .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e "$extras"
+  .venv/bin/python -m pip install -q --require-hashes -r "$lock"
+  .venv/bin/python -m pip install -q --no-deps -e .
   touch "$stamp"
 fi
 if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then

@@ -279,8 +279,20 @@ def cmd_fidelity(args: argparse.Namespace) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     from .app import serve
 
-    return serve(host=args.host, port=args.port, data_dir=args.data_dir, token=args.token,
-                 viewer_port=args.viewer_port)
+    token = args.token
+    if args.token_file is not None:
+        if token is not None:
+            raise UsageError("give --token or --token-file, not both")
+        try:
+            with open(args.token_file, encoding="utf-8") as f:
+                token = f.readline().rstrip("\r\n")
+        except (OSError, UnicodeDecodeError) as e:
+            raise UsageError(f"--token-file {args.token_file}: cannot read it ({e})") from None
+        if not token:
+            raise UsageError(f"--token-file {args.token_file}: its first line is empty")
+    hosts = tuple(h.strip() for h in ",".join(args.allow_host or []).split(",") if h.strip())
+    return serve(host=args.host, port=args.port, data_dir=args.data_dir, token=token,
+                 viewer_port=args.viewer_port, allowed_hosts=hosts)
 
 
 def _finite(s: str) -> float:
@@ -301,7 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1, loopback only)")
     s.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
     s.add_argument("--data-dir", default="data", help="directory of the SQLite store (default ./data)")
-    s.add_argument("--token", default=None, help="access token (or MOTIONTUNE_TOKEN); required off loopback")
+    s.add_argument("--token", default=None, help="access token (or MOTIONTUNE_TOKEN, or --token-file, which keep "
+                                                 "it out of ps); required off loopback, at least 16 characters there")
+    s.add_argument("--token-file", default=None, help="read the access token from the first line of this file")
+    s.add_argument("--allow-host", action="append", default=None, metavar="NAME",
+                   help="a host name the server may be reached by besides its address and localhost (repeatable, "
+                        "or comma-separated; also MOTIONTUNE_ALLOWED_HOSTS)")
     s.add_argument("--viewer-port", type=int, default=0, help="3D viewer port (0 picks a free one)")
     s.set_defaults(func=cmd_serve)
 

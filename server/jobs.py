@@ -48,6 +48,8 @@ __all__ = ["JobRunner", "ProcessJobRunner", "JobManager", "JobsBusy", "JobError"
 log = logging.getLogger("motiontune.jobs")
 
 PERSIST_INTERVAL_S = 0.5
+FINAL_WRITE_TRIES = 3
+FINAL_WRITE_RETRY_S = 0.2
 
 
 class JobError(Exception):
@@ -195,6 +197,10 @@ class JobManager:
         self._stopping = threading.Event()
         self._ready = threading.Event()
         self._warm_thread: threading.Thread | None = None
+        self._pending_final: dict[str, str] = {}
+        """Jobs whose final write failed even as a short 'failed' record: job id -> error to record."""
+        self._retry_thread: threading.Thread | None = None
+        store.on_write(self._flush_pending)
 
     # lifecycle -------------------------------------------------------------------------
     @property
@@ -401,10 +407,70 @@ class JobManager:
         if progress is not None and status == "done":
             progress["fraction"] = 1.0
             progress["final"] = True
-        updated = self.store.update_job(job_id, status=status, result=result, error=error, progress=progress,
-                                        only_if=("queued", "running"))
+        updated = self._write_final(job_id, status, result, error, progress)
+        if updated is None:
+            return  # not recorded yet: it ends 'failed' at the next successful write (or at startup)
         if updated or a is not None:
             self._notify(job_id, "status", self.store.get_job(job_id))
+
+
+    # a final write that fails (full disk) ----------------------------------------------------
+    def _write_final(self, job_id: str, status: str, result: dict[str, Any] | None, error: str | None,
+                     progress: dict[str, Any] | None) -> bool | None:
+        """Record the job's end; retried, then recorded as a short 'failed'. None if nothing could be
+        written: the job is then kept in ``_pending_final`` and retried."""
+        from .errors import storage_message
+
+        last: BaseException | None = None
+        for attempt in range(FINAL_WRITE_TRIES):
+            try:
+                return self.store.update_job(job_id, status=status, result=result, error=error, progress=progress,
+                                             only_if=("queued", "running"))
+            except Exception as e:  # noqa: BLE001 - storage faults of any kind
+                last = e
+                if attempt + 1 < FINAL_WRITE_TRIES and not self._stopping.is_set():
+                    time.sleep(FINAL_WRITE_RETRY_S * (attempt + 1))
+        assert last is not None
+        msg = f"the job ended ({status}) but its result could not be saved: {storage_message(last)}"
+        log.error("job %s: %s", job_id, msg)
+        try:
+            return self.store.update_job(job_id, status="failed", error=msg, only_if=("queued", "running"))
+        except Exception:  # noqa: BLE001
+            with self._lock:
+                self._pending_final[job_id] = msg
+                start = self._retry_thread is None or not self._retry_thread.is_alive()
+                if start:
+                    self._retry_thread = threading.Thread(target=self._retry_loop, name="motiontune-final-retry",
+                                                          daemon=True)
+                    self._retry_thread.start()
+            return None
+
+    def _flush_pending(self) -> None:
+        with self._lock:
+            items = list(self._pending_final.items())
+        for jid, msg in items:
+            try:
+                self.store.update_job(jid, status="failed", error=msg, only_if=("queued", "running"))
+                job = self.store.get_job(jid)
+            except Exception:  # noqa: BLE001 - still failing: try again later
+                return
+            with self._lock:
+                if self._pending_final.pop(jid, None) is None:
+                    continue  # flushed by another thread meanwhile
+            log.warning("job %s is now recorded as failed", jid)
+            self._notify(jid, "status", job)
+
+    def _retry_loop(self) -> None:
+        while not self._stopping.wait(FINAL_WRITE_RETRY_S * 10):
+            self._flush_pending()
+            with self._lock:
+                if not self._pending_final:
+                    return
+
+    @property
+    def pending_final(self) -> list[str]:
+        with self._lock:
+            return sorted(self._pending_final)
 
 
 class _LocalEvent:

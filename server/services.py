@@ -187,6 +187,20 @@ class Services:
             raise ServiceError(422, str(e)) from None
 
     # trajectories ----------------------------------------------------------------------
+    def trajectory_series_arrays(self, tid: str, max_points: int) -> dict[str, Any]:
+        """As :meth:`trajectory_series` with the series as numpy arrays (for a streamed answer)."""
+        meta = self._meta(tid)
+        traj = self.trajectories.get(tid)
+        t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
+        series: dict[str, Any] = {"time": t}
+        for a in mc.AXES:
+            series["heave_plus_g" if a == "heave" else a] = s[a] + mc.G0 if a == "heave" else s[a]
+        out: dict[str, Any] = meta.to_dict()
+        out["series"] = series
+        out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
+                        "heave": "heave_plus_g is A_heave + g (0 at rest)"}
+        return out
+
     def trajectory_series(self, tid: str, max_points: int) -> dict[str, Any]:
         meta = self._meta(tid)
         traj = self.trajectories.get(tid)
@@ -328,6 +342,12 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
         raise ServiceError(422, "column mappings are not available in this build") from None
     if m.lower() in PRESETS:
         return m.lower()
+    from .errors import InputError, check_json_depth
+
+    try:
+        check_json_depth(m, what="mapping")
+    except InputError as e:
+        raise ServiceError(422, f"{e.detail} (fix: a mapping is a flat JSON object of column names)") from None
     try:
         obj = json.loads(m)
     except json.JSONDecodeError as e:
@@ -338,13 +358,16 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
 
 
 def parse_upload(data: bytes, name: str, mapping: str | dict[str, Any] | None) -> mc.Trajectory:
-    """Parse uploaded bytes (canonical CSV, or a foreign log through ``mapping``)."""
+    """Parse uploaded bytes (canonical CSV, or a foreign log through ``mapping``), with the upload
+    limits (size, rows) checked by the parser while it reads."""
+    from motioncore.trajectory import MAX_BYTES, MAX_ROWS
+
     try:
         if mapping is not None:
             from motioncore.importers import import_log
 
-            return import_log(data, mapping, name=name)
-        return mc.parse_trajectory(data, name=name)
+            return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
+        return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
     except mc.TrajectoryError as e:
         raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
     except ValueError as e:

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import re
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +30,9 @@ import numpy as np
 
 import motioncore as mc
 
-__all__ = ["Store", "NotFound", "DB_FILENAME", "slugify", "TERMINAL_STATUSES", "JOB_STATUSES"]
+log = logging.getLogger("motiontune.store")
+
+__all__ = ["Store", "NotFound", "StorageUnavailable", "DB_FILENAME", "slugify", "TERMINAL_STATUSES", "JOB_STATUSES"]
 
 DB_FILENAME = "motiontune.sqlite3"
 JOB_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
@@ -56,6 +59,15 @@ CREATE TABLE IF NOT EXISTS jobs (
 
 class NotFound(KeyError):
     """No record with that id."""
+
+
+class StorageUnavailable(RuntimeError):
+    """The data directory can be neither written nor read: the server cannot start."""
+
+
+def _job_number_ok(jid: str) -> bool:
+    """ASCII digits within SQLite's integer range (``"²"`` is a digit to ``str.isdigit``)."""
+    return jid.isascii() and jid.isdigit() and len(jid) <= 19 and int(jid) <= 2**63 - 1
 
 
 def slugify(name: str, fallback: str = "item") -> str:
@@ -100,18 +112,76 @@ class Store:
         self.path = self.data_dir / DB_FILENAME
         self._lock = threading.RLock()
         self._conn: sqlite3.Connection | None = None
+        self.read_only = False
+        """Opened read-only because the data directory could not be written (full or read-only disk)."""
+        self.degraded: str | None = None
+        """Why writes are expected to fail (set at open), or None."""
+        self._after_write: list[Callable[[], None]] = []
+        self._in_hook = threading.local()
 
     # lifecycle -------------------------------------------------------------------------
     def open(self) -> Store:
-        self.data_dir.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=10.0)
-        conn.row_factory = sqlite3.Row
-        conn.execute("PRAGMA journal_mode=WAL")
-        conn.execute("PRAGMA synchronous=NORMAL")
-        conn.execute("PRAGMA foreign_keys=ON")
-        conn.executescript(_SCHEMA)
+        """Open (creating the file and schema if needed).  When the data directory cannot be written
+        (a full or read-only disk) but the database exists, it is opened read-only instead: reads are
+        served, writes fail with a storage error (see :mod:`server.errors`) and ``degraded`` says why."""
+        try:
+            self.data_dir.mkdir(parents=True, exist_ok=True)
+            conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=10.0)
+            try:
+                conn.row_factory = sqlite3.Row
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.execute("PRAGMA synchronous=NORMAL")
+                conn.execute("PRAGMA foreign_keys=ON")
+                conn.executescript(_SCHEMA)
+            except BaseException:
+                conn.close()
+                raise
+        except (sqlite3.Error, OSError) as e:
+            conn = self._open_read_only(e)
         self._conn = conn
         return self
+
+    def _open_read_only(self, cause: BaseException) -> sqlite3.Connection:
+        from .errors import storage_status
+
+        kind = "full" if storage_status(cause) == 507 else "not writable"
+        if not self.path.is_file():
+            raise StorageUnavailable(f"the data directory {self.data_dir} is {kind} ({cause}) and holds no "
+                                     f"database yet: nothing to serve (fix: free some space or choose a "
+                                     f"writable --data-dir)") from cause
+        last: BaseException = cause
+        for query in ("mode=ro", "mode=ro&immutable=1"):
+            try:
+                conn = sqlite3.connect(f"{self.path.resolve().as_uri()}?{query}", uri=True,
+                                       check_same_thread=False, isolation_level=None, timeout=10.0)
+                conn.row_factory = sqlite3.Row
+                conn.execute("SELECT COUNT(*) FROM jobs").fetchone()
+            except sqlite3.Error as e:
+                last = e
+                continue
+            self.read_only = True
+            self.degraded = (f"the data directory {self.data_dir} is {kind} ({cause}): serving reads only; "
+                             f"uploads, saves and jobs fail until it is fixed and the server restarted")
+            return conn
+        raise StorageUnavailable(f"the data directory {self.data_dir} is {kind} and its database cannot be read "
+                                 f"({last})") from cause
+
+    def on_write(self, hook: Callable[[], None]) -> None:
+        """Call ``hook`` after each successful write transaction (not from within a hook)."""
+        self._after_write.append(hook)
+
+    def _run_hooks(self) -> None:
+        if not self._after_write or getattr(self._in_hook, "on", False):
+            return
+        self._in_hook.on = True
+        try:
+            for h in list(self._after_write):
+                try:
+                    h()
+                except Exception:  # noqa: BLE001 - a hook must not fail the write that succeeded
+                    log.exception("store write hook failed")
+        finally:
+            self._in_hook.on = False
 
     def close(self) -> None:
         with self._lock:
@@ -128,10 +198,17 @@ class Store:
             c.execute("BEGIN IMMEDIATE")
             try:
                 yield c
+                c.execute("COMMIT")
             except BaseException:
-                c.execute("ROLLBACK")
+                # a failed COMMIT (disk full) leaves the transaction open: always roll back, so the
+                # next write starts clean once space is back
+                if c.in_transaction:
+                    try:
+                        c.execute("ROLLBACK")
+                    except sqlite3.Error:
+                        log.warning("rollback after a failed write also failed")
                 raise
-            c.execute("COMMIT")
+        self._run_hooks()
 
     def _query(self, sql: str, args: tuple[Any, ...] = ()) -> list[sqlite3.Row]:
         with self._lock:
@@ -291,7 +368,7 @@ class Store:
                 "error": r["error"], "created": r["created"], "updated": r["updated"]}
 
     def get_job(self, jid: str) -> dict[str, Any]:
-        if not jid.isdigit():
+        if not _job_number_ok(jid):
             raise NotFound(jid)
         rows = self._query("SELECT * FROM jobs WHERE id=?", (int(jid),))
         if not rows:
@@ -319,6 +396,8 @@ class Store:
         if error is not None:
             sets.append("error=?")
             args.append(error)
+        if not _job_number_ok(jid):
+            return False
         sql = f"UPDATE jobs SET {', '.join(sets)} WHERE id=?"  # noqa: S608
         args.append(int(jid))
         if only_if:
@@ -328,8 +407,24 @@ class Store:
             return c.execute(sql, tuple(args)).rowcount > 0
 
     def mark_unfinished_interrupted(self) -> int:
-        """At startup: jobs left queued or running by a previous process become 'interrupted'."""
-        with self._tx() as c:
-            return c.execute("UPDATE jobs SET status='interrupted', updated=?, "
-                             "error=COALESCE(error, 'the server stopped while this job was queued or running') "
-                             "WHERE status IN ('queued', 'running')", (time.time(),)).rowcount
+        """At startup: jobs left queued or running by a previous process become 'interrupted' — or
+        'failed' when their final progress was recorded but not their result (the final write failed,
+        e.g. on a full disk).  On a store that cannot be written, nothing changes (logged) and 0 is
+        returned."""
+        now = time.time()
+        try:
+            with self._tx() as c:
+                failed = c.execute(
+                    "UPDATE jobs SET status='failed', updated=?, "
+                    "error=COALESCE(error, 'the job finished but its result could not be saved') "
+                    "WHERE status='running' AND progress IS NOT NULL AND json_valid(progress) "
+                    "AND json_extract(progress, '$.final') = 1", (now,)).rowcount
+                n = c.execute("UPDATE jobs SET status='interrupted', updated=?, "
+                              "error=COALESCE(error, 'the server stopped while this job was queued or running') "
+                              "WHERE status IN ('queued', 'running')", (now,)).rowcount
+        except (sqlite3.Error, OSError) as e:
+            log.warning("could not mark the previous server's unfinished jobs: %s", e)
+            return 0
+        if failed:
+            log.warning("%d job(s) whose result could not be saved are now 'failed'", failed)
+        return int(n) + int(failed)

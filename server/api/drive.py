@@ -3,8 +3,8 @@ from __future__ import annotations
 import msgspec
 from fastapi import APIRouter
 from fastapi.responses import Response
-from starlette.concurrency import run_in_threadpool
 
+from ..concurrency import run_heavy
 from ..models import DriveRequest
 from ..state import StateDep
 
@@ -23,5 +23,7 @@ _EXAMPLE = {"time": [0.0, 0.01], "desired": {"surge": [0.0, 0.1]}, "produced": {
                                              "metrics"}})
 async def drive(st: StateDep, req: DriveRequest) -> Response:
     """Run the drive for one parameter set (and optionally a comparison set); the interactive path."""
-    out = await run_in_threadpool(st.services.drive, req.model_dump())
-    return Response(msgspec.json.encode(out), media_type="application/json")
+    body = req.model_dump()
+    # the drive and its encoding in a bounded pool of threads: the event loop stays free
+    data = await run_heavy(lambda: msgspec.json.encode(st.services.drive(body)))
+    return Response(data, media_type="application/json")

@@ -3,8 +3,8 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from fastapi import APIRouter
-from starlette.concurrency import run_in_threadpool
 
+from ..concurrency import run_light
 from ..models import Health
 from ..state import StateDep
 
@@ -18,5 +18,5 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 @router.get("/health", response_model=Health)
 async def health(st: StateDep) -> Health:
-    n = await run_in_threadpool(st.store.count_trajectories)
+    n = await run_light(st.store.count_trajectories)  # never queued behind drives
     return Health(version=VERSION, trajectories=n, jobs_ready=st.jobs is not None and st.jobs.ready)

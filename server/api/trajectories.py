@@ -3,14 +3,17 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
+from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from motioncore.trajectory import MAX_BYTES
 
+from ..concurrency import run_heavy
 from ..models import TrajectoryDetail, TrajectoryPublic
-from ..services import parse_mapping, parse_upload
+from ..services import ROUND_DECIMALS, parse_mapping, parse_upload
 from ..state import StateDep
 from ..store import NotFound
+from ..streaming import json_stream
 
 router = APIRouter(tags=["trajectories"])
 
@@ -53,8 +56,11 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
 @router.get("/trajectories/{tid}", response_model=TrajectoryDetail)
 async def get_trajectory(st: StateDep, tid: str,
                          max_points: Annotated[int, Query(ge=10, le=2_000_000)] = 2000) -> dict[str, Any]:
-    """Metadata plus the desired channels (SI), min/max-decimated to at most ``max_points``."""
-    return await run_in_threadpool(st.services.trajectory_series, tid, max_points)
+    """Metadata plus the desired channels (SI), min/max-decimated to at most ``max_points``.
+
+    Streamed: the series are encoded a chunk at a time, never as Python lists of the whole series."""
+    out = await run_heavy(st.services.trajectory_series_arrays, tid, max_points)
+    return StreamingResponse(json_stream(out, ROUND_DECIMALS), media_type="application/json")  # type: ignore[return-value]
 
 
 @router.delete("/trajectories/{tid}", status_code=204)

@@ -5,6 +5,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Request
 from starlette.concurrency import run_in_threadpool
 
+from ..concurrency import run_heavy
 from ..models import ViewerInfo, ViewerScene, ViewerState, ViewerTime
 from ..state import AppState, StateDep
 from ..viewer import CabViewer
@@ -42,7 +43,7 @@ async def viewer_scene(st: StateDep, body: ViewerScene) -> dict[str, Any]:
         return v.load_scene(traj, params, sim, {"trajectory": body.trajectory, "params": params.name,
                                                 "simulator": sim.name})
 
-    return await run_in_threadpool(load)
+    return await run_heavy(load)
 
 
 @router.post("/time", response_model=ViewerState)

@@ -1,0 +1,163 @@
+"""Peak server RSS for full-resolution series reads (issue 14): a 1 M-row trajectory (the most a 50 MB upload holds at this width), then
+``--readers`` concurrent ``GET /api/trajectories/{id}?max_points=2000000`` while ``/api/health`` is timed.
+
+    python bench/bench_series_rss.py --label after [--tree DIR] [--rows 1000000] [--readers 8]
+
+Loopback only, bounded (at most 16 readers, 2.5 M rows).  Merges ``{label: {...}}`` into
+``bench/results/series_rss.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "bench" / "results" / "series_rss.json"
+HEADER = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def rss_kib(pids: list[int]) -> int:
+    total = 0
+    for pid in pids:
+        try:
+            for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1])
+        except OSError:
+            pass
+    return total
+
+
+def csv_file(path: Path, rows: int) -> None:
+    t = np.arange(rows) / 100.0
+    cols = np.column_stack([t, np.sin(0.3 * t), 0.5 * np.sin(0.2 * t), -32.174 + np.sin(0.5 * t),
+                            np.sin(0.9 * t), np.cos(0.5 * t), 0.3 * np.sin(0.2 * t)])
+    with open(path, "w") as f:
+        f.write(HEADER)
+        np.savetxt(f, cols, fmt=["%.2f"] + ["%.3g"] * 6, delimiter=",")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--label", default="after")
+    ap.add_argument("--tree", default=str(ROOT))
+    ap.add_argument("--rows", type=int, default=1_000_000)
+    ap.add_argument("--readers", type=int, default=8)
+    args = ap.parse_args()
+    rows = max(1000, min(args.rows, 2_500_000))
+    readers = max(1, min(args.readers, 16))
+    tmp = Path(tempfile.mkdtemp(prefix="mt-rss-"))
+    csv = tmp / "big.csv"
+    csv_file(csv, rows)
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = {k: v for k, v in os.environ.items() if k != "MOTIONTUNE_TOKEN"}
+    env["MOTIONTUNE_SAMPLES_DIR"] = str(tmp / "no-samples")
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--data-dir",
+                             str(tmp / "data")], cwd=Path(args.tree).resolve(), env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    res: dict[str, object] = {}
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(url + "/api/health", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < deadline and proc.poll() is None, "server did not come up"
+            time.sleep(0.2)
+        time.sleep(5)
+        with open(csv, "rb") as f:
+            r = httpx.post(url + "/api/trajectories", files={"file": ("big.csv", f, "text/csv")}, timeout=300)
+        r.raise_for_status()
+        tid = r.json()["id"]
+        time.sleep(2)
+        idle = rss_kib([proc.pid])
+        peak = idle
+        stop = threading.Event()
+
+        def sample() -> None:
+            nonlocal peak
+            while not stop.is_set():
+                peak = max(peak, rss_kib([proc.pid]))
+                time.sleep(0.02)
+
+        health: list[float] = []
+
+        def probe() -> None:
+            with httpx.Client(base_url=url, timeout=120) as c:
+                while not stop.is_set():
+                    t0 = time.perf_counter()
+                    c.get("/api/health")
+                    health.append(time.perf_counter() - t0)
+                    time.sleep(0.05)
+
+        sizes: list[int] = []
+
+        def read() -> None:
+            with httpx.Client(base_url=url, timeout=300) as c:
+                r = c.get(f"/api/trajectories/{tid}", params={"max_points": 2_000_000})
+                sizes.append(len(r.content) if r.status_code == 200 else -r.status_code)
+
+        ts = [threading.Thread(target=sample), threading.Thread(target=probe)]
+        for t in ts:
+            t.start()
+        t0 = time.monotonic()
+        rt = [threading.Thread(target=read) for _ in range(readers)]
+        for t in rt:
+            t.start()
+        for t in rt:
+            t.join()
+        wall = time.monotonic() - t0
+        time.sleep(1)
+        stop.set()
+        for t in ts:
+            t.join()
+        after = rss_kib([proc.pid])
+        hs = sorted(health)
+        res = {"rows": rows, "readers": readers, "wall_s": round(wall, 2), "response_bytes": sizes[:1],
+               "idle_mib": round(idle / 1024, 1), "peak_mib": round(peak / 1024, 1),
+               "after_mib": round(after / 1024, 1),
+               "health_p50_ms": round(hs[len(hs) // 2] * 1e3, 1) if hs else None,
+               "health_max_ms": round(hs[-1] * 1e3, 1) if hs else None}
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(json.dumps({args.label: res}, indent=2))
+    data = json.loads(OUT.read_text()) if OUT.exists() else {}
+    data[args.label] = res
+    OUT.write_text(json.dumps(data, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

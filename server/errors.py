@@ -1,0 +1,229 @@
+"""Errors at the boundary: input validation helpers and JSON answers for every failure.
+
+- ``valid_id`` / ``valid_job_id``: ids and job numbers checked before they reach the store
+  (length, printable characters, no lone surrogates; job numbers ASCII digits within SQLite's
+  integer range), so a strange id is a 404/422, never a 500.
+- ``check_json_depth``: a JSON text nested deeper than ``MAX_JSON_DEPTH`` is refused before it is
+  parsed (Python's parser would recurse).
+- ``StorageError`` handling: SQLite / OS errors from the store become ``{"detail": ...}`` with 507
+  (disk full), 503 (read-only or locked data directory) or 500, and a line in the log.
+- a last-resort handler turns any other exception into a JSON 500.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import logging
+import re
+import sqlite3
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+__all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message",
+           "install_error_handlers", "InputError", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware"]
+
+log = logging.getLogger("motiontune")
+
+MAX_ID_LEN = 200
+MAX_JOB_ID = 2**63 - 1
+MAX_JSON_DEPTH = 64
+
+
+class InputError(ValueError):
+    """A request value that cannot be valid; ``status`` is the HTTP status to answer."""
+
+    def __init__(self, detail: str, status: int = 422) -> None:
+        super().__init__(detail)
+        self.detail = detail
+        self.status = status
+
+
+def _shown(s: str) -> str:
+    r = repr(s[:60])
+    return r if len(s) <= 60 else r + "..."
+
+
+def valid_id(value: Any, what: str = "id") -> str:
+    """``value`` if it can name a stored object: a string of 1..200 printable characters with no lone
+    surrogates; else ``InputError`` (422)."""
+    if not isinstance(value, str):
+        raise InputError(f"{what}: must be a string")
+    if not value or len(value) > MAX_ID_LEN:
+        raise InputError(f"{what}: must be 1 to {MAX_ID_LEN} characters long")
+    if not value.isprintable():
+        raise InputError(f"{what}: {_shown(value)} contains a non-printable character")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InputError(f"{what}: {_shown(value)} is not valid text (a lone surrogate)") from None
+    return value
+
+
+def valid_job_id(value: str) -> int:
+    """A job number: ASCII digits within SQLite's integer range; else ``InputError`` (404, no such job)."""
+    if not (value.isascii() and value.isdigit()) or len(value) > 19 or int(value) > MAX_JOB_ID:
+        raise InputError(f"job {_shown(value)} not found (job ids are integers)", 404)
+    return int(value)
+
+
+def check_json_depth(text: str | bytes, limit: int = MAX_JSON_DEPTH, what: str = "JSON") -> None:
+    """Refuse (``InputError`` 422) JSON nested deeper than ``limit``, without parsing it."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    depth = 0
+    in_str = False
+    esc = False
+    for b in data:
+        if in_str:
+            if esc:
+                esc = False
+            elif b == 0x5C:  # backslash
+                esc = True
+            elif b == 0x22:
+                in_str = False
+            continue
+        if b == 0x22:
+            in_str = True
+        elif b in (0x5B, 0x7B):
+            depth += 1
+            if depth > limit:
+                raise InputError(f"{what}: nested deeper than {limit} levels")
+        elif b in (0x5D, 0x7D):
+            depth -= 1
+
+
+# --------------------------------------------------------------------------------------------
+def storage_status(exc: BaseException) -> int | None:
+    """HTTP status of a storage failure (507 full, 503 read-only / busy, 500 other), None if not one."""
+    if isinstance(exc, OSError):
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            return 507
+        if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+            return 503
+        return 500
+    if isinstance(exc, sqlite3.Error):
+        msg = str(exc).lower()
+        code = getattr(exc, "sqlite_errorcode", None)
+        if "full" in msg or code == sqlite3.SQLITE_FULL:
+            return 507
+        if "readonly" in msg or "read-only" in msg or "locked" in msg or "busy" in msg:
+            return 503
+        return 500
+    return None
+
+
+def storage_message(exc: BaseException) -> str:
+    status = storage_status(exc)
+    if status == 507:
+        return "the data directory's disk is full: nothing was saved (fix: free some space, then retry)"
+    if status == 503:
+        return f"the data directory cannot be written ({exc}): nothing was saved (fix: make it writable)"
+    return f"storage error: {exc}".splitlines()[0]
+
+
+_MAYBE_SURROGATE = re.compile(rb"\\u[dD][89a-fA-F]")
+
+
+def _check_text(obj: Any, where: str) -> None:
+    """Refuse strings (keys or values) that are not valid text: a lone surrogate from a ``\\ud800`` escape."""
+    stack = [(obj, where)]
+    while stack:
+        o, w = stack.pop()
+        if isinstance(o, str):
+            try:
+                o.encode("utf-8")
+            except UnicodeEncodeError:
+                raise InputError(f"{w}: {_shown(o)} is not valid text (a lone surrogate)") from None
+        elif isinstance(o, dict):
+            for k, v in o.items():
+                kk = k if isinstance(k, str) else str(k)
+                stack.append((kk, w))
+                stack.append((v, f"{w}.{kk}" if kk.isprintable() and len(kk) < 40 else w))
+        elif isinstance(o, list):
+            stack.extend((v, w) for v in o)
+
+
+class JsonDepthMiddleware:
+    """Refuse a JSON request body nested deeper than ``MAX_JSON_DEPTH`` with a 422, before parsing.
+
+    Only ``application/json`` bodies are buffered here (they are bounded to 1 MB by ``BodyLimit``)."""
+
+    def __init__(self, app: Any, limit: int = MAX_JSON_DEPTH) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http" or scope.get("method") in ("GET", "HEAD", "OPTIONS", "DELETE"):
+            await self.app(scope, receive, send)
+            return
+        ctype = b""
+        for k, v in scope.get("headers", ()):
+            if k == b"content-type":
+                ctype = v.lower()
+        if ctype and b"json" not in ctype:  # FastAPI reads a body without Content-Type as JSON too
+            await self.app(scope, receive, send)
+            return
+        messages: list[Any] = []
+        body = bytearray()
+        while True:
+            try:
+                msg = await receive()
+            except StarletteHTTPException as e:  # BodyLimit: the body is past its bound
+                await JSONResponse({"detail": e.detail}, status_code=e.status_code)(scope, receive, send)
+                return
+            messages.append(msg)
+            if msg["type"] != "http.request":
+                break
+            body += msg.get("body", b"")
+            if not msg.get("more_body", False):
+                break
+        try:
+            check_json_depth(bytes(body), self.limit, "request body")
+            if _MAYBE_SURROGATE.search(body):
+                _check_text(json.loads(bytes(body)), "request body")
+        except InputError as e:
+            await JSONResponse({"detail": e.detail}, status_code=e.status)(scope, receive, send)
+            return
+        it = iter(messages)
+
+        async def replay() -> Any:
+            try:
+                return next(it)
+            except StopIteration:
+                return await receive()
+
+        await self.app(scope, replay, send)
+
+
+# --------------------------------------------------------------------------------------------
+async def _input_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, InputError)
+    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
+
+
+async def _storage_error(request: Request, exc: Exception) -> JSONResponse:
+    status = storage_status(exc) or 500
+    log.error("storage error on %s %s: %s", request.method, request.url.path, exc)
+    return JSONResponse({"detail": storage_message(exc)}, status_code=status)
+
+
+async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+    if storage_status(exc) is not None:
+        return await _storage_error(request, exc)
+    if isinstance(exc, RecursionError):
+        return JSONResponse({"detail": "input nested too deeply"}, status_code=422)
+    if isinstance(exc, UnicodeError):
+        return JSONResponse({"detail": "input is not valid text (a lone surrogate or bad encoding)"},
+                            status_code=422)
+    log.error("unexpected error on %s %s", request.method, request.url.path, exc_info=exc)
+    return JSONResponse({"detail": f"internal error: {type(exc).__name__} (see the server log)"}, status_code=500)
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    app.add_exception_handler(InputError, _input_error)
+    app.add_exception_handler(sqlite3.Error, _storage_error)
+    app.add_exception_handler(OSError, _storage_error)
+    app.add_exception_handler(Exception, _unexpected)

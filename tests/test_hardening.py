@@ -1,0 +1,545 @@
+"""Hardening against a real server (issue 14): same origin only, no 500s from input, storage faults,
+one server per data directory, tokens, security headers, offline docs.
+
+Browser parts use the system Chromium through Playwright (skipped when either is missing); the
+full-disk test needs root and ``mount -t tmpfs`` (skipped with the reason otherwise).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import http.server
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from urllib.parse import quote
+
+import httpx
+import pytest
+from mt_server import REPO, ServerProcess, csv_bytes, free_port
+
+CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
+AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+PSET = {"name": "h", "axes": {a: {"gain": 0.5, "washout": 0.5} for a in AXES}}
+
+
+def _have_browser() -> str | None:
+    if not Path(CHROMIUM).exists():
+        return f"{CHROMIUM} not found"
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "playwright is not installed"
+    return None
+
+
+needs_browser = pytest.mark.skipif(_have_browser() is not None, reason=str(_have_browser()))
+
+
+@pytest.fixture(scope="module")
+def srv(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+    s = ServerProcess(tmp_path_factory.mktemp("mt-hard") / "data").start()
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+@pytest.fixture(scope="module")
+def client(srv: ServerProcess) -> Iterator[httpx.Client]:
+    with httpx.Client(base_url=srv.url, timeout=30.0) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[object]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+def _json_4xx(r: httpx.Response) -> str:
+    assert 400 <= r.status_code < 500, (r.status_code, r.text[:300])
+    assert r.headers["content-type"].startswith("application/json"), r.headers
+    detail = r.json()["detail"]
+    assert isinstance(detail, str) and "\n" not in detail
+    return detail
+
+
+# --------------------------------------------------------------------------------------------
+# same origin
+def test_rebinding_host_refused(client: httpx.Client) -> None:
+    r = client.post("/api/trajectories", files={"file": ("reb.csv", csv_bytes(3.0), "text/csv")})
+    assert r.status_code == 201, r.text
+    tid = r.json()["id"]
+    for method in ("DELETE", "GET"):
+        r = client.request(method, f"/api/trajectories/{tid}", headers={"Host": "rebind.evil.example"})
+        assert r.status_code == 400, r.text
+        assert "rebind.evil.example" in _json_4xx(r)
+    r = client.get("/api/health", headers={"Host": f"rebind.evil.example:{client.base_url.port}"})
+    assert r.status_code == 400
+    assert client.get(f"/api/trajectories/{tid}").status_code == 200  # still there
+    for ok_host in ("localhost", "127.0.0.1", "[::1]"):
+        assert client.get("/api/health", headers={"Host": f"{ok_host}:{client.base_url.port}"}).status_code == 200
+
+
+def test_foreign_origin_refused_on_writes(client: httpx.Client) -> None:
+    own = str(client.base_url).rstrip("/")
+    bad = [{"Origin": "http://127.0.0.1:1"}, {"Origin": "null"}, {"Origin": "http://evil.example"},
+           {"Sec-Fetch-Site": "cross-site"}, {"Origin": own.replace("http://", "https://")}]
+    for h in bad:
+        r = client.post("/api/parameter-sets", json=PSET, headers=h)
+        assert r.status_code == 403, (h, r.text)
+        assert "cross-site" in _json_4xx(r)
+    # same origin, and no Origin at all (command-line clients), pass; reads are not affected
+    assert client.post("/api/parameter-sets", json=PSET, headers={"Origin": own,
+                                                                   "Sec-Fetch-Site": "same-origin"}).status_code == 201
+    assert client.post("/api/parameter-sets", json=PSET).status_code == 201
+    assert client.get("/api/parameter-sets", headers={"Origin": "http://evil.example"}).status_code == 200
+
+
+def test_viewer_websocket_refuses_foreign_origin(client: httpx.Client) -> None:
+    from websockets.exceptions import InvalidStatus, WebSocketException
+    from websockets.sync.client import connect
+
+    if not client.get("/api/viewer").json().get("enabled"):
+        pytest.skip("the 3D viewer is not running")
+    url = str(client.base_url).replace("http://", "ws://").rstrip("/") + "/viewer"
+    with pytest.raises((InvalidStatus, WebSocketException, OSError)):
+        with connect(url, subprotocols=["viser-v1.1.1"],  # type: ignore[list-item]
+                     additional_headers={"Origin": "http://evil.example"}, open_timeout=10) as ws:
+            ws.recv(timeout=5)
+    own = str(client.base_url).rstrip("/")
+    with connect(url, subprotocols=["viser-v1.1.1"],  # type: ignore[list-item]
+                 additional_headers={"Origin": own}, open_timeout=10, max_size=None) as ws:
+        assert len(ws.recv(timeout=10)) > 0
+
+
+class _Page(http.server.BaseHTTPRequestHandler):
+    html = b""
+
+    def do_GET(self) -> None:  # noqa: N802
+        self.send_response(200)
+        self.send_header("Content-Type", "text/html")
+        self.end_headers()
+        self.wfile.write(self.html)
+
+    def log_message(self, *args: object) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def _other_origin(html: str) -> Iterator[int]:
+    handler = type("P", (_Page,), {"html": html.encode()})
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    t = threading.Thread(target=httpd.serve_forever, daemon=True)
+    t.start()
+    try:
+        yield int(httpd.server_address[1])
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+
+
+@needs_browser
+def test_cross_site_upload_page_refused(chromium, client: httpx.Client, srv: ServerProcess) -> None:  # type: ignore[no-untyped-def]
+    n0 = len(client.get("/api/trajectories").json())
+    csv = csv_bytes(3.0).decode()
+    html = f"""<!doctype html><body><form id=f method=post enctype="multipart/form-data"
+      action="{srv.url}/api/trajectories"><textarea name=name>formpost</textarea></form><script>
+      const body = new FormData();
+      body.append("file", new Blob([{json.dumps(csv)}], {{type: "text/csv"}}), "evil.csv");
+      body.append("name", "fetchpost");
+      window.done = fetch("{srv.url}/api/trajectories", {{method: "POST", body, mode: "no-cors"}})
+        .then(() => "sent", (e) => "error " + e);
+      </script></body>"""
+    with _other_origin(html) as port:
+        for host in ("127.0.0.1", "localhost"):  # same-site other port, and cross-site
+            ctx = chromium.new_context()
+            pg = ctx.new_page()
+            pg.goto(f"http://{host}:{port}/")
+            assert pg.evaluate("window.done") in ("sent",) or pg.evaluate("window.done").startswith("error")
+            with contextlib.suppress(Exception):
+                with pg.expect_navigation(timeout=10_000):
+                    pg.evaluate("document.getElementById('f').submit()")
+            ctx.close()
+    names = {t["name"] for t in client.get("/api/trajectories").json()}
+    assert "fetchpost" not in names and "formpost" not in names
+    assert len(client.get("/api/trajectories").json()) == n0
+
+
+# --------------------------------------------------------------------------------------------
+# security headers, offline docs
+def test_security_headers_per_route(client: httpx.Client) -> None:
+    seen = {}
+    paths = ["/", "/app.js", "/api/health", "/docs", "/redoc", "/openapi.json", "/api/jobs/nope"]
+    if client.get("/api/viewer").json().get("enabled"):
+        paths.append("/viewer/")
+    for p in paths:
+        r = client.get(p)
+        assert r.status_code < 500, (p, r.status_code)
+        assert r.headers.get("x-content-type-options") == "nosniff", p
+        csp = r.headers.get("content-security-policy", "")
+        assert "frame-ancestors 'self'" in csp, (p, csp)
+        seen[p] = csp
+    assert "script-src 'self';" in seen["/"] and "unsafe-inline" not in seen["/"].split("script-src")[1].split(";")[0]
+    assert seen["/api/health"].startswith("default-src 'none'")
+    assert seen["/docs"] != seen["/"] and seen["/docs"] == seen["/redoc"]
+    if "/viewer/" in seen:
+        assert seen["/viewer/"] not in (seen["/"], seen["/docs"])
+
+
+def test_docs_served_from_local_files(client: httpx.Client) -> None:
+    for p in ("/docs", "/redoc"):
+        html = client.get(p).text
+        assert "cdn." not in html and "googleapis" not in html, p
+    assert client.get("/docs/static/swagger-ui-bundle.js").status_code == 200
+    assert client.get("/docs/static/redoc.standalone.js").status_code == 200
+
+
+@needs_browser
+def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProcess) -> None:  # type: ignore[no-untyped-def]
+    ctx = chromium.new_context()
+    blocked: list[str] = []
+
+    def guard(route, request) -> None:  # type: ignore[no-untyped-def]
+        if request.url.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:")):
+            route.continue_()
+        else:
+            blocked.append(request.url)
+            route.abort()
+
+    ctx.route("**/*", guard)
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.goto(srv.url + "/docs")
+    pg.wait_for_selector(".swagger-ui .info .title", timeout=20_000)
+    assert "motiontune" in pg.inner_text(".swagger-ui .info .title")
+    pg.goto(srv.url + "/redoc")
+    pg.wait_for_selector("h1", timeout=20_000)
+    pg.goto(srv.url + "/")
+    deadline = time.monotonic() + 30  # polled from here: wait_for_function evaluates strings (eval), which
+    while pg.evaluate("document.querySelectorAll('.js-plotly-plot').length") == 0:  # the CSP forbids
+        assert time.monotonic() < deadline, "the dashboard drew no plot"
+        pg.wait_for_timeout(200)
+    pg.wait_for_timeout(1500)
+    if httpx.get(srv.url + "/api/viewer").json().get("enabled"):
+        pg.goto(srv.url + "/viewer/")  # viser's client under its own policy
+        deadline = time.monotonic() + 20
+        while pg.evaluate("document.querySelectorAll('canvas').length") == 0:
+            assert time.monotonic() < deadline, "the viewer page drew no canvas"
+            pg.wait_for_timeout(200)
+        pg.wait_for_timeout(1500)
+    ctx.close()
+    # ReDoc's built-in "powered by" logo is on its CDN: the CSP blocking it is the policy at work
+    csp = [e for e in errors if ("Content Security Policy" in e or "Refused to" in e) and "cdn.redoc.ly" not in e]
+    assert csp == [], csp
+    assert blocked == [], blocked
+
+
+# --------------------------------------------------------------------------------------------
+# no 500s from input
+def test_bad_inputs_are_4xx_json(client: httpx.Client) -> None:
+    _json_4xx(client.get("/api/jobs/%C2%B2"))
+    _json_4xx(client.get("/api/jobs/9223372036854775808"))
+    _json_4xx(client.get("/api/jobs/99999999999999999999999999"))
+    _json_4xx(client.delete("/api/jobs/%C2%B2"))
+    _json_4xx(client.post("/api/jobs/9223372036854775808/rerun"))
+    _json_4xx(client.get("/api/jobs/%C2%B2/events"))
+    for field in ("trajectory", "params", "simulator", "compare"):
+        body = {"trajectory": "x", "params": "paper-illustrative", field: "\ud800"}
+        raw = json.dumps(body)  # ensure_ascii: the lone surrogate travels as the escape \ud800
+        assert "\\ud800" in raw
+        _json_4xx(client.post("/api/drive", content=raw, headers={"Content-Type": "application/json"}))
+    raw = json.dumps({"trajectory": "x", "params": {"id": "\ud800"}})
+    _json_4xx(client.post("/api/drive", content=raw, headers={"Content-Type": "application/json"}))
+    deep = "[" * 20_000 + "]" * 20_000
+    d = _json_4xx(client.post("/api/trajectories", files={"file": ("d.csv", csv_bytes(3.0), "text/csv")},
+                              data={"mapping": deep}))
+    assert "nested" in d
+    deep_obj = '{"a":' * 15_000 + "1" + "}" * 15_000
+    assert "nested" in _json_4xx(client.post("/api/trajectories", files={"file": ("d.csv", csv_bytes(3.0),
+                                                                                    "text/csv")},
+                                             data={"mapping": deep_obj}))
+    assert "nested" in _json_4xx(client.post("/api/simulators", content=deep,
+                                             headers={"Content-Type": "application/json"}))
+    _json_4xx(client.get("/api/trajectories/%ED%A0%80"))
+    _json_4xx(client.get("/api/parameter-sets/%00"))
+    _json_4xx(client.post("/api/parameter-sets", content=json.dumps({**PSET, "name": "\ud800"}),
+                          headers={"Content-Type": "application/json"}))
+    _json_4xx(client.post("/api/drive", content=b"\xff\xfe", headers={"Content-Type": "application/json"}))
+    assert client.get("/api/health").status_code == 200
+
+
+# --------------------------------------------------------------------------------------------
+# one server per data directory
+def test_second_server_on_same_data_dir_refused(srv: ServerProcess) -> None:
+    second = ServerProcess(srv.data_dir)
+    try:
+        with pytest.raises(RuntimeError) as e:
+            second.start(timeout=30)
+    finally:
+        second.stop()  # (a second server that did start must not outlive the test)
+    msg = str(e.value)
+    assert "exited with 2" in msg
+    assert f"PID {srv.proc.pid if srv.proc else ''}" in msg and f"port {srv.port}" in msg, msg
+
+
+def test_kill9_never_blocks_restart(tmp_path: Path) -> None:
+    s = ServerProcess(tmp_path / "data").start()
+    s.kill9()
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(s.proc.pid if s.proc else 0, signal.SIGKILL)
+    s.proc = None
+    again = ServerProcess(tmp_path / "data").start()
+    try:
+        assert httpx.get(again.url + "/api/health").status_code == 200
+    finally:
+        again.stop()
+
+
+# --------------------------------------------------------------------------------------------
+# tokens
+def test_token_rules_at_startup(tmp_path: Path) -> None:
+    def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+        e = {**os.environ, **(env or {})}
+        e.pop("MOTIONTUNE_TOKEN", None) if env is None or "MOTIONTUNE_TOKEN" not in env else None
+        return subprocess.run([sys.executable, "-m", "server.cli", "serve", "--port", str(free_port()),
+                               "--data-dir", str(tmp_path / "d"), *args], cwd=REPO, env=e, capture_output=True,
+                              text=True, timeout=30)
+
+    r = run("--host", "0.0.0.0", "--token", "short")
+    assert r.returncode == 2 and "at least 16" in r.stderr, r.stderr
+    r = run("--host", "0.0.0.0", env={"MOTIONTUNE_TOKEN": "tooshort"})
+    assert r.returncode == 2 and "at least 16" in r.stderr, r.stderr
+    (tmp_path / "tok").write_text("tiny\n")
+    r = run("--host", "0.0.0.0", "--token-file", str(tmp_path / "tok"))
+    assert r.returncode == 2 and "at least 16" in r.stderr, r.stderr
+    r = run("--token", "a\tb")
+    assert r.returncode == 2 and "non-printable" in r.stderr, r.stderr
+
+
+def test_token_file_keeps_token_out_of_ps(tmp_path: Path) -> None:
+    token = "from-a-file;0123456789\"x"
+    (tmp_path / "tok").write_text(token + "\n")
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k != "MOTIONTUNE_TOKEN"}
+    p = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--data-dir",
+                          str(tmp_path / "d"), "--token-file", str(tmp_path / "tok")], cwd=REPO, env=env,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        url = f"http://127.0.0.1:{port}/api/health"
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            with contextlib.suppress(httpx.HTTPError):
+                if httpx.get(url, headers={"Authorization": f"Bearer {token}".encode()}).status_code == 200:
+                    break
+            time.sleep(0.1)
+        assert httpx.get(url).status_code == 401
+        assert httpx.get(url, headers={"Authorization": f"Bearer {token}".encode()}).status_code == 200
+        cmdline = Path(f"/proc/{p.pid}/cmdline").read_bytes().decode(errors="replace")
+        assert token not in cmdline
+    finally:
+        p.send_signal(signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.wait(15)
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+TOKENS = ['semi;colon "quoted" back\\slash 0123', "ünïcødé-tøkén-€-日本-0123456789", "plain=equals,comma%25percent"]
+
+
+@pytest.fixture(scope="module", params=TOKENS, ids=["semicolon-quote-backslash", "non-ascii", "equals-percent"])
+def token_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+    token = str(request.param)
+    s = ServerProcess(tmp_path_factory.mktemp("mt-tok") / "data", token=token)
+    # ServerProcess.start sends the token as a str header (ASCII only): start it here, bytes header
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(s.port),
+           "--data-dir", str(s.data_dir), "--token", token]
+    s.log = open(s.data_dir.parent / f"server-{s.port}.log", "wb")  # noqa: SIM115
+    s.proc = subprocess.Popen(cmd, cwd=REPO, env=s.env, stdout=s.log, stderr=subprocess.STDOUT,
+                              start_new_session=True)
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            assert s.proc.poll() is None, s.read_log()
+            with contextlib.suppress(httpx.HTTPError):
+                r = httpx.get(s.url + "/api/health", headers={"Authorization": b"Bearer " + token.encode()},
+                              timeout=1.0)
+                if r.status_code == 200:
+                    break
+            assert time.monotonic() < deadline, s.read_log()
+            time.sleep(0.05)
+        yield s
+    finally:
+        s.stop()
+
+
+def test_token_header_query_cookie(token_server: ServerProcess) -> None:
+    token = token_server.token or ""
+    url = token_server.url
+    assert httpx.get(url + "/api/health").status_code == 401
+    assert httpx.get(url + "/api/health", headers={"Authorization": b"Bearer " + token.encode()}).status_code == 200
+    assert httpx.get(url + "/api/health?token=" + quote(token, safe="")).status_code == 303
+    r = httpx.get(url + "/?token=" + quote(token, safe=""))
+    assert r.status_code == 303 and r.headers["location"] == "/"
+    raw_cookie = r.headers["set-cookie"].split(";", 1)[0]
+    assert raw_cookie.startswith("motiontune_token=")
+    value = raw_cookie.split("=", 1)[1]
+    assert all(c.isalnum() or c in "%-._~" for c in value), value  # percent-encoded: safe in a cookie
+    assert httpx.get(url + "/api/health", headers={"Cookie": raw_cookie}).status_code == 200
+    # redirects stay on this origin
+    for evil in ("//evil.example/", "/\\evil.example/", "/%2F%2Fevil.example/"):
+        r = httpx.get(url + evil + "?token=" + quote(token, safe=""))
+        assert r.status_code == 303, (evil, r.status_code)
+        loc = r.headers["location"]
+        assert loc.startswith("/") and not loc.startswith("//") and "\\" not in loc, (evil, loc)
+        assert httpx.URL(url).join(loc).host == "127.0.0.1"
+
+
+@needs_browser
+def test_token_logs_in_through_the_page(chromium, token_server: ServerProcess) -> None:  # type: ignore[no-untyped-def]
+    token = token_server.token or ""
+    ctx = chromium.new_context()
+    pg = ctx.new_page()
+    resp = pg.goto(token_server.url + "/?token=" + quote(token, safe=""))
+    assert resp is not None and resp.status == 200, resp and resp.status
+    assert pg.url.rstrip("/") == token_server.url
+    status = pg.evaluate("fetch('/api/health').then(r => r.status)")
+    assert status == 200
+    # and an EventSource-style request (cookie only) too: a second page in the same context
+    pg2 = ctx.new_page()
+    r2 = pg2.goto(token_server.url + "/api/trajectories")
+    assert r2 is not None and r2.status == 200
+    ctx.close()
+
+
+# --------------------------------------------------------------------------------------------
+# a full disk (tmpfs)
+def _tmpfs_reason(base: Path) -> str | None:
+    if os.geteuid() != 0:
+        return "needs root to mount a small tmpfs"
+    mnt = base / "probe"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mnt)], capture_output=True, text=True)
+    if r.returncode != 0:
+        return f"mount -t tmpfs failed: {r.stderr.strip()}"
+    subprocess.run(["umount", str(mnt)], check=False)
+    return None
+
+
+def _fill(path: Path) -> None:
+    with open(path, "wb") as f:
+        with contextlib.suppress(OSError):
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+
+
+def test_full_disk(tmp_path: Path) -> None:
+    reason = _tmpfs_reason(tmp_path)
+    if reason:
+        pytest.skip(reason)
+    mnt = tmp_path / "tfs"  # the data dir itself (the server's log goes next to it, off the tmpfs)
+    mnt.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)], check=True)
+    s = ServerProcess(mnt)
+    try:
+        s.start()
+        with httpx.Client(base_url=s.url, timeout=30) as c:
+            deadline = time.monotonic() + 60
+            while not c.get("/api/health").json()["jobs_ready"]:
+                assert time.monotonic() < deadline, "job workers never became ready"
+                time.sleep(0.2)
+            assert c.post("/api/jobs", json={"kind": "sleep", "duration_s": 3}).status_code == 202
+            jid = c.get("/api/jobs").json()[0]["id"]
+            filler = mnt / "filler"
+            _fill(filler)
+            r = c.post("/api/trajectories", files={"file": ("full.csv", csv_bytes(10.0), "text/csv")})
+            assert r.status_code == 507, r.text
+            assert "full" in r.json()["detail"]
+            r = c.post("/api/parameter-sets", json=PSET)
+            assert r.status_code == 507, r.text
+            # reads still work
+            assert c.get("/api/health").status_code == 200
+            assert c.get("/api/trajectories").status_code == 200
+            deadline = time.monotonic() + 30  # the job ends; its final write fails (retried), logged
+            while "could not be saved" not in s.read_log():
+                assert time.monotonic() < deadline, s.read_log()
+                time.sleep(0.2)
+            assert c.get(f"/api/jobs/{jid}").json()["status"] in ("queued", "running")
+            # its stream is still open; once space is back the next write records it as failed
+            events: list[str] = []
+
+            def follow() -> None:
+                with httpx.stream("GET", f"{s.url}/api/jobs/{jid}/events", timeout=60) as st:
+                    for line in st.iter_lines():
+                        events.append(line)
+
+            t = threading.Thread(target=follow, daemon=True)
+            t.start()
+            time.sleep(0.5)
+            filler.unlink()
+            assert c.post("/api/parameter-sets", json=PSET).status_code == 201
+            job = c.get(f"/api/jobs/{jid}").json()
+            assert job["status"] == "failed", job
+            assert "could not be saved" in job["error"]
+            t.join(20)
+            assert not t.is_alive(), "the job's event stream did not end"
+            assert any(e.startswith("event: status") for e in events), events
+            # a restart on a full disk says so and still serves reads
+            _fill(filler)
+        s.stop()
+        s2 = ServerProcess(mnt)
+        s2.port = s.port
+        s2.url = s.url
+        s2.start()
+        try:
+            assert httpx.get(s2.url + "/api/trajectories").status_code == 200
+            assert httpx.post(s2.url + "/api/parameter-sets", json=PSET).status_code == 507
+        finally:
+            s2.stop()
+        assert "full" in s2.read_log()
+        filler.unlink()
+        s3 = ServerProcess(mnt).start()  # and a clean restart once space is back
+        try:
+            assert httpx.post(s3.url + "/api/parameter-sets", json=PSET).status_code == 201
+        finally:
+            s3.stop()
+    finally:
+        s.stop()
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+        shutil.rmtree(mnt, ignore_errors=True)
+
+
+# --------------------------------------------------------------------------------------------
+# connection limits
+def test_half_open_connection_is_closed(srv: ServerProcess) -> None:
+    import socket
+
+    from server.httpserver import HEADER_TIMEOUT_S
+
+    with socket.create_connection(("127.0.0.1", srv.port), timeout=HEADER_TIMEOUT_S + 10) as s:
+        s.sendall(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n")  # headers never finished
+        t0 = time.monotonic()
+        data = b""
+        with contextlib.suppress(ConnectionResetError):
+            while chunk := s.recv(4096):
+                data += chunk
+        waited = time.monotonic() - t0
+    assert data == b"" and HEADER_TIMEOUT_S - 1 <= waited <= HEADER_TIMEOUT_S + 5, (data[:100], waited)
+    assert httpx.get(srv.url + "/api/health").status_code == 200
