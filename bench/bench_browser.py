@@ -94,8 +94,25 @@ def guard(blocked: list[str]):  # type: ignore[no-untyped-def]
     return handler
 
 
+def wait_js(page, expression: str, arg: object = None, timeout: float = 30_000) -> object:  # type: ignore[no-untyped-def]
+    """Poll a JS expression (or function of ``arg``) until truthy.  Playwright's wait_for_function
+    needs eval in the page, which the dashboard's Content-Security-Policy forbids."""
+    js = f"(arg) => {{ const f = ({expression}); return typeof f === 'function' ? f(arg) : f; }}"
+    deadline = time.monotonic() + timeout / 1000
+    while True:
+        try:
+            v = page.evaluate(js, arg)
+            if v:
+                return v
+        except Exception:  # noqa: BLE001 - not ready yet (navigation, state not built)
+            pass
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out waiting for {expression!r}")
+        time.sleep(0.005)
+
+
 def wait_latency(page, n: int) -> dict[str, float]:  # type: ignore[no-untyped-def]
-    page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n, timeout=30_000)
+    wait_js(page, "(n) => window.__mt.latencies.length > n", n, timeout=30_000)
     page.wait_for_timeout(250)  # let the trailing metrics/travel redraw finish before the next edit
     return page.evaluate("window.__mt.latencies.at(-1)")
 
@@ -122,7 +139,7 @@ def main() -> None:
                     ctx.route("**/*", guard(blocked))
                     page = ctx.new_page()
                     page.goto(url)
-                    page.wait_for_function("window.__mt && window.__mt.ready", timeout=120_000)
+                    wait_js(page, "window.__mt && window.__mt.ready", timeout=120_000)
                     loads.append(page.evaluate(
                         """(() => { const n = performance.getEntriesByType('navigation')[0];
                                     return {ready: performance.getEntriesByName('mt-ready')[0].startTime,
@@ -134,7 +151,7 @@ def main() -> None:
                 ctx.route("**/*", guard(blocked))
                 page = ctx.new_page()
                 page.goto(url)
-                page.wait_for_function("window.__mt && window.__mt.ready", timeout=120_000)
+                wait_js(page, "window.__mt && window.__mt.ready", timeout=120_000)
                 page.wait_for_timeout(1500)
                 traj = page.evaluate("window.__mt.state.traj.name")
                 drags = []

@@ -14,6 +14,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -21,10 +22,13 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from . import hardening
 from .api import api_router
 from .api.trajectories import UPLOAD_BODY_LIMIT
+from .datalock import DataDirBusy, DataDirLock
+from .httpserver import uvicorn_limits
 from .pages import pages_router, vendor_plotly
-from .security import BodyLimit, TokenMiddleware
+from .security import BodyLimit, TokenMiddleware, check_token
 from .services import ServiceError, Services, save_job_result
 from .state import AppState, Settings
 from .store import Store
@@ -46,10 +50,11 @@ def _lifespan(settings: Settings) -> Any:
         from .seed import seed_store
 
         store = Store(settings.data_dir).open()
+        hardening.startup_checks(store)  # a full or read-only disk: said so, reads still served
         n = store.mark_unfinished_interrupted()
         if n:
             log.warning("%d job(s) left running by a previous server are now 'interrupted'", n)
-        seed_store(store, settings.samples_dir)
+        hardening.seed_safely(lambda: seed_store(store, settings.samples_dir))
         st = AppState(settings, store, Services(store))
         st.jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
                              test_jobs=settings.test_jobs,
@@ -101,7 +106,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                web_dir: str | os.PathLike[str] | None = None,
                samples_dir: str | os.PathLike[str] | None = None,
                max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
-               warm_up: bool = True) -> FastAPI:
+               warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None) -> FastAPI:
     """The motiontune app.
 
     Parameters
@@ -113,6 +118,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         repository's ``web/`` and ``sample_trajectories/``
     max_running, max_queued : job bounds (past them ``POST /api/jobs`` answers 429)
     test_jobs : enable the ``sleep`` job kind (tests only; default from ``MOTIONTUNE_TEST_JOBS=1``)
+    allowed_hosts, bound_host : names accepted in ``Host`` besides loopback (see :mod:`server.security`)
     """
     if test_jobs is None:
         test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
@@ -123,19 +129,22 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         samples_dir=Path(samples_dir or os.environ.get("MOTIONTUNE_SAMPLES_DIR") or REPO_ROOT / "sample_trajectories"),
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
-                  lifespan=_lifespan(settings))
+                  lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
     app.add_exception_handler(ServiceError, _service_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.include_router(api_router)
     app.include_router(pages_router)
     app.include_router(viewer_proxy_router)  # /viewer/ page and /viewer websocket relay
+    hardening.install_routes(app)  # /docs, /redoc from local files; JSON for every error
     if settings.web_dir is not None and settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")
+    hardening.install_inner(app)  # JSON nesting depth / lone surrogates, inside the body bound
     app.add_middleware(BodyLimit, default=JSON_BODY_LIMIT,
                        per_path={("POST", "/api/trajectories"): UPLOAD_BODY_LIMIT})
     if settings.token:
-        app.add_middleware(TokenMiddleware, token=settings.token)  # outermost: nothing is read before auth
+        app.add_middleware(TokenMiddleware, token=settings.token)  # nothing is read before auth
+    hardening.install_outer(app, allowed_hosts, bound_host)  # outermost: Host, Origin, security headers
     return app
 
 
@@ -178,7 +187,7 @@ def is_loopback(host: str) -> bool:
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike[str] = "data",
-          token: str | None = None, viewer_port: int = 0) -> int:
+          token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = ()) -> int:
     """Run the server (blocking); returns the process exit code.
 
     A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
@@ -196,15 +205,28 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     if not (0 <= port <= 65535) or not (0 <= viewer_port <= 65535):
         sys.stderr.write("motiontune serve: ports must be in 0..65535\n")
         return 2
+    why = check_token(token, exposed=not is_loopback(host)) if token else None
+    if why:
+        sys.stderr.write(f"motiontune serve: {why}\n")
+        return 2
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
+    lock = DataDirLock(data_dir)  # one server per data dir (flock; released by the kernel on kill -9)
+    try:
+        lock.acquire(host=shown, port=port or None)
+    except (DataDirBusy, OSError) as e:
+        sys.stderr.write(f"motiontune serve: {e}\n")
+        return 2
     # viser itself listens on loopback only; the page reaches it through /viewer on this port,
     # behind the same token check (server/viewer_proxy.py)
-    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown)
+    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
+                     allowed_hosts=allowed_hosts, bound_host=host)
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
-                            timeout_graceful_shutdown=3)
-    server = uvicorn.Server(config)
+                            timeout_graceful_shutdown=3, **uvicorn_limits())  # timeouts, connection cap
+    from .lifecycle import CleanExitServer
+
+    server = CleanExitServer(config)  # SIGTERM / SIGINT: graceful shutdown, exit 0
 
     orig_startup = server.startup
 
@@ -215,7 +237,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
             for sock in getattr(srv, "sockets", []):
                 bound = sock.getsockname()[1]
                 break
-        q = f"/?token={token}" if token else "/"
+        lock.update(port=bound)
+        q = f"/?token={quote(token, safe='')}" if token else "/"
         st: AppState | None = getattr(app.state, "mt", None)
         print(f"motiontune dashboard: http://{shown}:{bound}{q}", flush=True)
         print(f"motiontune API docs:  http://{shown}:{bound}/docs", flush=True)
@@ -229,4 +252,6 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
         server.run()
     except KeyboardInterrupt:
         pass
+    finally:
+        lock.release()
     return 0 if server.started else 1

@@ -8,6 +8,12 @@ Runs once per data dir (recorded in the ``meta`` table as ``seeded``):
   simulator config; other JSON (column mappings, notes) is skipped;
 - the shipped simulators (``vms``, ``hexapod``) under their own names as ids;
 - the built-in parameter set ``paper-illustrative`` (G 0.75, Omega 0.3 rad/s on every axis).
+
+The first screen compares the Shuttle's hand-tuned ``shuttle_standard.json`` (set A) with the
+optimiser's ``shuttle_optimised.json`` (set B): they get the fixed ids in :data:`FIRST_SCREEN`,
+which the dashboard looks for.  A shipped file that a store seeded before it existed is added
+once later (recorded in ``meta`` as ``seeded:<id>``, so deleting it keeps it deleted).  Without
+the optimised file the dashboard falls back to another set as B.
 """
 
 from __future__ import annotations
@@ -20,20 +26,24 @@ from pathlib import Path
 import motioncore as mc
 
 from .param_meta import split_meta
-from .store import Store
+from .store import NotFound, Store
 
-__all__ = ["seed_store", "PAPER_ILLUSTRATIVE"]
+__all__ = ["seed_store", "PAPER_ILLUSTRATIVE", "FIRST_SCREEN"]
 
 log = logging.getLogger("motiontune.seed")
 
 PAPER_ILLUSTRATIVE = mc.ParameterSet((0.75,) * 6, (0.3,) * 6, "paper-illustrative",
                                      "Built in: G 0.75 and Omega 0.3 rad/s on all six axes.")
 
+FIRST_SCREEN = {"shuttle_standard.json": "shuttle-standard", "shuttle_optimised.json": "shuttle-optimised"}
+"""Shipped parameter-set files -> the store ids the dashboard opens with (set A, set B)."""
+
 
 def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
     """Seed an empty store once; returns counts of what was added (all zero if already seeded)."""
     counts = {"trajectories": 0, "parameter_sets": 0, "simulators": 0, "skipped": 0}
     if store.get_meta("seeded") is not None:
+        counts["parameter_sets"] += _seed_first_screen_late(store, samples_dir)
         return counts
     for name in mc.shipped_simulators():
         try:
@@ -64,11 +74,11 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
                 counts["skipped"] += 1
                 continue
             try:
-                core, meta = split_meta(d)
-                ps = mc.ParameterSet.from_dict(core)
-                if "name" not in d:
-                    ps = dataclasses.replace(ps, name=p.stem.removesuffix(".params"))
-                store.add_parameter_set(ps, origin="seed", meta=meta)
+                ps, meta = _parameter_set(d, p)
+                doc_id = FIRST_SCREEN.get(p.name)
+                store.add_parameter_set(ps, origin="seed", meta=meta, doc_id=doc_id)
+                if doc_id is not None:
+                    store.set_meta(f"seeded:{doc_id}", p.name)
                 counts["parameter_sets"] += 1
                 continue
             except ValueError:
@@ -83,3 +93,42 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
     store.set_meta("seeded", json.dumps(counts))
     log.info("seeded the store: %s", counts)
     return counts
+
+
+def _parameter_set(d: dict[str, object], p: Path) -> tuple[mc.ParameterSet, dict[str, object]]:
+    """A parameter set and its optimiser metadata from a JSON object (``ValueError`` if it is none)."""
+    core, meta = split_meta(d)
+    ps = mc.ParameterSet.from_dict(core)
+    if "name" not in d:
+        ps = dataclasses.replace(ps, name=p.stem.removesuffix(".params"))
+    return ps, meta
+
+
+def _seed_first_screen_late(store: Store, samples_dir: Path | None) -> int:
+    """Add a first-screen set whose file shipped after this store was seeded (once per id)."""
+    added = 0
+    if samples_dir is None or not samples_dir.is_dir():
+        return added
+    for fname, doc_id in FIRST_SCREEN.items():
+        p = samples_dir / fname
+        if not p.is_file() or store.get_meta(f"seeded:{doc_id}") is not None:
+            continue
+        try:
+            store.get_parameter_set(doc_id)
+            store.set_meta(f"seeded:{doc_id}", fname)
+            continue
+        except NotFound:
+            pass
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+            if not isinstance(d, dict):
+                raise ValueError("not a JSON object")
+            ps, meta = _parameter_set(d, p)
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            log.warning("seed: %s skipped: %s", fname, e)
+            continue
+        store.add_parameter_set(ps, origin="seed", meta=meta, doc_id=doc_id)
+        store.set_meta(f"seeded:{doc_id}", fname)
+        log.info("seeded %s as parameter set %r", fname, doc_id)
+        added += 1
+    return added

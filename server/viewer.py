@@ -1,8 +1,8 @@
 """The 3D cab viewer: a viser scene beside the FastAPI app.
 
 Scene: the simulator's translational travel envelope as 12 line segments (a box of ±position
-limits), the cab as a frame ``/cab`` with a box child, and in viser's own panel a play/pause
-button and a time slider.  ``load_scene`` runs the drive and keeps cab positions and attitudes
+limits), the cab as a frame ``/cab`` with a box child; the page has the one play/pause and time
+control (``set_playing`` / ``set_time``); viser's own panel is minimised.  ``load_scene`` runs the drive and keeps cab positions and attitudes
 at :data:`FPS`; ``set_time`` moves the cab; the page polls ``state`` to keep its cursor in step.
 
 Axes.  The core uses body axes x forward, y right, z down (NED-like) and Euler angles roll φ,
@@ -93,7 +93,6 @@ class CabViewer:
         self._scene_info: dict[str, Any] = {}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._last_slider = 0.0
 
     @property
     def url(self) -> str | None:
@@ -107,15 +106,16 @@ class CabViewer:
         self.server = srv
         self.port = int(srv.get_port())
         srv.scene.set_up_direction("+z")
-        # compact, collapsible controls: the dashboard embeds this page in a small card
-        srv.gui.configure_theme(control_layout="collapsible", control_width="small", show_share_button=False)
+        # The dashboard has the one play / pause / scrub control; viser's own panel (it cannot be
+        # removed in viser 1.1) is floated and minimised to a small chip in the corner.
+        srv.gui.configure_theme(control_layout="floating", control_width="small", show_logo=False,
+                                show_share_button=False)
+        self._minimise_panel()
+        self._limits: FloatArray = mc.load_simulator("vms").position_limits()
+        srv.on_client_connect(self._on_connect)
         self._envelope(mc.load_simulator("vms").position_limits())
         self._cab = srv.scene.add_frame("/cab", show_axes=True, axes_length=0.6, axes_radius=0.02)
         srv.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=CAB_DIMENSIONS_M, opacity=0.85)
-        self._play = srv.gui.add_button("Play", icon=None)
-        self._slider = srv.gui.add_slider("time [s]", min=0.0, max=1.0, step=0.01, initial_value=0.0)
-        self._play.on_click(self._on_play)
-        self._slider.on_update(self._on_slider)
         self._thread = threading.Thread(target=self._run, name="motiontune-viewer-play", daemon=True)
         self._thread.start()
         log.info("3D viewer on %s", self.url)
@@ -130,10 +130,39 @@ class CabViewer:
             except Exception:  # noqa: BLE001
                 pass
 
+    def _on_connect(self, client: Any) -> None:
+        self._minimise_panel()
+        self._aim(client)
+
+    def _aim(self, client: Any) -> None:
+        """Camera from front-left, above, far enough to see the whole envelope."""
+        try:
+            r = 2.3 * max(*(float(v) for v in self._limits[:3]), 1.5)  # the cab box is ~1.2 m
+            client.camera.up_direction = (0.0, 0.0, 1.0)
+            client.camera.position = (0.55 * r, -0.8 * r, 0.22 * r)
+            client.camera.look_at = (0.0, 0.0, 0.0)
+        except Exception as e:  # noqa: BLE001 - cosmetic only
+            log.debug("viser camera not set: %s", e)
+
+    def _minimise_panel(self) -> None:
+        try:
+            panel = self.server.gui.main_panel
+            panel.float(x=8, y=8)
+            panel.minimize()
+        except Exception as e:  # noqa: BLE001 - cosmetic only
+            log.debug("viser panel not minimised: %s", e)
+
     # scene -----------------------------------------------------------------------------
     def _envelope(self, limits: FloatArray) -> None:
+        """The travel envelope (± position limits) as 12 orange edges."""
         seg = envelope_segments(limits)
-        self.server.scene.add_line_segments("/envelope", points=seg, colors=(220, 220, 220), thickness=0.02)
+        lx, ly, lz = (float(v) for v in limits[:3])
+        self.server.scene.add_line_segments("/envelope", points=seg, colors=(230, 120, 20),
+                                            thickness=max(0.02, 0.006 * max(lx, ly, lz)))
+        # the envelope's floor as a grid (viser is z up): where "down" ends
+        self.server.scene.add_grid("/envelope_floor", width=2 * lx, height=2 * ly, cell_size=max(0.25, lx / 4),
+                                   position=(0.0, 0.0, -lz), cell_color=(205, 210, 218),
+                                   section_color=(170, 176, 188))
 
     def load_scene(self, traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulator,
                    info: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -153,28 +182,30 @@ class CabViewer:
             self._playing = False
             self._t = 0.0
             self._scene_info = dict(info or {})
+        new_limits = sim.position_limits()
+        reaim = not np.allclose(new_limits[:3], self._limits[:3])
+        self._limits = new_limits
         with self.server.atomic():
-            self._envelope(sim.position_limits())
-            self._slider.max = max(duration, 0.01)
-            self._play.label = "Play"
-        self._show(0.0, update_slider=True)
+            self._envelope(new_limits)
+        if reaim:
+            for client in self.server.get_clients().values():
+                self._aim(client)
+        self._show(0.0)
         return self.state()
 
-    def _show(self, t: float, update_slider: bool) -> None:
+    def _show(self, t: float) -> None:
         with self._lock:
             i = int(np.clip(round(t * FPS), 0, self._frames_t.size - 1))
             p, q = self._frames_pos[i], self._frames_wxyz[i]
         with self.server.atomic():
             self._cab.position = np.asarray(p, dtype=np.float64)
             self._cab.wxyz = np.asarray(q, dtype=np.float64)
-            if update_slider:
-                self._slider.value = round(float(t), 2)  # type: ignore[misc]
 
     def set_time(self, t: float) -> dict[str, Any]:
         with self._lock:
             t = float(min(max(0.0, t), self._duration))
             self._t = t
-        self._show(t, update_slider=True)
+        self._show(t)
         return self.state()
 
     def set_playing(self, playing: bool) -> dict[str, Any]:
@@ -182,27 +213,12 @@ class CabViewer:
             if playing and self._t >= self._duration:
                 self._t = 0.0
             self._playing = bool(playing) and self._loaded
-        self._play.label = "Pause" if self._playing else "Play"
         return self.state()
 
     def state(self) -> dict[str, Any]:
         with self._lock:
             return {"t": round(self._t, 4), "playing": self._playing, "duration": self._duration,
                     "loaded": self._loaded, **self._scene_info}
-
-    # GUI callbacks (viser threads) -------------------------------------------------------
-    def _on_play(self, event: Any) -> None:
-        with self._lock:
-            playing = self._playing
-        self.set_playing(not playing)
-
-    def _on_slider(self, event: Any) -> None:
-        if getattr(event, "client", None) is None:
-            return  # our own update
-        with self._lock:
-            self._t = float(min(max(0.0, float(self._slider.value)), self._duration))
-            t = self._t
-        self._show(t, update_slider=False)
 
     def _run(self) -> None:
         last = time.monotonic()
@@ -217,13 +233,8 @@ class CabViewer:
                 t = self._t
                 if t >= self._duration:
                     self._playing = False
-            slider = now - self._last_slider >= 0.1 or not self._playing
-            if slider:
-                self._last_slider = now
             try:
-                self._show(t, update_slider=slider)
-                if not self._playing:
-                    self._play.label = "Play"
+                self._show(t)
             except Exception:  # noqa: BLE001 - keep the playback thread alive
                 log.exception("viewer frame update failed")
                 time.sleep(0.5)

@@ -38,7 +38,6 @@ async def viewer_page(request: Request) -> FileResponse:
 @router.websocket("/viewer")
 async def viewer_socket(ws: WebSocket) -> None:
     from websockets.asyncio.client import connect
-    from websockets.exceptions import ConnectionClosed
 
     st = ws.app.state.mt
     if st.viewer is None or st.viewer.port is None:
@@ -69,16 +68,43 @@ async def viewer_socket(ws: WebSocket) -> None:
             else:
                 await ws.send_text(data)
 
+    # A closed tab, a reload or a dropped network shows up here as a disconnect on one side or the
+    # other, mid-send or mid-receive: that is how a viewer session normally ends, so it is one
+    # INFO line, never a traceback.  Anything else is logged once, briefly, and the relay ends.
     tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_page())]
+    reason = "closed"
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-    except (WebSocketDisconnect, ConnectionClosed):
-        pass
+        done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        for t in done:
+            exc = t.exception()
+            if exc is not None:
+                reason = _disconnect_reason(exc)
+    except asyncio.CancelledError:
+        reason = "server shutting down"
+        raise
     finally:
         for t in tasks:
             t.cancel()
-        await upstream.close()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        try:
+            await upstream.close()
+        except Exception:  # noqa: BLE001 - viser side already gone
+            pass
         try:
             await ws.close()
-        except RuntimeError:
-            pass  # already closed by the page
+        except Exception:  # noqa: BLE001 - already closed by the page (WebSocketDisconnect / RuntimeError)
+            pass
+        log.info("3D viewer connection ended (%s)", reason)
+
+
+def _disconnect_reason(exc: BaseException) -> str:
+    from websockets.exceptions import ConnectionClosed
+
+    if isinstance(exc, WebSocketDisconnect):
+        return f"page disconnected, code {exc.code}"
+    if isinstance(exc, ConnectionClosed):
+        return "viser closed the connection"
+    if isinstance(exc, OSError | RuntimeError):
+        return f"dropped: {type(exc).__name__}"
+    log.warning("3D viewer relay stopped: %s: %s", type(exc).__name__, exc)
+    return "relay error"

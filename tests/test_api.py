@@ -304,6 +304,24 @@ def test_fidelity_regions(client: httpx.Client) -> None:
             assert len(c["omega"]) == len(c["gain"]) > 10
 
 
+def test_fidelity_regions_per_simulator(client: httpx.Client) -> None:
+    d = client.get("/api/fidelity/regions", params={"simulator": "hexapod"}).json()
+    assert d["simulator"] == "hexapod" and d["zeta"] == 0.7   # the shipped hexapod's washout damping
+    assert d["translation"]["high"]["omega"]
+    assert client.get("/api/fidelity/regions", params={"simulator": "no-such-sim"}).status_code == 404
+    # a simulator with another washout damping gets other curves
+    body = client.get("/api/simulators/vms").json()["body"]
+    body = {**body, "name": "vms-damped", "damping": 1.0}
+    sid = client.post("/api/simulators", json=body).json()["id"]
+    try:
+        damped = client.get("/api/fidelity/regions", params={"simulator": sid}).json()
+        base = client.get("/api/fidelity/regions").json()
+        assert damped["zeta"] == 1.0
+        assert damped["translation"]["high"]["omega_max"] != base["translation"]["high"]["omega_max"]
+    finally:
+        client.delete(f"/api/simulators/{sid}")
+
+
 def test_page_docs_and_plotly(client: httpx.Client) -> None:
     r = client.get("/")
     assert r.status_code == 200 and "<html" in r.text.lower()

@@ -7,6 +7,7 @@
 
 import * as api from "./api.js";
 import { AXES, DEFAULT_UNITS } from "./units.js";
+import { escapeHtml } from "./html.js";
 import { FidelityCharts } from "./fidelity.js";
 import { ParamsTable } from "./params_table.js";
 import { Overlays } from "./overlays.js";
@@ -94,15 +95,26 @@ function paramsRef(set) {
   return set.id !== undefined && set.id !== null && !set.modified ? { id: set.id } : paramSetJson(set);
 }
 
+/** Fidelity class per axis: the server's (from the last drive of exactly this set and simulator),
+ *  else from the server's curves for this simulator while a drag waits for its answer. */
 function classes(set) {
   const out = {};
   if (!set) return out;
-  for (const a of AXES) out[a] = fidelity.classify(a, set.axes[a].gain, set.axes[a].washout);
+  const d = S.drive;
+  const same = d && d.fidelity && d.simulatorId === S.sim &&
+    AXES.every((a) => d.params?.axes?.[a]?.gain === set.axes[a].gain && d.params?.axes?.[a]?.washout === set.axes[a].washout);
+  for (const a of AXES) out[a] = same ? d.fidelity[a] : fidelity.classify(a, set.axes[a].gain, set.axes[a].washout);
   return out;
 }
 
+/** The region curves for the selected simulator (its washout damping). */
+async function loadRegions() {
+  const regions = await api.get(`api/fidelity/regions?simulator=${encodeURIComponent(S.sim)}`);
+  fidelity.setRegions(regions);
+}
+
 function fillSetPickers() {
-  const opts = S.sets.map((s) => `<option value="${s.id}">${escapeHtml(s.name)}</option>`).join("");
+  const opts = S.sets.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name)}</option>`).join("");
   $("set-a").innerHTML = opts;
   $("set-b").innerHTML = `<option value="">(none)</option>` + opts;
   if (S.a?.id !== undefined) $("set-a").value = String(S.a.id);
@@ -115,9 +127,6 @@ function markModified() {
   if (opt && S.a && !opt.textContent.endsWith(" (edited)")) opt.textContent = `${S.a.name} (edited)`;
 }
 
-function escapeHtml(s) {
-  return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
-}
 
 function findSet(id) {
   return S.sets.find((s) => String(s.id) === String(id)) ?? null;
@@ -145,12 +154,14 @@ async function loadSets() {
   S.sets = (await api.get("api/parameter-sets")).map(normaliseSet);
 }
 
+/** The first screen: the Shuttle's standard set (A) against the shipped optimised set (B), as
+ *  seeded by server/seed.py under fixed ids; without them, by name, as before. */
 function chooseDefaults() {
-  const std = S.sets.find((s) => /shuttle[-_ ]?standard/i.test(s.name)) ??
+  const std = findSet("shuttle-standard") ?? S.sets.find((s) => /shuttle[-_ ]?standard/i.test(s.name)) ??
               S.sets.find((s) => /standard/i.test(s.name)) ?? S.sets[0];
   S.a = clone(std);
   S.aOrig = clone(std);
-  const other = S.sets.find((s) => s !== std && /optim/i.test(s.name)) ??
+  const other = findSet("shuttle-optimised") ?? S.sets.find((s) => s !== std && /optim/i.test(s.name)) ??
                 S.sets.find((s) => s !== std && /illustrative/i.test(s.name)) ?? S.sets.find((s) => s !== std);
   S.b = clone(other ?? null);
 }
@@ -199,6 +210,7 @@ $("set-b").addEventListener("change", () => {
   refreshSets();
   markEdit();
   requestDrive();
+  if (S.view === "b") sceneSoon();
 });
 $("reset-a").addEventListener("click", () => {
   S.a = clone(S.aOrig);
@@ -300,6 +312,7 @@ async function requestDrive() {
   const ckey = compareKey();
   const reuse = ckey !== null && compareCache?.key === ckey;
   const t0 = performance.now();
+  const sentSim = S.sim;
   let d;
   try {
     d = await api.request("api/drive", { method: "POST", json: driveBody(reuse), signal: ctrl.signal });
@@ -321,7 +334,9 @@ async function requestDrive() {
   if (mySeq < drawnSeq) return;            // an answer to a newer state was drawn already
   drawnSeq = mySeq;
   const t1 = performance.now();
+  d.simulatorId = sentSim;
   S.drive = d;
+  table.update(S.a, S.b, classes(S.a), { a: boundsOf(S.a), b: boundsOf(S.b) }, S.units);
   await overlays.render(d, S.units);
   await nextFrame();
   const t2 = performance.now();
@@ -334,6 +349,7 @@ async function requestDrive() {
   // metrics and travel follow the overlays; skipped while a newer answer is on its way
   if ((inFlight && mySeq < seq) || mySeq < drawnSeq) return;
   await renderPanels();
+  updateLive(S.t);
   const t3 = performance.now();
   MT.drives += 1;
   $("drive-time").textContent =
@@ -369,7 +385,72 @@ function onTime(t) {
   S.t = t;
   overlays.setCursor(t);
   travel.setCursor(t);
+  updateLive(t);
 }
+
+// The 3D view shows one set (S.view: "a" | "b"); the caption names it, and a small bar per axis
+// shows |position(t)| / limit of that set from the drawn drive, red within 5 % of the limit.
+S.view = "a";
+
+function viewedSet() {
+  return S.view === "b" && S.b ? S.b : S.a;
+}
+
+function captionHtml() {
+  const set = viewedSet();
+  if (!set) return "—";
+  const who = set === S.a ? "a" : "b";
+  const name = set === S.a ? names().a : names().b;
+  const lu = `${S.units.length} / ${S.units.angle}`;
+  return `Showing <span class="${who}">set ${who.toUpperCase()} · ${escapeHtml(name)}</span><br>` +
+    `<span class="muted">${escapeHtml(S.traj?.name ?? "")} on ${escapeHtml(S.sim)} · positions in ${lu}</span>`;
+}
+
+function indexAt(time, t) {
+  let lo = 0, hi = time.length - 1;
+  if (hi < 0) return -1;
+  while (lo < hi) { const m = (lo + hi) >> 1; if (time[m] < t) lo = m + 1; else hi = m; }
+  return lo;
+}
+
+function updateLive(t) {
+  const box = $("live-bars");
+  const d = S.drive;
+  $("viewer-caption").innerHTML = captionHtml();
+  if (!d) { box.innerHTML = ""; return; }
+  const src = viewedSet() === S.a ? d : d.compare;
+  if (!src?.position) { box.innerHTML = ""; return; }
+  const i = indexAt(d.time, t);
+  box.innerHTML = AXES.map((axis) => {
+    const lim = d.limits?.[axis];
+    const v = i >= 0 && lim ? Math.abs(src.position[axis][i] ?? 0) / lim : 0;
+    const near = v >= 0.95;
+    const cls = `${viewedSet() === S.a ? "" : "b"}${near ? " near" : ""}`;
+    return `<span>${axis}</span><div class="lb-track" data-axis="${axis}"><div class="lb-fill ${cls}" ` +
+      `style="width:${Math.min(v, 1) * 100}%"></div></div><span class="lb-pct${near ? " near" : ""}">${(v * 100).toFixed(0)}%</span>`;
+  }).join("");
+}
+MT.updateLive = updateLive;
+
+for (const b of document.querySelectorAll("#viewer-set button")) {
+  b.addEventListener("click", () => {
+    S.view = b.dataset.set;
+    for (const o of document.querySelectorAll("#viewer-set button")) o.classList.toggle("on", o === b);
+    updateLive(S.t);
+    sceneSoon();
+  });
+}
+
+$("viewer-expand").addEventListener("click", () => {
+  const card = $("viewer-card");
+  const on = !card.classList.contains("expanded");
+  card.classList.toggle("expanded", on);
+  $("viewer-expand").setAttribute("aria-pressed", String(on));
+  $("viewer-expand").textContent = on ? "✕ close" : "⤢ expand";
+});
+document.addEventListener("keydown", (e) => {
+  if (e.key === "Escape" && $("viewer-card").classList.contains("expanded")) $("viewer-expand").click();
+});
 
 let sceneTimer = null;
 function sceneSoon(t = null) {
@@ -377,7 +458,7 @@ function sceneSoon(t = null) {
   sceneTimer = setTimeout(() => {
     if (!S.traj || !S.a) return;
     if (t !== null) viewer.seek(t, false);
-    viewer.loadScene(S.traj.id, paramsRef(S.a), S.sim, Number(S.traj.duration_s) || 0);
+    viewer.loadScene(S.traj.id, paramsRef(viewedSet()), S.sim, Number(S.traj.duration_s) || 0);
   }, 250);
 }
 
@@ -391,11 +472,14 @@ for (const b of document.querySelectorAll(".seg button")) {
     }
     refreshSets();
     renderDrive();
+    updateLive(S.t);
   });
 }
 
-$("sim-select").addEventListener("change", () => {
+$("sim-select").addEventListener("change", async () => {
   S.sim = $("sim-select").value;
+  try { await loadRegions(); } catch (e) { status(`fidelity regions: ${e.detail ?? e.message}`, true); }
+  refreshSets();
   markEdit();
   requestDrive();
   sceneSoon();
@@ -427,13 +511,12 @@ $("export-report").addEventListener("click", async () => {
 
 async function main() {
   try {
-    const [regions, sims] = await Promise.all([api.get("api/fidelity/regions"), api.get("api/simulators"), loadSets(),
-                                               trajPanel.load()]);
-    fidelity.setRegions(regions);
+    const [sims] = await Promise.all([api.get("api/simulators"), loadSets(), trajPanel.load()]);
     S.simulators = sims;
-    $("sim-select").innerHTML = sims.map((s) => `<option value="${s.id}">${escapeHtml(s.name ?? s.id)}</option>`).join("");
+    $("sim-select").innerHTML = sims.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name ?? s.id)}</option>`).join("");
     S.sim = sims.find((s) => s.id === "vms")?.id ?? sims[0]?.id ?? "vms";
     $("sim-select").value = S.sim;
+    await loadRegions();
     chooseDefaults();
     fillSetPickers();
     refreshSets();

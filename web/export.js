@@ -4,10 +4,8 @@
 
 import { AXES, fmt, label, toDisplay } from "./units.js";
 import { pctChange, rmsRows } from "./metrics.js";
+import { escapeHtml as esc } from "./html.js";
 
-function esc(s) {
-  return String(s ?? "").replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
-}
 
 export function download(filename, text, type) {
   const blob = new Blob([text], { type });

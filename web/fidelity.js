@@ -1,17 +1,33 @@
 // Fidelity charts in (Omega, G) space (the paper's Figs. 2 and 7) with draggable set-A points.
 //
-// Regions come from GET /api/fidelity/regions: for each of "translation" / "rotation",
-// "high" is the high/medium boundary curve and "medium" the medium/low one.  A point is
-// "high" when it lies above/left of the high curve, "medium" when above/left of the medium
-// curve only, "low" otherwise.  Dragging uses pointer events and our own pixel<->data
-// mapping (fixed axis ranges), with Plotly.restyle for the live point position.
+// Regions come from GET /api/fidelity/regions?simulator=ID (the simulator's washout damping
+// shapes them): for each of "translation" / "rotation", "high" is the high/medium boundary
+// curve and "medium" the medium/low one.  The classes shown in the table come from the server's
+// /api/drive answer; classify() here (same curves) only fills the gap while a drag is waiting.
+//
+// The charts survive any set:
+// - fixed axis ranges (X_MAX, G_MAX) that cover the regions; a point beyond them is drawn at the
+//   edge as an arrow marker, its label carrying its value (e.g. "surge Ω 3.40 →");
+// - point labels are plotly annotations placed by labelLayout(): for each point the first
+//   candidate offset whose box stays inside the plot area and overlaps no other label or marker,
+//   with a leader line when it sits away from its point;
+// - hit-testing only ever grabs set A: the nearest set-A point within HIT_PX, and never when a
+//   set-B marker is nearer to the pointer; the point keeps its offset to the pointer (no jump).
 
 import { TRANSLATIONAL, ROTATIONAL } from "./units.js";
 
-const Y_TOP = 1.04;
+export const X_MAX = 2.0;        // rad/s: points beyond are drawn here, as arrows
+export const G_MAX = 1.05;       // likewise for G (above 1 only with allow_gain_above_one)
+const X_MIN = -0.05;             // a little room around the edges so a marker there stays inside
+const X_HI = X_MAX + 0.06;
+const G_MIN = -0.03;
+const G_HI = G_MAX + 0.04;
 const HIT_PX = 14;
+const MARKER_R = 7;
 const COLORS = { a: "#1f5fbf", b: "#c8332b", high: "#d9efdc", medium: "#fbf0c9", low: "#f7dcda" };
-const TEXTPOS = { a: ["top right", "bottom right", "top left"], b: ["bottom left", "top left", "bottom right"] };
+const LABEL_FONT = 11;
+const LABEL_H = 15;
+const CHAR_W = 6.3;
 
 function interp(xs, ys, x) {
   if (x <= xs[0]) return ys[0];
@@ -39,6 +55,69 @@ export function kindOf(axis) {
   return TRANSLATIONAL.includes(axis) ? "translation" : "rotation";
 }
 
+/** Where a (G, Omega) point is drawn: clamped into the ranges, with the overflow directions. */
+export function placed(gain, omega) {
+  const over = { right: omega > X_MAX, top: gain > G_MAX, bottom: gain < 0 };
+  return {
+    x: Math.min(Math.max(omega, 0), X_MAX), y: Math.min(Math.max(gain, 0), G_MAX), over,
+    out: over.right || over.top || over.bottom,
+  };
+}
+
+function fmt2(v) { return Math.abs(v) >= 10 ? v.toFixed(1) : v.toFixed(2); }
+
+/** Label text of a point; out-of-range points carry their value and an arrow. */
+function labelText(axis, gain, omega, p) {
+  if (!p.out) return axis;
+  const parts = [];
+  if (p.over.right) parts.push(`Ω ${fmt2(omega)} →`);
+  if (p.over.top) parts.push(`G ${fmt2(gain)} ↑`);
+  if (p.over.bottom) parts.push(`G ${fmt2(gain)} ↓`);
+  return `${axis} ${parts.join(" ")}`;
+}
+
+const overlap = (a, b) => a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1;
+
+// candidate label offsets (px, text-box centre relative to the point), nearest first
+const CANDIDATES = (() => {
+  const out = [];
+  for (const r of [16, 26, 40, 56]) {
+    for (const [dx, dy] of [[1, -1], [1, 1], [-1, -1], [-1, 1], [0, -1], [0, 1], [1, 0], [-1, 0]]) {
+      out.push([dx * (r + (dx ? 10 : 0)), dy * r * 0.8]);
+    }
+  }
+  return out;
+})();
+
+/**
+ * Label boxes for points in pixel space: [{px, py, w, h, ...}] -> [{dx, dy, box, leader}] with
+ * every box inside [0, W] x [0, H], not over another label or any marker.
+ */
+export function labelLayout(points, W, H, fixed = []) {
+  const markers = points.map((p) => ({ x0: p.px - MARKER_R, x1: p.px + MARKER_R, y0: p.py - MARKER_R, y1: p.py + MARKER_R }));
+  const taken = [...fixed];
+  return points.map((p, i) => {
+    let best = null;
+    for (const [dx, dy] of CANDIDATES) {
+      const cx = p.px + dx, cy = p.py + dy;
+      const box = { x0: cx - p.w / 2, x1: cx + p.w / 2, y0: cy - p.h / 2, y1: cy + p.h / 2 };
+      if (box.x0 < 1 || box.y0 < 1 || box.x1 > W - 1 || box.y1 > H - 1) continue;
+      if (taken.some((b) => overlap(b, box)) || markers.some((m) => overlap(m, box))) continue;
+      best = { dx, dy, box };
+      break;
+    }
+    if (!best) {
+      // nothing free: the nearest in-area spot (clamped), so it never clips
+      const cx = Math.min(Math.max(p.px + 18, p.w / 2 + 1), W - p.w / 2 - 1);
+      const cy = Math.min(Math.max(p.py - 16, p.h / 2 + 1), H - p.h / 2 - 1);
+      best = { dx: cx - p.px, dy: cy - p.py, box: { x0: cx - p.w / 2, x1: cx + p.w / 2, y0: cy - p.h / 2, y1: cy + p.h / 2 } };
+    }
+    best.leader = Math.hypot(best.dx, best.dy) > 24;
+    taken.push(best.box);
+    return best;
+  });
+}
+
 class FidelityChart {
   constructor(el, kind, onDrag) {
     this.el = el;
@@ -48,7 +127,6 @@ class FidelityChart {
     this.regions = null;
     this.a = null;
     this.b = null;
-    this.xmax = 1.5;
     this.drag = null;
     this.ready = false;
     el.addEventListener("pointerdown", (e) => this._down(e), true);
@@ -66,80 +144,136 @@ class FidelityChart {
     return [
       { ...base, name: "medium", fill: "toself", fillcolor: COLORS.medium,
         x: [...mx, mx[mx.length - 1], hx[hx.length - 1], ...[...hx].reverse()],
-        y: [...my, Y_TOP, Y_TOP, ...[...hy].reverse()] },
+        y: [...my, G_HI, G_HI, ...[...hy].reverse()] },
       { ...base, name: "high", fill: "toself", fillcolor: COLORS.high,
-        x: [...hx, hx[hx.length - 1], 0], y: [...hy, Y_TOP, Y_TOP] },
+        x: [...hx, hx[hx.length - 1], X_MIN, X_MIN], y: [...hy, G_HI, G_HI, hy[0]] },
       { ...base, name: "high/medium boundary", x: hx, y: hy, line: { color: "#3d8a4f", width: 1.5 } },
       { ...base, name: "medium/low boundary", x: mx, y: my, line: { color: "#b48a1c", width: 1.5 } },
     ];
   }
 
+  _points(set) {
+    return this.axes.map((a) => {
+      const g = set.axes[a].gain, w = set.axes[a].washout;
+      const p = placed(g, w);
+      return { axis: a, gain: g, omega: w, ...p, text: labelText(a, g, w, p) };
+    });
+  }
+
+  _symbol(p, isA) {
+    if (!p.out) return isA ? "circle" : "circle-open";
+    const s = p.over.right ? "triangle-right" : p.over.top ? "triangle-up" : "triangle-down";
+    return isA ? s : `${s}-open`;
+  }
+
   _pointsTrace(set, which) {
-    const xs = this.axes.map((a) => set.axes[a].washout);
-    const ys = this.axes.map((a) => set.axes[a].gain);
+    const pts = this._points(set);
     const isA = which === "a";
     return {
-      type: "scatter", mode: "markers+text", name: isA ? "set A" : "set B", showlegend: false,
-      x: xs, y: ys, text: this.axes, textposition: TEXTPOS[which], cliponaxis: false,
-      textfont: { size: isA ? 11 : 10, color: isA ? "#173f7d" : "#a5463f" },
+      type: "scatter", mode: "markers", name: isA ? "set A" : "set B", showlegend: false,
+      x: pts.map((p) => p.x), y: pts.map((p) => p.y), cliponaxis: false,
       marker: isA
-        ? { size: 13, color: COLORS.a, line: { color: "#ffffff", width: 1.5 } }
-        : { size: 12, color: "rgba(0,0,0,0)", line: { color: COLORS.b, width: 2 } },
-      customdata: this.axes,
-      hovertemplate: `%{customdata} (${isA ? "A" : "B"})<br>Ω = %{x:.3f} rad/s<br>G = %{y:.3f}<extra></extra>`,
+        ? { size: 13, color: COLORS.a, line: { color: "#ffffff", width: 1.5 }, symbol: pts.map((p) => this._symbol(p, true)) }
+        : { size: 12, color: COLORS.b, line: { color: COLORS.b, width: 2 }, symbol: pts.map((p) => this._symbol(p, false)) },
+      customdata: pts.map((p) => [p.axis, p.omega, p.gain]),
+      hovertemplate: `%{customdata[0]} (${isA ? "A" : "B"})<br>Ω = %{customdata[1]:.3f} rad/s<br>G = %{customdata[2]:.3f}<extra></extra>`,
     };
   }
 
-  _xmaxFor() {
-    let m = 1.5;
-    for (const s of [this.a, this.b]) {
-      if (!s) continue;
-      for (const a of this.axes) m = Math.max(m, s.axes[a].washout * 1.1);
+  /** Plot-area size in px: from plotly once drawn, else estimated from the element. */
+  _area() {
+    const s = this.el._fullLayout?._size;
+    if (s) return { w: s.w, h: s.h };
+    const m = this._margin();
+    return { w: Math.max(50, this.el.clientWidth - m.l - m.r), h: Math.max(50, this.el.clientHeight - m.t - m.b) };
+  }
+
+  _margin() { return { l: 48, r: 14, t: 10, b: 42 }; }
+
+  _toPx(x, y, area) {
+    return { px: ((x - X_MIN) / (X_HI - X_MIN)) * area.w, py: (1 - (y - G_MIN) / (G_HI - G_MIN)) * area.h };
+  }
+
+  /** The label annotations of both sets (A first: it is the one being edited). */
+  _labels() {
+    const area = this._area();
+    const items = [];
+    for (const [set, which] of [[this.a, "a"], [this.b, "b"]]) {
+      if (!set) continue;
+      for (const p of this._points(set)) {
+        const { px, py } = this._toPx(p.x, p.y, area);
+        const text = which === "b" ? `${p.text} (B)` : p.text;
+        items.push({ ...p, which, text, px, py, w: text.length * CHAR_W + 6, h: LABEL_H });
+      }
     }
-    return Math.ceil(m * 4) / 4;
+    // the region names ("high", "medium", "low") are obstacles too
+    const fixed = this._regionNames().map(([x, y, text]) => {
+      const { px, py } = this._toPx(x, y, area);
+      return { x0: px, x1: px + text.length * CHAR_W + 4, y0: py - LABEL_H / 2, y1: py + LABEL_H / 2 };
+    });
+    const lay = labelLayout(items, area.w, area.h, fixed);
+    this.labelBoxes = lay.map((l, i) => ({ ...l.box, which: items[i].which, axis: items[i].axis }));
+    return items.map((it, i) => {
+      const l = lay[i];
+      const isA = it.which === "a";
+      return {
+        x: it.x, y: it.y, xref: "x", yref: "y", text: it.text, showarrow: true, arrowhead: 0,
+        arrowwidth: 1, arrowcolor: l.leader ? (isA ? "#5d7fb5" : "#c07a74") : "rgba(0,0,0,0)",
+        ax: l.dx, ay: l.dy, standoff: MARKER_R - 1, xanchor: "center", yanchor: "middle",
+        font: { size: LABEL_FONT, color: isA ? "#173f7d" : "#9c3b34" },
+        bgcolor: "rgba(255,255,255,0.72)", borderpad: 1, captureevents: false,
+        name: `label-${it.which}-${it.axis}`,
+      };
+    });
+  }
+
+  /** [x, y, text] of the region names, along the bottom of the chart. */
+  _regionNames() {
+    const hiEnd = this.regions[this.kind].high.omega.at(-1);
+    const mdEnd = this.regions[this.kind].medium.omega.at(-1);
+    return [[0.0, 0.02, "high"], [hiEnd + 0.02, 0.02, "medium"], [mdEnd + 0.1, 0.02, "low"]];
   }
 
   _layout() {
-    const ann = (x, y, text) => ({ x, y, text, showarrow: false, font: { size: 11, color: "#55606e" }, xanchor: "left" });
-    const hiEnd = this.regions[this.kind].high.omega.at(-1);
+    const ann = ([x, y, text]) => ({ x, y, text, showarrow: false, font: { size: 11, color: "#55606e" }, xanchor: "left",
+                                     name: "region" });
     return {
-      margin: { l: 46, r: 14, t: 8, b: 40 },
+      margin: this._margin(),
       paper_bgcolor: "#ffffff", plot_bgcolor: COLORS.low,
       dragmode: false, hovermode: "closest", showlegend: false,
-      xaxis: { range: [0, this.xmax], fixedrange: true, title: { text: "washout frequency Ω [rad/s]", standoff: 6 },
-               gridcolor: "rgba(0,0,0,0.08)", zeroline: false, ticks: "outside", dtick: 0.25 },
-      yaxis: { range: [0, Y_TOP], fixedrange: true, title: { text: "attenuation gain G", standoff: 4 },
-               gridcolor: "rgba(0,0,0,0.08)", zeroline: false, ticks: "outside", dtick: 0.2 },
-      annotations: [
-        ann(0.03, 0.96, "high"),
-        ann(Math.min(hiEnd + 0.03, this.xmax * 0.7), 0.96, "medium"),
-        ann(this.xmax * 0.72, 0.3, "low"),
-      ],
-      shapes: [{ type: "line", x0: 0, x1: this.xmax, y0: 1, y1: 1, line: { color: "#666", width: 1, dash: "dot" } }],
+      xaxis: { range: [X_MIN, X_HI], fixedrange: true, title: { text: "washout frequency Ω [rad/s]", standoff: 6 },
+               gridcolor: "rgba(0,0,0,0.08)", zeroline: false, ticks: "outside", tick0: 0, dtick: 0.25,
+               tickangle: 0, tickformat: ".2f", automargin: false },
+      yaxis: { range: [G_MIN, G_HI], fixedrange: true, title: { text: "attenuation gain G", standoff: 4 },
+               gridcolor: "rgba(0,0,0,0.08)", zeroline: false, ticks: "outside", tick0: 0, dtick: 0.2,
+               tickangle: 0, automargin: false },
+      annotations: [...this._regionNames().map(ann), ...this._labels()],
+      shapes: [{ type: "line", x0: X_MIN, x1: X_HI, y0: 1, y1: 1, line: { color: "#666", width: 1, dash: "dot" } }],
       font: { size: 11, color: "#233042" },
     };
   }
 
   render() {
     if (!this.regions || !this.a) return Promise.resolve();
-    this.xmax = this._xmaxFor();
     const data = [...this._regionTraces()];
     if (this.b) data.push(this._pointsTrace(this.b, "b"));
     data.push(this._pointsTrace(this.a, "a"));
     this.aIndex = data.length - 1;
+    this.bIndex = this.b ? data.length - 2 : -1;
+    const first = !this.ready;
     const p = Plotly.react(this.el, data, this._layout(), { displayModeBar: false, responsive: true });
     this.ready = true;
-    return p;
+    // the first layout used an estimated plot size: lay the labels out again on the real one
+    return first ? p.then(() => Plotly.relayout(this.el, { annotations: this._layout().annotations })) : p;
   }
 
-  /** Move set A's points without a full redraw (during a drag or a table edit). */
+  /** Move set A's points (and their labels) without a full redraw. */
   moveA(set) {
     this.a = set;
     if (!this.ready) return this.render();
-    const xs = this.axes.map((a) => set.axes[a].washout);
-    const ys = this.axes.map((a) => set.axes[a].gain);
-    if (xs.some((x) => x * 1.1 > this.xmax)) return this.render();
-    return Plotly.restyle(this.el, { x: [xs], y: [ys] }, [this.aIndex]);
+    const tr = this._pointsTrace(set, "a");
+    return Plotly.update(this.el, { x: [tr.x], y: [tr.y], "marker.symbol": [tr.marker.symbol], customdata: [tr.customdata] },
+                         { annotations: this._layout().annotations }, [this.aIndex]);
   }
 
   _frame() {
@@ -149,23 +283,35 @@ class FidelityChart {
     return { rect, s: fl._size };
   }
 
-  _toData(e) {
+  _toData(clientX, clientY) {
     const f = this._frame();
-    const px = e.clientX - f.rect.left - f.s.l, py = e.clientY - f.rect.top - f.s.t;
-    return { x: (px / f.s.w) * this.xmax, y: (1 - py / f.s.h) * Y_TOP };
+    const px = clientX - f.rect.left - f.s.l, py = clientY - f.rect.top - f.s.t;
+    return { x: X_MIN + (px / f.s.w) * (X_HI - X_MIN), y: G_MIN + (1 - py / f.s.h) * (G_HI - G_MIN) };
   }
 
+  _screen(set, axis, f) {
+    const p = placed(set.axes[axis].gain, set.axes[axis].washout);
+    const q = this._toPx(p.x, p.y, f.s);
+    return { x: f.rect.left + f.s.l + q.px, y: f.rect.top + f.s.t + q.py };
+  }
+
+  /** Index of the set-A point under the pointer, or -1 (never a set-B point). */
   _hit(e) {
     const f = this._frame();
     if (!f || !this.a) return -1;
     let best = -1, bestD = HIT_PX;
     this.axes.forEach((ax, i) => {
-      const px = f.rect.left + f.s.l + (this.a.axes[ax].washout / this.xmax) * f.s.w;
-      const py = f.rect.top + f.s.t + (1 - this.a.axes[ax].gain / Y_TOP) * f.s.h;
-      const d = Math.hypot(e.clientX - px, e.clientY - py);
+      const s = this._screen(this.a, ax, f);
+      const d = Math.hypot(e.clientX - s.x, e.clientY - s.y);
       if (d < bestD) { bestD = d; best = i; }
     });
-    return best;
+    if (best < 0 || !this.b) return best;
+    // a set-B marker nearer to the pointer than the A point wins: nothing is grabbed
+    const nearB = Math.min(...this.axes.map((ax) => {
+      const s = this._screen(this.b, ax, f);
+      return Math.hypot(e.clientX - s.x, e.clientY - s.y);
+    }));
+    return nearB < bestD && bestD > 4 ? -1 : best;
   }
 
   _down(e) {
@@ -174,15 +320,17 @@ class FidelityChart {
     if (i < 0) return;
     e.preventDefault();
     e.stopPropagation();
-    this.drag = { axis: this.axes[i], id: e.pointerId };
+    const f = this._frame();
+    const s = this._screen(this.a, this.axes[i], f);
+    this.drag = { axis: this.axes[i], id: e.pointerId, dx: s.x - e.clientX, dy: s.y - e.clientY };
     try { this.el.setPointerCapture(e.pointerId); } catch { /* synthetic pointers */ }
     this.el.classList.add("dragging");
     if (window.Plotly?.Fx) Plotly.Fx.unhover(this.el);
   }
 
   _value(e) {
-    const d = this._toData(e);
-    const omega = Math.min(Math.max(d.x, 0), this.xmax);
+    const d = this._toData(e.clientX + this.drag.dx, e.clientY + this.drag.dy);
+    const omega = Math.min(Math.max(d.x, 0), X_MAX);
     const gain = Math.min(Math.max(d.y, 0.01), 1);
     return { gain: Math.round(gain * 1000) / 1000, omega: Math.round(omega * 1000) / 1000 };
   }

@@ -5,6 +5,7 @@
 
 import { AXES, TRANSLATIONAL, ROTATIONAL, fmt, label, toDisplay } from "./units.js";
 import { COLORS, PLOT_CONFIG } from "./plots.js";
+import { escapeHtml as esc } from "./html.js";
 
 export function pctChange(a, b) {
   if (a === null || b === null || a === undefined || b === undefined || !Number.isFinite(a) || a === 0) return null;
@@ -16,9 +17,21 @@ function pctText(p) {
   return `${p > 0 ? "+" : ""}${p.toFixed(1)} %`;
 }
 
-function esc(s) {
-  return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+
+export const BAR_MAX = 1.5;   // travel bars: one fixed scale, 0-150 % of the limit
+
+/** Axes whose travel (run or settling tail) exceeds the margin: [{axis, travel, where}], worst first. */
+export function overTravel(m, margin) {
+  const out = [];
+  for (const axis of AXES) {
+    const run = m.travel?.[axis], tail = m.travel_tail?.[axis];
+    if (run !== null && run !== undefined && run > margin + 1e-12) out.push({ axis, travel: run, where: "travel" });
+    else if (tail !== null && tail !== undefined && tail > margin + 1e-12) out.push({ axis, travel: tail, where: "tail travel" });
+  }
+  return out.sort((a, b) => b.travel - a.travel);
 }
+
+const pct0 = (v) => `${(v * 100).toFixed(0)} %`;
 
 /** Rows of the comparison, shared by the page and the exported report. */
 export function rmsRows(drive, units) {
@@ -62,23 +75,29 @@ export class MetricsPanel {
       if (hasB) {
         data.push({ type: "bar", name: `B: ${names.b}`, x: sel.map((r) => r.axis), y: sel.map((r) => r.b),
                     marker: { color: COLORS.b }, xaxis: xa, yaxis: ya, offsetgroup: "b", showlegend,
-                    text: sel.map((r) => pctText(r.pct)), textposition: "outside", cliponaxis: false,
-                    textfont: { size: 10, color: "#444" },
                     hovertemplate: "%{x}: %{y:.4g}<extra>B</extra>" });
       }
     }
+    // the % change of B vs A, centred over each pair of bars (legible: 12 px, never squeezed into a bar)
+    const annotations = !hasB ? [] : rows.map((r) => {
+      const [xa, ya] = TRANSLATIONAL.includes(r.axis) ? ["x", "y"] : ["x2", "y2"];
+      const cls = r.pct === null ? "#233042" : r.pct < -0.05 ? "#1e7a3c" : r.pct > 0.05 ? "#b3261e" : "#233042";
+      return { x: r.axis, y: Math.max(r.a ?? 0, r.b ?? 0), xref: xa, yref: ya, text: pctText(r.pct), showarrow: false,
+               yanchor: "bottom", yshift: 2, font: { size: 12, color: cls }, name: `pct-${r.axis}`,
+               bgcolor: "rgba(255,255,255,0.8)" };
+    });
     const maxOf = (axes) => Math.max(1e-9, ...rows.filter((r) => axes.includes(r.axis)).flatMap((r) => [r.a, r.b ?? 0]));
     const layout = {
       barmode: "group", bargap: 0.3, bargroupgap: 0.08, showlegend: true,
       legend: { orientation: "h", x: 0, y: 1.16, font: { size: 11 } },
-      margin: { l: 52, r: 10, t: 30, b: 26 }, font: { size: 11, color: "#233042" },
+      margin: { l: 52, r: 10, t: 34, b: 28 }, font: { size: 12, color: "#233042" },
       xaxis: { domain: [0, 0.45], anchor: "y" },
       yaxis: { title: { text: `RMS error [${label("surge", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
-               range: [0, maxOf(TRANSLATIONAL) * 1.22] },
+               range: [0, maxOf(TRANSLATIONAL) * 1.3] },
       xaxis2: { domain: [0.58, 1], anchor: "y2" },
       yaxis2: { title: { text: `RMS error [${label("roll", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
-                anchor: "x2", range: [0, maxOf(ROTATIONAL) * 1.22] },
-      paper_bgcolor: "#fff", plot_bgcolor: "#fff",
+                anchor: "x2", range: [0, maxOf(ROTATIONAL) * 1.3] },
+      paper_bgcolor: "#fff", plot_bgcolor: "#fff", annotations,
     };
     return Plotly.react(this.chart, data, layout, PLOT_CONFIG);
   }
@@ -100,13 +119,22 @@ export class MetricsPanel {
     const feas = (m) => {
       const v = m.violations ?? [];
       if (m.feasible) return `<span class="better">feasible: travel and tail within margin ${margin}</span>`;
-      return `<span class="worse" title="${esc(v.join("\n"))}">infeasible: ${v.length || "a"} violation${v.length === 1 ? "" : "s"}</span>`;
+      const over = overTravel(m, margin);
+      const named = over.slice(0, 2).map((o) => `${o.axis} ${o.where} ${pct0(o.travel)}`).join(", ");
+      return `<span class="worse infeasible" title="${esc(v.join("\n"))}">infeasible: ` +
+        `${named ? `${esc(named)} of the limit (margin ${pct0(margin)})` : `${v.length || "a"} violation${v.length === 1 ? "" : "s"}`}` +
+        `${over.length > 2 ? ` +${over.length - 2} more` : ""}</span>`;
     };
     const p = b ? pctChange(a.emc, b.emc) : null;
+    // green only when B is better AND feasible: a lower error from a set the simulator cannot fly is no gain
+    const verdict = !b || p === null ? "" : !b.feasible ? "worse" : p < 0 ? "better" : p > 0 ? "worse" : "";
+    const note = !b ? "lower is better" : !b.feasible ? `<span class="worse">B is infeasible: not a usable gain</span>`
+      : !a.feasible ? "lower is better · A is infeasible" : "lower is better · both feasible";
     this.emc.innerHTML =
       `<div class="kpi a"><div class="k">E<sub>MC</sub> set A · ${esc(names.a)}</div><div class="v" id="emc-a">${fmt(a.emc, 4)}</div><div class="s">${feas(a)}</div></div>` +
       `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div></div>` +
-      `<div class="kpi"><div class="k">B vs A</div><div class="v ${p !== null && p < 0 ? "better" : p > 0 ? "worse" : ""}">${pctText(p)}</div><div class="s">lower is better</div></div>`;
+      `<div class="kpi vs" id="b-vs-a" data-verdict="${verdict}"><div class="k">E<sub>MC</sub> B vs A</div>` +
+      `<div class="v ${verdict}">${pctText(p)}</div><div class="s">${note}</div></div>`;
   }
 
   _violations(drive, names) {
@@ -139,21 +167,25 @@ export class MetricsPanel {
 
   _bars(drive, margin, names) {
     const ta = drive.metrics.travel, tb = drive.compare?.metrics?.travel;
-    const all = AXES.flatMap((x) => [ta[x], tb ? tb[x] : 0]);
-    const scale = Math.max(1.2, Math.min(3, Math.max(...all) * 1.05));
-    const pos = (v) => `${(Math.min(v, scale) / scale) * 100}%`;
-    let html = `<div class="head"></div><div class="head">travel used (max |position| / limit); ` +
-      `black line = limit, dashed = margin</div><div class="head"></div>`;
+    const pos = (v) => `${(Math.min(Math.max(v, 0), BAR_MAX) / BAR_MAX) * 100}%`;
+    const ticks = [0, 0.5, 1, 1.5].map((v) => `<span class="tick" style="left:${pos(v)}">${v * 100}%</span>`).join("");
+    let html = `<div class="head"></div><div class="head">travel used: max |position| / limit · ` +
+      `<i class="k-limit"></i> limit` + (margin < 1 ? ` · <i class="k-margin"></i> margin ${pct0(margin)}` : "") +
+      ` · ▸ &gt; 150 %</div><div class="head"></div>`;
     for (const axis of AXES) {
       const a = ta[axis], b = tb ? tb[axis] : null;
+      const fill = (v, who, name) => `<div class="fill ${who} ${v > margin + 1e-12 ? "over" : ""}" style="width:${pos(v)}" ` +
+        `title="${who.toUpperCase()} ${esc(name)}: ${pct0(v)}"></div>` + (v > BAR_MAX ? `<span class="beyond ${who}">▸</span>` : "");
+      const cls = (v) => (v > margin + 1e-12 ? ' class="worse"' : "");
       html += `<div class="axis">${axis}</div><div class="track" data-axis="${axis}">` +
-        `<div class="fill a ${a > 1 ? "over" : ""}" style="width:${pos(a)}" title="A ${esc(names.a)}: ${(a * 100).toFixed(0)} %"></div>` +
-        (b === null ? "" : `<div class="fill b ${b > 1 ? "over" : ""}" style="width:${pos(b)}" title="B ${esc(names.b)}: ${(b * 100).toFixed(0)} %"></div>`) +
+        fill(a, "a", names.a) + (b === null ? "" : fill(b, "b", names.b)) +
         (margin < 1 ? `<div class="margin" style="left:${pos(margin)}"></div>` : "") +
         `<div class="limit" style="left:calc(${pos(1)} - 1px)"></div></div>` +
-        `<div class="pct"><span style="color:${COLORS.a}">${(a * 100).toFixed(0)}%</span>` +
-        (b === null ? "" : `<br><span style="color:${COLORS.b}">${(b * 100).toFixed(0)}%</span>`) + `</div>`;
+        `<div class="pct"><span${cls(a)} style="color:${a > margin + 1e-12 ? "" : COLORS.a}">${pct0(a)}</span>` +
+        (b === null ? "" : `<br><span${cls(b)} style="color:${b > margin + 1e-12 ? "" : COLORS.b}">${pct0(b)}</span>`) + `</div>`;
     }
+    html += `<div></div><div class="scale">${ticks}</div><div></div>`;
     this.bars.innerHTML = html;
+    this.bars.dataset.scale = String(BAR_MAX);
   }
 }

@@ -7,16 +7,15 @@
 // makes it set A or B.  An infeasible or cancelled result is shown but not saved.
 
 import * as api from "./api.js";
+import { guard } from "./validate.js";
 import { AXES, fmt } from "./units.js";
+import { escapeHtml as esc } from "./html.js";
 
 export const DEFAULT_WEIGHTS = { surge: 10, sway: 1, heave: 10, roll: 1, pitch: 5, yaw: 1 };
 const FINAL = new Set(["done", "failed", "cancelled", "interrupted"]);
 const STATUS_TEXT = { converged: "converged", max_iterations: "stopped at the iteration limit",
                       infeasible: "no feasible set found", cancelled: "cancelled" };
 
-function esc(s) {
-  return String(s ?? "").replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
-}
 
 export class OptimizePanel {
   constructor({ weights, margin, seed, slot, start, cancel, progress, status, result, method, perAxis, perAxisTol,
@@ -46,12 +45,22 @@ export class OptimizePanel {
       inp.type = "number"; inp.min = "0"; inp.step = "any"; inp.value = String(DEFAULT_WEIGHTS[axis]);
       inp.id = `w-${axis}`;
       inp.setAttribute("aria-label", `weight ${axis}`);
-      inp.addEventListener("change", () => onWeights?.(this.weights()));
+      this.lastWeights = this.lastWeights ?? { ...DEFAULT_WEIGHTS };
+      guard(inp, { min: 0, max: 1e6, name: `weight ${axis}` }, {
+        kept: () => this.lastWeights[axis],
+        onValid: (v) => { this.lastWeights[axis] = v; onWeights?.(this.weights()); },
+      });
       lab.append(inp);
       weights.append(lab);
       this.inputs[axis] = inp;
     }
     margin.addEventListener("change", () => onMargin?.(this.margin()));
+    this.lastSeed = 0;
+    this.lastTol = Number(perAxisTol.value) || 0;
+    guard(seed, { min: 0, max: 2147483647, integer: true, name: "seed" },
+          { kept: () => this.lastSeed, onValid: (v) => { this.lastSeed = v; } });
+    guard(perAxisTol, { min: 0, max: 100, name: "tolerance", unit: "%" },
+          { kept: () => this.lastTol, onValid: (v) => { this.lastTol = v; } });
     start.addEventListener("click", () => this.start());
     cancel.addEventListener("click", () => this.cancel());
     this.job = null;
@@ -59,12 +68,7 @@ export class OptimizePanel {
   }
 
   weights() {
-    const w = {};
-    for (const axis of AXES) {
-      const v = Number(this.inputs[axis].value);
-      w[axis] = Number.isFinite(v) && v >= 0 ? v : DEFAULT_WEIGHTS[axis];
-    }
-    return w;
+    return { ...this.lastWeights };
   }
 
   margin() { return Number(this.marginEl.value) || 1; }
@@ -89,7 +93,7 @@ export class OptimizePanel {
 
   /** The options as the jobs API takes them (docs/api.md, "Jobs"). */
   options() {
-    const tol = Number(this.perAxisTolEl.value);
+    const tol = this.lastTol;
     const minFidelity = {};
     for (const axis of AXES) if (this.minFid[axis].value) minFidelity[axis] = this.minFid[axis].value;
     return {
@@ -106,7 +110,7 @@ export class OptimizePanel {
     const req = this.getRequest();
     if (!req) return;
     const body = { kind: "optimize", ...req, weights: this.weights(), margin: this.margin(),
-                   seed: Math.trunc(Number(this.seedEl.value) || 0), ...this.options() };
+                   seed: this.lastSeed, ...this.options() };
     this.startBtn.disabled = true;
     this._progress(0);
     this._status("submitting…");

@@ -7,6 +7,7 @@
 // optimisation left at a search bound are flagged (⚑) in both tables.
 
 import { AXES, fmt, label, toDisplay } from "./units.js";
+import { check, clearError, hasError, showError } from "./validate.js";
 
 const FLAG = "⚑";
 const BOUND_TITLE = "at a search bound of the optimisation that made this set: the optimum may lie beyond it";
@@ -55,9 +56,11 @@ export class ParamsTable {
         inp.max = String(LIMITS[field][1]);
         inp.dataset.axis = axis;
         inp.dataset.field = field;
+        inp.dataset.key = `${axis}-${field}`;
         inp.setAttribute("aria-label", `set A ${axis} ${field === "gain" ? "G" : "Omega"}`);
         inp.addEventListener("change", () => this._commit(inp));
         inp.addEventListener("keydown", (e) => { if (e.key === "Enter") { e.preventDefault(); this._commit(inp); } });
+        inp.addEventListener("blur", () => { if (hasError(inp)) inp.value = this._kept(axis, field); });
         td.append(inp);
         tr.append(td);
         this.inputs[axis][field] = inp;
@@ -72,17 +75,22 @@ export class ParamsTable {
     }
   }
 
+  _kept(axis, field) {
+    const v = this.current?.axes[axis][field];
+    return v === undefined || v === null ? "" : String(Math.round(v * 1000) / 1000);
+  }
+
   _commit(inp) {
     const { axis, field } = inp.dataset;
-    const v = Number(inp.value);
     const [lo, hi] = LIMITS[field];
-    if (inp.value === "" || !Number.isFinite(v) || v < lo || v > hi) {
-      inp.classList.add("invalid");
-      inp.title = `${field === "gain" ? "G" : "Ω"} must be in [${lo}, ${hi}]`;
+    const spec = { min: lo, max: hi, name: field === "gain" ? `${axis} G` : `${axis} Ω`, unit: field === "gain" ? "" : "rad/s" };
+    const r = check(inp.value, spec);
+    if (!r.ok) {
+      showError(inp, r.message, this._kept(axis, field));
       return;
     }
-    inp.classList.remove("invalid");
-    inp.title = "";
+    clearError(inp);
+    const v = r.value;
     if (this.current?.axes[axis][field] === v) return;   // Enter then change: commit once
     this.onEdit(axis, field, v);
   }
@@ -90,6 +98,7 @@ export class ParamsTable {
   /** Refresh cells from set A / set B; `classes` maps axis -> fidelity level of set A;
    *  `bounds` = {a: [...], b: [...]} names of parameters at a search bound ("surge.gain", ...). */
   update(setA, setB, classes, bounds = { a: [], b: [] }, units = null) {
+    this._lastSet = this.current;
     this.current = setA;
     const ba = new Set(bounds.a ?? []), bb = new Set(bounds.b ?? []);
     for (const axis of AXES) {
@@ -97,11 +106,18 @@ export class ParamsTable {
         const inp = this.inputs[axis][field];
         const v = setA ? setA.axes[axis][field] : null;
         const text = v === null ? "" : String(Math.round(v * 1000) / 1000);
-        if (inp.value !== text && !(document.activeElement === inp && Number(inp.value) === v)) inp.value = text;
-        inp.classList.remove("invalid");
+        // a field showing a validation message keeps it (and the typed text while focused)
+        const invalid = hasError(inp) && this.current === this._lastSet;
+        // never overwrite what the user is typing (a focused cell whose text is not what we last wrote)
+        const typing = document.activeElement === inp && inp.value !== (inp.dataset.shown ?? inp.value);
+        if (!invalid && !typing && inp.value !== text && !(document.activeElement === inp && Number(inp.value) === v)) {
+          inp.value = text;
+        }
+        if (!invalid && !typing) inp.dataset.shown = text;
+        if (!invalid) clearError(inp);
         const at = ba.has(`${axis}.${field}`);
         inp.classList.toggle("at-bound", at);
-        inp.title = at ? BOUND_TITLE : "";
+        if (!invalid) inp.title = at ? BOUND_TITLE : "";
         inp.parentElement.dataset.bound = at ? "1" : "";
       }
       const c = this.cells[axis];

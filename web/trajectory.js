@@ -3,10 +3,8 @@
 // inline under the drop zone.
 
 import * as api from "./api.js";
+import { escapeHtml as esc } from "./html.js";
 
-function esc(s) {
-  return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
-}
 
 export class TrajectoryPanel {
   constructor({ select, meta, dropzone, fileInput, fileButton, messages, mapping }, onSelect) {

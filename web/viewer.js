@@ -4,8 +4,8 @@
 //
 // The server owns the playback clock: play/pause is POST /api/viewer/play {playing}, a slider
 // move is POST /api/viewer/time {t} (at most one in flight, latest wins), and while playing
-// the page polls GET /api/viewer/state (~8 Hz) to move the slider and the plot cursors.  When
-// idle it polls slowly, so the viewer's own play button and slider show up here too.
+// the page polls GET /api/viewer/state (~8 Hz) to move the slider and the plot cursors.  This is
+// the one play / scrub control: viser's own panel has none (server/viewer.py minimises it).
 
 import * as api from "./api.js";
 

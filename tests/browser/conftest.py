@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from mt_browser import ARTIFACTS, BLOCKED, CHROMIUM, CHROMIUM_ARGS, VIEWPORT, PageLog, Server, _local
+from mt_browser import ARTIFACTS, BLOCKED, CHROMIUM, CHROMIUM_ARGS, VIEWPORT, PageLog, Server, _local, wait_js
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -79,6 +79,9 @@ def page(browser, mt_server: Server):  # type: ignore[no-untyped-def]
     pg.on("pageerror", lambda e: log.page_errors.append(str(e)))
     pg.on("requestfailed", lambda r: log.failed.append(f"{r.url} {r.failure}"))
     pg.mt_log = log  # type: ignore[attr-defined]
+    # the dashboard's CSP forbids eval, which Playwright's wait_for_function needs: poll instead
+    pg.wait_for_function = lambda expression, arg=None, timeout=30_000, **_kw: wait_js(  # type: ignore[method-assign]
+        pg, expression, arg, timeout)
     try:
         yield pg
     finally:

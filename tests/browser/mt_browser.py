@@ -103,10 +103,38 @@ class PageLog:
 
 
 
+def wait_js(page, expression: str, arg: object = None, timeout: float = 30_000,  # type: ignore[no-untyped-def]
+            polling: float = 50) -> object:
+    """``page.wait_for_function`` that works under the dashboard's Content-Security-Policy.
+
+    Playwright's own ``wait_for_function`` builds its predicate with ``new Function`` inside the
+    page, which ``script-src 'self'`` (no 'unsafe-eval') forbids; ``page.evaluate`` runs through
+    the DevTools protocol and is not subject to the page's CSP.  ``expression`` is a JS expression
+    or a function of ``arg``; returns the first truthy value (or raises ``TimeoutError``).
+    """
+    js = f"(arg) => {{ const f = ({expression}); return typeof f === 'function' ? f(arg) : f; }}"
+    deadline = time.monotonic() + timeout / 1000
+    last_err: Exception | None = None
+    while True:
+        try:
+            v = page.evaluate(js, arg)
+            if v:
+                return v
+            last_err = None
+        except Exception as e:  # noqa: BLE001 - e.g. a navigation in progress, or a TypeError not yet resolved
+            if "Target page, context or browser has been closed" in str(e):
+                raise
+            last_err = e
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout:.0f} ms waiting for {expression!r}"
+                               + (f" (last error: {last_err})" if last_err else ""))
+        time.sleep(polling / 1000)
+
+
 def open_dashboard(page, server: Server, timeout_ms: int = 60_000) -> None:  # type: ignore[no-untyped-def]
     """Load the page and wait until the first drive has been drawn."""
     page.goto(server.url)
-    page.wait_for_function("window.__mt && window.__mt.ready === true", timeout=timeout_ms)
+    wait_js(page, "window.__mt && window.__mt.ready === true", timeout=timeout_ms)
 
 
 def point_position(page, chart_id: str, axis: str) -> dict[str, float]:  # type: ignore[no-untyped-def]
