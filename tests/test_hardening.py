@@ -59,15 +59,9 @@ def client(srv: ServerProcess) -> Iterator[httpx.Client]:
 
 
 @pytest.fixture(scope="module")
-def chromium() -> Iterator[object]:
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        try:
-            yield b
-        finally:
-            b.close()
+def chromium(browser: object) -> object:
+    """The session's Chromium (tests/conftest.py): Playwright allows one sync instance per thread."""
+    return browser
 
 
 def _json_4xx(r: httpx.Response) -> str:

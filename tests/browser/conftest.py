@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from mt_browser import ARTIFACTS, BLOCKED, CHROMIUM, CHROMIUM_ARGS, VIEWPORT, PageLog, Server, _local, wait_js
+from mt_browser import ARTIFACTS, BLOCKED, CHROMIUM, VIEWPORT, PageLog, Server, _local, wait_js
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -47,16 +47,7 @@ def mt_server(tmp_path_factory: pytest.TempPathFactory, artifacts: Path) -> Iter
         shutil.rmtree(base, ignore_errors=True)
 
 
-@pytest.fixture(scope="session")
-def browser() -> Iterator[object]:
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        try:
-            yield b
-        finally:
-            b.close()
+# the session's Chromium is the ``browser`` fixture of tests/conftest.py (one Playwright per thread)
 
 
 @pytest.fixture()
