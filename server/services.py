@@ -12,7 +12,7 @@ import json
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import numpy.typing as npt
@@ -357,8 +357,9 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
     return obj
 
 
-def parse_upload(data: bytes, name: str, mapping: str | dict[str, Any] | None) -> mc.Trajectory:
-    """Parse uploaded bytes (canonical CSV, or a foreign log through ``mapping``), with the upload
+def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any] | None) -> mc.Trajectory:
+    """Parse an upload — bytes or the spooled file object — (canonical CSV, or a foreign log through
+    ``mapping``), with the upload
     limits (size, rows) checked by the parser while it reads."""
     from motioncore.trajectory import MAX_BYTES, MAX_ROWS
 

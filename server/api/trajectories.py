@@ -19,7 +19,13 @@ router = APIRouter(tags=["trajectories"])
 
 UPLOAD_BODY_LIMIT = MAX_BYTES + 5 * 1024 * 1024
 """Whole multipart body (the file plus the form overhead)."""
-_CHUNK = 1024 * 1024
+
+
+def _spooled_size(f: Any) -> int:
+    f.seek(0, 2)
+    size = int(f.tell())
+    f.seek(0)
+    return size
 
 
 @router.get("/trajectories", response_model=list[TrajectoryPublic])
@@ -35,14 +41,12 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
                                                description="preset (jsbsim, flightgear) or mapping JSON")] = None,
                             ) -> dict[str, Any]:
     """Upload a canonical CSV (or a foreign log with ``mapping``); nothing is stored if it fails."""
-    chunks: list[bytes] = []
-    size = 0
-    while chunk := await file.read(_CHUNK):
-        size += len(chunk)
-        if size > MAX_BYTES:
-            raise HTTPException(413, f"the file is larger than {MAX_BYTES // 2**20} MB (fix: decimate it or split it)")
-        chunks.append(chunk)
-    data = b"".join(chunks)
+    # the multipart parser has already spooled the file (to disk past 1 MB): measure it there and hand
+    # the file object to the parser, which reads it in blocks — no copy of the upload in memory
+    size = await run_in_threadpool(_spooled_size, file.file)
+    if size > MAX_BYTES:
+        raise HTTPException(413, f"the file is larger than {MAX_BYTES // 2**20} MB (fix: decimate it or split it)")
+    data = file.file
     filename = (file.filename or "upload.csv")[-255:]
     stem = filename.rsplit("/", 1)[-1].rsplit("\\", 1)[-1]
     stem = stem[: -len(".csv")] if stem.lower().endswith(".csv") else stem
