@@ -178,10 +178,18 @@ def _package_version() -> str:
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class _Dim:
+    """One searched parameter.  Beyond the twelve, ``kind`` ("tilt" or "initial") with ``axis`` and
+    ``field`` say what it sets, and ``cfg_key`` / ``cfg_index`` where it goes in the kernel record."""
+
     name: str
     lo: float
     hi: float
     log: bool
+    kind: str = ""
+    axis: str = ""
+    field: str = ""
+    cfg_key: str = ""
+    cfg_index: int = 0
 
 
 def _dims(sim: Simulator, b: Bounds, margin: float, tune_tilt: bool, tune_initial: bool) -> list[_Dim]:
@@ -190,14 +198,17 @@ def _dims(sim: Simulator, b: Bounds, margin: float, tune_tilt: bool, tune_initia
     if tune_tilt:
         for ax, rot in (("surge", 4), ("sway", 3)):
             if getattr(sim, f"tilt_{ax}").enabled:
-                dims.append(_Dim(f"tilt.{ax}.lowpass_omega_rad_s", b.tilt_omega_min, b.tilt_omega_max, True))
+                ch = 0 if ax == "surge" else 1
+                dims.append(_Dim(f"tilt.{ax}.lowpass_omega_rad_s", b.tilt_omega_min, b.tilt_omega_max, True,
+                                 "tilt", ax, "lowpass_omega_rad_s", "tilt_omega", ch))
                 top = sim.limits[rot].position if b.tilt_max_max is None else min(b.tilt_max_max,
                                                                                    sim.limits[rot].position)
-                dims.append(_Dim(f"tilt.{ax}.max_tilt_rad", min(b.tilt_max_min, 0.5 * top), top, False))
+                dims.append(_Dim(f"tilt.{ax}.max_tilt_rad", min(b.tilt_max_min, 0.5 * top), top, False,
+                                 "tilt", ax, "max_tilt_rad", "tilt_max", ch))
     if tune_initial:
         for i, a in enumerate(TRANSLATIONAL):
             x = b.initial_fraction * margin * sim.limits[i].position
-            dims.append(_Dim(f"initial_position.{a}", -x, x, False))
+            dims.append(_Dim(f"initial_position.{a}", -x, x, False, "initial", a, "", "x_init", i))
     return dims
 
 
@@ -292,11 +303,10 @@ class Problem:
         sim = ps.apply(self.sim)
         vals = list(ps.vector())
         for dm in self.dims[12:]:
-            parts = dm.name.split(".")
-            if parts[0] == "tilt":
-                vals.append(float(getattr(getattr(sim, f"tilt_{parts[1]}"), parts[2])))
+            if dm.kind == "tilt":
+                vals.append(float(getattr(getattr(sim, f"tilt_{dm.axis}"), dm.field)))
             else:
-                vals.append(float(sim.initial_position_m[TRANSLATIONAL.index(parts[1])]))
+                vals.append(float(sim.initial_position_m[dm.cfg_index]))
         return np.array(vals)
 
     def _configs(self, y: FloatArray) -> npt.NDArray[np.void] | None:
@@ -307,13 +317,7 @@ class Problem:
             self._cfg_cache[m] = batch_configs(self.sim, m)
         c = self._cfg_cache[m]
         for j, dm in enumerate(self.dims[12:], start=12):
-            parts = dm.name.split(".")
-            if parts[0] == "tilt":
-                ch = 0 if parts[1] == "surge" else 1
-                key = "tilt_omega" if parts[2] == "lowpass_omega_rad_s" else "tilt_max"
-                c[key][:, ch] = y[:, j]
-            else:
-                c["x_init"][:, TRANSLATIONAL.index(parts[1])] = y[:, j]
+            c[dm.cfg_key][:, dm.cfg_index] = y[:, j]
         return c
 
     def sums(self, z: FloatArray) -> BatchSums:
@@ -349,11 +353,10 @@ class Problem:
         init = list(self.sim.initial_position_m)
         has_init = False
         for j, dm in enumerate(self.dims[12:], start=12):
-            parts = dm.name.split(".")
-            if parts[0] == "tilt":
-                tilt.setdefault(parts[1], {})[parts[2]] = float(y[j])
+            if dm.kind == "tilt":
+                tilt.setdefault(dm.axis, {})[dm.field] = float(y[j])
             else:
-                init[TRANSLATIONAL.index(parts[1])] = float(y[j])
+                init[dm.cfg_index] = float(y[j])
                 has_init = True
         return replace(ps, tilt=tilt, initial_position_m=(init[0], init[1], init[2]) if has_init else None)
 
