@@ -1,7 +1,8 @@
 """Server memory for uploads (issue: hardening).  Prints and saves bench/results/upload_rss.json.
 
 A real server (``motiontune serve`` in a subprocess, fresh data dir per case); its RSS is sampled every
-10 ms from /proc while the uploads run: idle, peak and 3 s after.  Cases: one valid 2 M-row upload
+10 ms from /proc while the uploads run: idle, peak and 3 s after.  Idle is measured once the server is steady (workers warm, one small upload done, RSS
+flat for 2 s).  Cases: one valid 2 M-row upload
 (~47 MB), one refused 49 MB / 3.7 M-row upload, and four concurrent valid 2 M-row uploads.
 Targets: one upload peak <= idle + 5 x upload; four concurrent <= idle + 1 GB; back within 10 % of
 idle after.
@@ -38,13 +39,37 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
+def steady_idle(url: str, pid: int, tmp: Path) -> float:
+    """Idle RSS once the server is warm: workers ready, one small upload done (so the lazily imported
+    upload path counts as idle, not as retained memory), and RSS steady to 1 MB over 2 s (max 30 s)."""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        if httpx.get(url + "/api/health", timeout=10).json().get("jobs_ready"):
+            break
+        time.sleep(0.2)
+    small = tmp / "small.csv"
+    if not small.exists():
+        small.write_text(
+            "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
+            + "".join(f"{i * 0.01:.2f},0,0,-32.174,0,0,0\n" for i in range(1000)))
+    with open(small, "rb") as f:
+        httpx.post(url + "/api/trajectories", files={"file": ("small.csv", f, "text/csv")}, timeout=60)
+    prev = rss_mb(pid)
+    while time.monotonic() < deadline:
+        time.sleep(2.0)
+        now = rss_mb(pid)
+        if abs(now - prev) < 1.0:
+            return now
+        prev = now
+    return prev
+
+
 def case(files: list[Path], tmp: Path, label: str) -> dict[str, Any]:
     srv = ServerProcess(tmp / f"data-{label}").start()
     try:
         assert srv.proc is not None
         pid = srv.proc.pid
-        time.sleep(3.0)  # warm workers, viewer
-        idle = rss_mb(pid)
+        idle = steady_idle(srv.url, pid, tmp)
         peak = [idle]
         stop = threading.Event()
 

@@ -47,8 +47,10 @@ def _lifespan(settings: Settings) -> Any:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         from .jobs import JobManager
+        from .memory import configure_allocator
         from .seed import seed_store
 
+        configure_allocator()  # large arrays unmapped when freed: memory returns to idle
         store = Store(settings.data_dir).open()
         hardening.startup_checks(store)  # a full or read-only disk: said so, reads still served
         n = store.mark_unfinished_interrupted()

@@ -93,6 +93,11 @@ def _rounded(a: FloatArray) -> list[float]:
     return list(np.round(a, ROUND_DECIMALS).tolist())
 
 
+def _series(a: FloatArray) -> FloatArray:
+    """A contiguous float64 copy of a decimated series, for :func:`server.streaming.json_stream`."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 def _axis_series(arr: FloatArray, heave_plus_g: bool = True) -> dict[str, FloatArray]:
     out = {a: arr[:, i] for i, a in enumerate(mc.AXES)}
     if heave_plus_g:
@@ -102,13 +107,26 @@ def _axis_series(arr: FloatArray, heave_plus_g: bool = True) -> dict[str, FloatA
 
 # --------------------------------------------------------------------------------------------
 class TrajectoryCache:
-    """A small thread-safe LRU of parsed trajectories by id (the drag path reads it on every call)."""
+    """A small thread-safe LRU of parsed trajectories by id (the drag path reads it on every call).
 
-    def __init__(self, store: Store, size: int = 16) -> None:
+    Bounded by bytes, not by count: 16 long logs would otherwise pin gigabytes.  A trajectory larger
+    than the whole budget is served but not kept."""
+
+    def __init__(self, store: Store, size: int = 16, max_bytes: int = 256 * 2**20) -> None:
         self._store = store
         self._size = size
+        self._max_bytes = max_bytes
         self._lock = threading.Lock()
         self._items: OrderedDict[str, mc.Trajectory] = OrderedDict()
+
+    @staticmethod
+    def _nbytes(traj: mc.Trajectory) -> int:
+        return int(traj.time.nbytes + traj.accel.nbytes)
+
+    @property
+    def nbytes(self) -> int:
+        with self._lock:
+            return sum(self._nbytes(t) for t in self._items.values())
 
     def get(self, tid: str) -> mc.Trajectory:
         with self._lock:
@@ -119,10 +137,14 @@ class TrajectoryCache:
             traj = self._store.load_trajectory(tid)
         except NotFound:
             raise ServiceError(404, f"trajectory {tid!r} not found") from None
+        if self._nbytes(traj) > self._max_bytes:
+            return traj
         with self._lock:
             self._items[tid] = traj
-            while len(self._items) > self._size:
-                self._items.popitem(last=False)
+            total = sum(self._nbytes(t) for t in self._items.values())
+            while len(self._items) > self._size or total > self._max_bytes:
+                _, old = self._items.popitem(last=False)
+                total -= self._nbytes(old)
         return traj
 
     def forget(self, tid: str) -> None:
@@ -227,6 +249,9 @@ class Services:
     def drive(self, req: Mapping[str, Any]) -> dict[str, Any]:
         """The interactive drive: series decimated for the screen, metrics at full resolution.
 
+        Series are numpy arrays (encode with :func:`server.streaming.json_stream`, which rounds to
+        ``ROUND_DECIMALS`` a chunk at a time): no Python list of floats is built, whatever ``max_points``.
+
         The run's histories share ``time``; the settling tail after it (rest input, the
         simulator's ``settling_tail_s``) comes separately in ``tail``, decimated to the same
         density, so a plot can draw it after the run.
@@ -268,18 +293,18 @@ class Services:
         tail_points = max(10, min(max_points, int(round(max_points * nt / max(n, 1)))))
         tt, tdec = decimate_minmax(res.tail_time, tail, tail_points) if nt else (res.tail_time, tail)
 
-        def group(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, list[float]]:
-            return {a: _rounded(d[f"{prefix}.{a}"]) for a in mc.AXES}
+        def group(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, FloatArray]:
+            return {a: _series(d[f"{prefix}.{a}"]) for a in mc.AXES}
 
         t_end = float(res.time[-1]) if n else 0.0
         out: dict[str, Any] = {
-            "time": _rounded(t),
+            "time": _series(t),
             "desired": group("desired"),
             "produced": group("produced"),
             "position": group("position"),
-            "tilt": {"pitch": _rounded(dec["tilt.pitch"]), "roll": _rounded(dec["tilt.roll"])},
+            "tilt": {"pitch": _series(dec["tilt.pitch"]), "roll": _series(dec["tilt.roll"])},
             "tail": {"start_s": t_end, "duration_s": float(res.simulator.settling_tail_s), "n": nt,
-                     "time": _rounded(tt), "position": group("position", tdec),
+                     "time": _series(tt), "position": group("position", tdec),
                      "final_position": {a: float(v) for a, v in zip(mc.AXES, res.final_position, strict=True)}},
             "limits": {a: float(v) for a, v in zip(mc.AXES, res.simulator.position_limits(), strict=True)},
             "metrics": metrics_dict(metrics),

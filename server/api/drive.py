@@ -1,12 +1,13 @@
 from __future__ import annotations
 
-import msgspec
 from fastapi import APIRouter
 from fastapi.responses import Response
 
 from ..concurrency import run_heavy
 from ..models import DriveRequest
+from ..services import ROUND_DECIMALS
 from ..state import StateDep
+from ..streaming import json_stream
 
 router = APIRouter(tags=["drive"])
 
@@ -25,5 +26,5 @@ async def drive(st: StateDep, req: DriveRequest) -> Response:
     """Run the drive for one parameter set (and optionally a comparison set); the interactive path."""
     body = req.model_dump()
     # the drive and its encoding in a bounded pool of threads: the event loop stays free
-    data = await run_heavy(lambda: msgspec.json.encode(st.services.drive(body)))
+    data = await run_heavy(lambda: b"".join(json_stream(st.services.drive(body), ROUND_DECIMALS)))
     return Response(data, media_type="application/json")

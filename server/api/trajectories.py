@@ -9,6 +9,7 @@ from starlette.concurrency import run_in_threadpool
 from motioncore.trajectory import MAX_BYTES
 
 from ..concurrency import run_heavy
+from ..memory import release_memory
 from ..models import TrajectoryDetail, TrajectoryPublic
 from ..services import ROUND_DECIMALS, parse_mapping, parse_upload
 from ..state import StateDep
@@ -52,8 +53,12 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     stem = stem[: -len(".csv")] if stem.lower().endswith(".csv") else stem
     nm = (name or "").strip() or stem or "trajectory"
     mp = parse_mapping(mapping)
-    traj = await run_in_threadpool(parse_upload, data, nm, mp)
-    meta = await run_in_threadpool(st.store.add_trajectory, traj, filename)
+    try:
+        traj = await run_in_threadpool(parse_upload, data, nm, mp)
+        meta = await run_in_threadpool(st.store.add_trajectory, traj, filename)
+        del traj
+    finally:
+        await run_in_threadpool(release_memory)  # the parse's pages go back to the OS, accepted or not
     return meta.to_dict()
 
 
