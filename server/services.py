@@ -89,10 +89,6 @@ def decimate_minmax(time_s: FloatArray, series: Mapping[str, FloatArray],
     return t_out, out
 
 
-def _rounded(a: FloatArray) -> list[float]:
-    return list(np.round(a, ROUND_DECIMALS).tolist())
-
-
 def _series(a: FloatArray) -> FloatArray:
     """A contiguous float64 copy of a decimated series, for :func:`server.streaming.json_stream`."""
     return np.ascontiguousarray(a, dtype=np.float64)
@@ -112,7 +108,7 @@ class TrajectoryCache:
     Bounded by bytes, not by count: 16 long logs would otherwise pin gigabytes.  A trajectory larger
     than the whole budget is served but not kept."""
 
-    def __init__(self, store: Store, size: int = 16, max_bytes: int = 256 * 2**20) -> None:
+    def __init__(self, store: Store, size: int = 16, max_bytes: int = 64 * 2**20) -> None:
         self._store = store
         self._size = size
         self._max_bytes = max_bytes
@@ -210,29 +206,13 @@ class Services:
 
     # trajectories ----------------------------------------------------------------------
     def trajectory_series_arrays(self, tid: str, max_points: int) -> dict[str, Any]:
-        """As :meth:`trajectory_series` with the series as numpy arrays (for a streamed answer)."""
+        """Metadata plus the desired channels as numpy arrays, min/max-decimated (for a streamed answer)."""
         meta = self._meta(tid)
         traj = self.trajectories.get(tid)
         t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
         series: dict[str, Any] = {"time": t}
         for a in mc.AXES:
             series["heave_plus_g" if a == "heave" else a] = s[a] + mc.G0 if a == "heave" else s[a]
-        out: dict[str, Any] = meta.to_dict()
-        out["series"] = series
-        out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
-                        "heave": "heave_plus_g is A_heave + g (0 at rest)"}
-        return out
-
-    def trajectory_series(self, tid: str, max_points: int) -> dict[str, Any]:
-        meta = self._meta(tid)
-        traj = self.trajectories.get(tid)
-        t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
-        series: dict[str, Any] = {"time": _rounded(t)}
-        for a in mc.AXES:
-            if a == "heave":
-                series["heave_plus_g"] = _rounded(s["heave"] + mc.G0)
-            else:
-                series[a] = _rounded(s[a])
         out: dict[str, Any] = meta.to_dict()
         out["series"] = series
         out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",

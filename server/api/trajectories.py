@@ -4,6 +4,7 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
 from fastapi.responses import StreamingResponse
+from starlette.background import BackgroundTask
 from starlette.concurrency import run_in_threadpool
 
 from motioncore.trajectory import MAX_BYTES
@@ -69,7 +70,8 @@ async def get_trajectory(st: StateDep, tid: str,
 
     Streamed: the series are encoded a chunk at a time, never as Python lists of the whole series."""
     out = await run_heavy(st.services.trajectory_series_arrays, tid, max_points)
-    return StreamingResponse(json_stream(out, ROUND_DECIMALS), media_type="application/json")  # type: ignore[return-value]
+    return StreamingResponse(json_stream(out, ROUND_DECIMALS), media_type="application/json",  # type: ignore[return-value]
+                             background=BackgroundTask(release_memory))  # pages back to the OS once sent
 
 
 @router.delete("/trajectories/{tid}", status_code=204)
