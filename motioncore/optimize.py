@@ -404,6 +404,7 @@ def optimize(
     min_fidelity: Mapping[str, str] | None = None,
     method: str = "global",
     command: str = "motioncore.optimize",
+    reference: ParameterSet | None = None,
 ) -> OptimizationResult:
     """Find the parameter set minimising E_MC under the constraints (module docstring).
 
@@ -429,6 +430,9 @@ def optimize(
         e.g. {"surge": "medium"}
     method : "global" (differential evolution + polish) or "local" (trust-constr from the start)
     command : recorded in the result's provenance
+    reference : the set the per-axis rule compares with (and whose feasibility at ``margin``
+        decides its default); default ``start``.  A warm start from another optimum (the margin
+        sweep of :mod:`motioncore.tradeoff`) keeps the user's set as the reference.
     """
     t0 = time.perf_counter()
     if not (0 < margin <= 1.0):
@@ -452,12 +456,14 @@ def optimize(
             raise ValueError(f"min_fidelity.{a} must be one of {FIDELITY_LEVELS}, got {lev!r}")
 
     start_metrics = evaluate(drive(traj, start, sim), w, margin)
+    ref_metrics = start_metrics if reference is None else evaluate(drive(traj, reference, sim), w, margin)
     # the per-axis rule ----------------------------------------------------------------------
     if no_worse is None:
-        rule_axes: list[str] = list(AXES) if start_metrics.feasible else []
-        reason = ("default: on, the start set is feasible at this margin" if start_metrics.feasible else
-                  "default: off, the start set is not feasible at this margin ("
-                  + "; ".join(start_metrics.violations[:3]) + ")")
+        rule_axes: list[str] = list(AXES) if ref_metrics.feasible else []
+        who = "start" if reference is None else "reference"
+        reason = (f"default: on, the {who} set is feasible at this margin" if ref_metrics.feasible else
+                  f"default: off, the {who} set is not feasible at this margin ("
+                  + "; ".join(ref_metrics.violations[:3]) + ")")
     elif no_worse is True:
         rule_axes, reason = list(AXES), "on (requested)"
     elif no_worse is False:
@@ -478,7 +484,7 @@ def optimize(
 
     prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel)
     if rule_axes:
-        prob.add_no_worse(start_metrics.rms, rule_axes, no_worse_tolerance)
+        prob.add_no_worse(ref_metrics.rms, rule_axes, no_worse_tolerance)
     if levels:
         prob.add_min_fidelity(levels)
     rules["constraints"] = list(prob.constraint_names)
@@ -554,6 +560,8 @@ def optimize(
     provenance = {"command": command, "seed": seed, "version": _package_version(),
                   "trajectory": traj.name, "trajectory_hash": trajectory_hash(traj), "simulator": sim.name,
                   "method": method, "start": start.name, "margin": margin}
+    if reference is not None:
+        provenance["reference"] = reference.name
     params = replace(params, provenance=provenance)
     return OptimizationResult(params=params, metrics=final, start_metrics=start_metrics,
                               evaluations=prob.evaluations, iterations=iteration,

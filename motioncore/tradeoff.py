@@ -1,0 +1,249 @@
+"""What a travel margin costs: the optimum at a sweep of margins (the fidelity–margin curve).
+
+The paper tunes for "~85 % of travel ... and the improvement in motion fidelity would be
+correspondingly less" without saying how much less.  :func:`tradeoff` answers it for one
+trajectory:
+
+1. one global search (:func:`motioncore.optimize.optimize`, ``method="global"``) at the largest
+   margin, from the user's start set;
+2. for each smaller margin in turn, a local run (``method="local"``) warm-started from the
+   neighbour's optimum, with the user's start set kept as the per-axis rule's reference (the rule
+   is on only where that set fits the margin, as in the optimiser);
+   when the local run ends infeasible, or where the per-axis rule switches on or off (below), a
+   global search from the start set;
+3. the monotone envelope: a set found at a smaller margin is also feasible at a larger one, so
+   at each margin the best set found at it or at any smaller margin is kept, provided it meets
+   every constraint in force at that margin (travel, tail, neutral, per-axis rule); a point so
+   adopted says so (``adopted_from``).  The raw run of each margin is reported beside it.
+
+The per-axis rule (``per_axis="optimizer"``, the default) is on only at margins where the start
+set fits, as in the optimiser.  So the constraint set changes at the margin where the start set
+first fits, and E_MC may step *up* there: the curve is monotone within each regime of the rule,
+and the result names the switch (``rule_switch``).  ``per_axis="off"`` gives the pure margin
+cost (the rule off at every margin): monotone throughout.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .drive import drive
+from .metrics import Metrics, evaluate
+from .optimize import OptimizationResult, optimize
+from .params import ParameterSet, Simulator, parse_weights
+from .table import Trajectory
+from .units import AXES
+
+__all__ = ["TradeoffPoint", "TradeoffResult", "tradeoff", "parse_margins", "monotone_envelope"]
+
+FloatArray = npt.NDArray[np.float64]
+ProgressFn = Callable[[dict[str, Any]], None]
+CancelFn = Callable[[], bool]
+
+
+def parse_margins(spec: str | Sequence[float]) -> list[float]:
+    """``"0.6:1.0:0.05"`` (start:stop:step, stop included) or ``"0.6,0.8,1"`` or a list → sorted margins."""
+    if isinstance(spec, str):
+        text = spec.strip()
+        try:
+            if ":" in text:
+                parts = [float(p) for p in text.split(":")]
+                if len(parts) != 3:
+                    raise ValueError
+                lo, hi, step = parts
+                if not (step > 0 and hi >= lo):
+                    raise ValueError
+                n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+                vals = [round(lo + k * step, 10) for k in range(n)]
+            else:
+                vals = [float(p) for p in text.split(",") if p.strip()]
+        except ValueError:
+            raise ValueError(f"margins: expected start:stop:step (e.g. 0.6:1.0:0.05) or a comma list, "
+                             f"got {spec!r}") from None
+    else:
+        vals = [float(v) for v in spec]
+    if not vals:
+        raise ValueError("margins: at least one margin")
+    bad = [v for v in vals if not (math.isfinite(v) and 0 < v <= 1.0)]
+    if bad:
+        raise ValueError(f"margins must be in (0, 1], got {bad}")
+    if len(vals) > 41:
+        raise ValueError(f"margins: at most 41 points, got {len(vals)}")
+    return sorted(set(vals))
+
+
+@dataclass(frozen=True)
+class TradeoffPoint:
+    """The optimum at one margin (after the monotone envelope) and the raw run behind it."""
+
+    margin: float
+    params: ParameterSet
+    metrics: Metrics
+    feasible: bool
+    status: str
+    method: str
+    evaluations: int
+    wall_s: float
+    raw_emc: float
+    raw_feasible: bool
+    adopted_from: float | None = None
+    at_bounds: tuple[str, ...] = ()
+    rule_active: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        m = self.metrics
+        perceived = getattr(m, "perceived", None)
+        return {"margin": self.margin, "emc": m.emc,
+                "perceived": (perceived.error if perceived is not None else None),
+                "travel": dict(m.travel), "travel_tail": dict(m.travel_tail), "rms": dict(m.rms),
+                "feasible": self.feasible, "status": self.status, "method": self.method,
+                "evaluations": self.evaluations, "wall_s": self.wall_s, "raw_emc": self.raw_emc,
+                "raw_feasible": self.raw_feasible, "adopted_from": self.adopted_from,
+                "per_axis_rule": self.rule_active,
+                "at_bounds": list(self.at_bounds), "params": self.params.to_dict()}
+
+
+@dataclass(frozen=True)
+class TradeoffResult:
+    points: list[TradeoffPoint]
+    start: ParameterSet
+    start_emc: dict[float, float]
+    wall_s: float
+    evaluations: int
+    provenance: dict[str, Any] = field(default_factory=dict)
+    rule_switch: float | None = None
+    per_axis: str = "optimizer"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"points": [p.to_dict() for p in self.points], "start": self.start.to_dict(),
+                "start_emc": {f"{k:g}": v for k, v in self.start_emc.items()}, "wall_s": self.wall_s,
+                "evaluations": self.evaluations, "provenance": dict(self.provenance),
+                "per_axis": self.per_axis, "rule_switch": self.rule_switch,
+                "units": {"margin": "fraction of the position limit", "emc": "1", "perceived": "1",
+                          "travel": "fraction of the position limit", "wall_s": "s",
+                          "rms": {a: ("rad/s^2" if i >= 3 else "m/s^2") for i, a in enumerate(AXES)}}}
+
+    def csv(self) -> str:
+        """One row per margin: margin, emc, perceived, travel per axis, feasible, adopted_from."""
+        head = (["margin", "emc", "perceived"] + [f"travel_{a}" for a in AXES]
+                + ["feasible", "per_axis_rule", "adopted_from"])
+        rows = [",".join(head)]
+        for p in self.points:
+            d = p.to_dict()
+            vals = [f"{p.margin:g}", f"{d['emc']:.6g}", "" if d["perceived"] is None else f"{d['perceived']:.6g}"]
+            vals += [f"{p.metrics.travel[a]:.4f}" for a in AXES]
+            vals += [str(p.feasible).lower(), str(p.rule_active).lower(), "" if p.adopted_from is None else f"{p.adopted_from:g}"]
+            rows.append(",".join(vals))
+        return "\n".join(rows) + "\n"
+
+
+def _meets(m: Metrics, ref: Metrics, rule_on: bool, tolerance: float) -> bool:
+    """Feasible at its margin, and (when the per-axis rule is on) no axis worse than the reference."""
+    if not m.feasible:
+        return False
+    if rule_on:
+        return all(m.rms[a] <= ref.rms[a] * (1.0 + tolerance) * (1.0 + 1e-9) + 1e-12 for a in AXES)
+    return True
+
+
+def monotone_envelope(raw: Mapping[float, OptimizationResult], start_at: Mapping[float, Metrics],
+                      evaluate_at: Callable[[ParameterSet, float], Metrics],
+                      no_worse_tolerance: float = 0.0) -> list[TradeoffPoint]:
+    """Ascending margins; at each, the best of its own optimum and the envelope points of smaller
+    margins in the same regime of the per-axis rule that meet every constraint there (module doc).
+
+    ``start_at[m]`` is the start set's metrics at margin m (the rule's reference);
+    ``evaluate_at(params, m)`` re-drives a set and judges it at margin m."""
+    points: list[TradeoffPoint] = []
+    done = sorted(raw)
+    for i, m in enumerate(done):
+        r = raw[m]
+        ref = start_at[m]
+        rule_on = bool(r.rules.get("no_worse", {}).get("active", False))
+        best_params, best_metrics, src = r.params, r.metrics, None
+        best_ok = _meets(r.metrics, ref, rule_on, no_worse_tolerance)
+        for cand in points[:i]:
+            if cand.rule_active != rule_on:
+                continue  # another regime of the per-axis rule: not comparable (module doc)
+            cm = evaluate_at(cand.params, m)
+            if _meets(cm, ref, rule_on, no_worse_tolerance) and (not best_ok or cm.emc < best_metrics.emc - 1e-12):
+                best_params, best_metrics, src, best_ok = cand.params, cm, cand.adopted_from or cand.margin, True
+        points.append(TradeoffPoint(margin=m, params=best_params, metrics=best_metrics, feasible=best_ok,
+                                    status=r.status, method=r.method, evaluations=r.evaluations, wall_s=r.wall_s,
+                                    raw_emc=r.metrics.emc, raw_feasible=r.feasible, adopted_from=src,
+                                    at_bounds=r.at_bounds, rule_active=rule_on))
+    return points
+
+
+def tradeoff(traj: Trajectory, sim: Simulator, start: ParameterSet, margins: Sequence[float],
+             weights: Mapping[str, float] | str | FloatArray | None = None, seed: int = 0,
+             progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+             no_worse_tolerance: float = 0.0, command: str = "motioncore.tradeoff",
+             per_axis: str = "optimizer", **options: Any) -> TradeoffResult:
+    """The optimum at each margin (module doc).  ``options`` go to :func:`optimize` (tune_tilt,
+    population, generations, objective, ...); ``per_axis``: "optimizer" (the optimiser's default
+    rule at each margin) or "off"."""
+    t0 = time.perf_counter()
+    ms = sorted({float(m) for m in margins}, reverse=True)
+    if not ms or not all(0 < m <= 1.0 for m in ms):
+        raise ValueError(f"margins must be in (0, 1], got {list(margins)}")
+    if "no_worse" in options or "method" in options or "reference" in options:
+        raise ValueError("tradeoff: no_worse, method and reference are set by the sweep")
+    if per_axis not in ("optimizer", "off"):
+        raise ValueError(f"per_axis must be 'optimizer' or 'off', got {per_axis!r}")
+    rule: bool | None = None if per_axis == "optimizer" else False
+    w = np.asarray(weights, dtype=np.float64) if isinstance(weights, np.ndarray) else parse_weights(weights)
+    start_res = drive(traj, start, sim)
+    start_m = {m: evaluate(start_res, w, m) for m in ms}
+    raw: dict[float, OptimizationResult] = {}
+    n_total = len(ms)
+    evaluations = 0
+
+    def sub_progress(k: int) -> ProgressFn:
+        def f(item: dict[str, Any]) -> None:
+            if progress is not None:
+                progress({"point": k, "points": n_total, "margin": ms[k],
+                          "fraction": (k + float(item.get("fraction", 0.0))) / n_total,
+                          "best_emc": item.get("best_emc"), "evaluations": evaluations + int(item.get("evaluations", 0)),
+                          "final": False})
+        return f
+
+    prev: OptimizationResult | None = None
+    prev_rule = False
+    for k, m in enumerate(ms):
+        common = dict(weights=w, margin=m, seed=seed, cancel=cancel, progress=sub_progress(k),
+                      no_worse=rule, no_worse_tolerance=no_worse_tolerance, command=command, **options)
+        rule_here = rule is None and start_m[m].feasible
+        if prev is None or rule_here != prev_rule:  # first margin, or a new regime of the rule
+            r = optimize(traj, sim, start, method="global", **common)
+        else:
+            r = optimize(traj, sim, prev.params, method="local", reference=start, **common)
+            if not r.feasible and r.status != "cancelled":
+                evaluations += r.evaluations
+                r = optimize(traj, sim, start, method="global", **common)
+        prev_rule = rule_here
+        evaluations += r.evaluations
+        raw[m] = r
+        if r.status == "cancelled":
+            break
+        prev = r if r.feasible else prev
+
+    points = monotone_envelope(raw, start_m, lambda ps, m: evaluate(drive(traj, ps, sim), w, m),
+                               no_worse_tolerance)
+    switch = next((p.margin for a, p in zip(points, points[1:], strict=False) if p.rule_active != a.rule_active),
+                  None)
+    if progress is not None:
+        progress({"point": len(points), "points": n_total, "fraction": 1.0, "final": True,
+                  "evaluations": evaluations})
+    prov = {"command": command, "seed": seed, "simulator": sim.name, "trajectory": traj.name,
+            "start": start.name, "margins": [p.margin for p in points]}
+    return TradeoffResult(points=points, start=start, start_emc={p.margin: start_m[p.margin].emc for p in points},
+                          wall_s=time.perf_counter() - t0, evaluations=evaluations, provenance=prov,
+                          rule_switch=switch, per_axis=per_axis)

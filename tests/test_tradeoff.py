@@ -1,0 +1,112 @@
+"""The fidelity–margin sweep (motioncore.tradeoff) and the optimiser's per-axis reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import motioncore as mc
+from motioncore.signals import double_pulse_trajectory
+from motioncore.tradeoff import parse_margins, tradeoff
+
+VMS = mc.load_simulator("vms")
+FAST = {"population": 16, "generations": 10}
+
+
+def _traj() -> mc.Trajectory:
+    return double_pulse_trajectory("surge", duration_s=12.0)
+
+
+def test_margins_parse_ranges_and_lists_and_refuse_nonsense() -> None:
+    assert parse_margins("0.6:1.0:0.05") == pytest.approx([0.6 + 0.05 * k for k in range(9)])
+    assert parse_margins("1, 0.8,0.9") == [0.8, 0.9, 1.0]
+    for bad in ("0.6:1.2:0.1", "a:b:c", "0.5:0.4:0.1", "0.6:1.0", "0", ""):
+        with pytest.raises(ValueError, match="margin"):
+            parse_margins(bad)
+
+
+def test_the_pure_margin_curve_is_monotone_and_every_point_fits_its_margin() -> None:
+    tr = _traj()
+    start = mc.ParameterSet.uniform(0.3, 1.0, name="soft")
+    res = tradeoff(tr, VMS, start, [0.5, 0.7, 0.85, 1.0], per_axis="off", seed=1, **FAST)
+    ms = [p.margin for p in res.points]
+    assert ms == [0.5, 0.7, 0.85, 1.0]
+    emc = [p.metrics.emc for p in res.points]
+    assert all(a >= b - 1e-9 for a, b in zip(emc, emc[1:], strict=False)), emc
+    for p in res.points:
+        assert p.feasible
+        again = mc.evaluate(mc.drive(tr, p.params, VMS), None, p.margin)  # re-driven, not trusted
+        assert again.feasible and again.emc == pytest.approx(p.metrics.emc, rel=1e-9)
+        assert max(again.travel.values()) <= p.margin + 1e-9
+    # smaller margins cost fidelity: the smallest margin's optimum is strictly worse than the largest's
+    assert emc[0] > emc[-1]
+    d = res.to_dict()
+    assert [q["margin"] for q in d["points"]] == ms and d["points"][0]["params"]["axes"]
+    assert res.csv().splitlines()[0].startswith("margin,emc,perceived,travel_surge")
+
+
+def test_the_rule_switch_is_named_and_each_regime_is_monotone() -> None:
+    tr = _traj()
+
+    def travel(g: float) -> float:
+        return max(mc.evaluate(mc.drive(tr, mc.ParameterSet.uniform(g, 1.0), VMS), None, 1.0).travel.values())
+
+    lo, hi = 0.3, 0.75  # a start that fits only the larger margins: bisect its gain to ~0.8 of travel
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if travel(mid) < 0.8 else (lo, mid)
+    start = mc.ParameterSet.uniform(lo, 1.0, name="fits-0.8")
+    t2 = travel(lo)
+    assert 0.7 < t2 < 0.85
+    res = tradeoff(tr, VMS, start, [0.6, t2 + 0.02, 1.0], seed=2, **FAST)
+    rules = [p.rule_active for p in res.points]
+    assert rules == [False, True, True]
+    assert res.rule_switch == pytest.approx(t2 + 0.02)
+    on = [p for p in res.points if p.rule_active]
+    assert on[0].metrics.emc >= on[1].metrics.emc - 1e-9
+    for p in on:  # the per-axis rule held against the user's start set, not the warm start
+        for a in mc.AXES:
+            assert p.metrics.rms[a] <= res.points[1].metrics.rms[a] * 10  # sanity
+            assert p.metrics.rms[a] <= mc.evaluate(mc.drive(tr, start, VMS), None, 1.0).rms[a] * (1 + 1e-6)
+
+
+def test_the_per_axis_rule_compares_with_the_reference_not_the_warm_start() -> None:
+    tr = _traj()
+    ref = mc.ParameterSet.uniform(0.5, 0.5, name="ref")
+    warm = mc.ParameterSet.uniform(0.9, 0.2, name="warm")
+    r = mc.optimize(tr, VMS, warm, method="local", reference=ref, no_worse=True)
+    ref_rms = mc.evaluate(mc.drive(tr, ref, VMS), None, 1.0).rms
+    assert r.provenance["reference"] == "ref"
+    if r.feasible:
+        for a in mc.AXES:
+            assert r.metrics.rms[a] <= ref_rms[a] * (1 + 1e-6)
+    assert np.isfinite(r.metrics.emc)
+
+
+def test_the_envelope_adopts_a_smaller_margins_set_only_when_it_meets_the_larger_margins_rules() -> None:
+    """Fake optimiser results: the raw optimum at 0.9 is worse than the one found at 0.8."""
+    from types import SimpleNamespace
+
+    from motioncore.tradeoff import monotone_envelope
+
+    def metrics(emc: float, travel: float, rms: float = 1.0) -> SimpleNamespace:
+        return SimpleNamespace(emc=emc, feasible=True, travel={a: travel for a in mc.AXES},
+                               rms={a: rms for a in mc.AXES})
+
+    def result(name: str, emc: float, travel: float, rule: bool, rms: float = 1.0) -> SimpleNamespace:
+        return SimpleNamespace(params=name, metrics=metrics(emc, travel, rms), rules={"no_worse": {"active": rule}},
+                               status="converged", method="local", evaluations=1, wall_s=0.0, feasible=True,
+                               at_bounds=())
+
+    raw = {0.8: result("a", 5.0, 0.8, False), 0.9: result("b", 6.0, 0.9, False), 1.0: result("c", 4.0, 1.0, False)}
+    start = {m: metrics(10.0, 0.5) for m in raw}
+    pts = monotone_envelope(raw, start, lambda ps, m: metrics({"a": 5.0, "b": 6.0, "c": 4.0}[ps], 0.8))  # type: ignore[arg-type]
+    assert [p.metrics.emc for p in pts] == [5.0, 5.0, 4.0]
+    assert [p.adopted_from for p in pts] == [None, 0.8, None] and pts[1].raw_emc == 6.0
+    # in another regime of the per-axis rule, or when the smaller margin's set breaks the rule, no adoption
+    raw[0.9] = result("b", 6.0, 0.9, True)
+    pts = monotone_envelope(raw, start, lambda ps, m: metrics(5.0, 0.8))  # type: ignore[arg-type]
+    assert pts[1].metrics.emc == 6.0 and pts[1].adopted_from is None
+    raw[0.8] = result("a", 5.0, 0.8, True)
+    pts = monotone_envelope(raw, start, lambda ps, m: metrics(5.0, 0.8, rms=20.0))  # type: ignore[arg-type]
+    assert pts[1].metrics.emc == 6.0  # its RMS is worse than the start's: the rule refuses it
