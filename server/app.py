@@ -16,11 +16,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
-from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import hardening
 from .api import api_router
@@ -29,7 +26,7 @@ from .datalock import DataDirBusy, DataDirLock
 from .httpserver import uvicorn_limits
 from .pages import pages_router, vendor_plotly
 from .security import BodyLimit, TokenMiddleware, check_token
-from .services import ServiceError, Services, save_job_result
+from .services import Services, save_job_result
 from .state import AppState, Settings
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
@@ -130,9 +127,6 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
-    app.add_exception_handler(ServiceError, _service_error)
-    app.add_exception_handler(RequestValidationError, _validation_error)
-    app.add_exception_handler(StarletteHTTPException, _http_error)
     app.include_router(api_router)
     app.include_router(pages_router)
     app.include_router(viewer_proxy_router)  # /viewer/ page and /viewer websocket relay
@@ -149,33 +143,6 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
 
 
 # --------------------------------------------------------------------------------------------
-# errors: always {"detail": "one line"}
-async def _service_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, ServiceError)
-    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
-
-
-async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RequestValidationError)
-    parts = []
-    for err in exc.errors()[:5]:
-        # a key the client sent is echoed in the location: quote it when it is not printable
-        loc = ".".join(str(x) if str(x).isprintable() else repr(x) for x in err.get("loc", ()) if x not in ("body",))
-        parts.append(f"{loc}: {err.get('msg', 'invalid')}" if loc else str(err.get("msg", "invalid")))
-    detail = " ".join(("; ".join(parts) or "invalid request").split())  # always one line
-    return JSONResponse({"detail": detail}, status_code=422)
-
-
-async def _http_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, StarletteHTTPException)
-    detail = exc.detail
-    if exc.status_code == 413 and detail == "Content Too Large":
-        limit = request.scope.get("starlette.max_body_size")
-        detail = (f"request body larger than {limit / 2**20:.0f} MB" if isinstance(limit, int)
-                  else "request body too large")
-    return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
-
-
 # --------------------------------------------------------------------------------------------
 def is_loopback(host: str) -> bool:
     if host == "localhost":

@@ -1,5 +1,8 @@
 """Errors at the boundary: input validation helpers and JSON answers for every failure.
 
+- the one handler of the error tree (:mod:`server.apierror`): every ``ApiError`` — and the store's
+  ``NotFound``, translated here and nowhere else — answers ``{"detail": ...}`` with its status and
+  headers; request-validation errors and ``HTTPException`` answer the same shape.
 - ``valid_id`` / ``valid_job_id``: ids and job numbers checked before they reach the store
   (length, printable characters, no lone surrogates; job numbers ASCII digits within SQLite's
   integer range), so a strange id is a 404/422, never a 500.
@@ -20,26 +23,21 @@ import sqlite3
 from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-__all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message",
-           "install_error_handlers", "InputError", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware"]
+from .apierror import ApiError, ApiInvalid, ApiNotFound
+from .store import NotFound
+
+__all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message", "api_error_of",
+           "error_response", "install_error_handlers", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware"]
 
 log = logging.getLogger("motiontune")
 
 MAX_ID_LEN = 200
 MAX_JOB_ID = 2**63 - 1
 MAX_JSON_DEPTH = 64
-
-
-class InputError(ValueError):
-    """A request value that cannot be valid; ``status`` is the HTTP status to answer."""
-
-    def __init__(self, detail: str, status: int = 422) -> None:
-        super().__init__(detail)
-        self.detail = detail
-        self.status = status
 
 
 def _shown(s: str) -> str:
@@ -49,29 +47,29 @@ def _shown(s: str) -> str:
 
 def valid_id(value: Any, what: str = "id") -> str:
     """``value`` if it can name a stored object: a string of 1..200 printable characters with no lone
-    surrogates; else ``InputError`` (422)."""
+    surrogates; else ``ApiInvalid`` (422)."""
     if not isinstance(value, str):
-        raise InputError(f"{what}: must be a string")
+        raise ApiInvalid(f"{what}: must be a string")
     if not value or len(value) > MAX_ID_LEN:
-        raise InputError(f"{what}: must be 1 to {MAX_ID_LEN} characters long")
+        raise ApiInvalid(f"{what}: must be 1 to {MAX_ID_LEN} characters long")
     if not value.isprintable():
-        raise InputError(f"{what}: {_shown(value)} contains a non-printable character")
+        raise ApiInvalid(f"{what}: {_shown(value)} contains a non-printable character")
     try:
         value.encode("utf-8")
     except UnicodeEncodeError:
-        raise InputError(f"{what}: {_shown(value)} is not valid text (a lone surrogate)") from None
+        raise ApiInvalid(f"{what}: {_shown(value)} is not valid text (a lone surrogate)") from None
     return value
 
 
 def valid_job_id(value: str) -> int:
-    """A job number: ASCII digits within SQLite's integer range; else ``InputError`` (404, no such job)."""
+    """A job number: ASCII digits within SQLite's integer range; else ``ApiNotFound`` (404, no such job)."""
     if not (value.isascii() and value.isdigit()) or len(value) > 19 or int(value) > MAX_JOB_ID:
-        raise InputError(f"job {_shown(value)} not found (job ids are integers)", 404)
+        raise ApiNotFound(f"job {_shown(value)} not found (job ids are integers)")
     return int(value)
 
 
 def check_json_depth(text: str | bytes, limit: int = MAX_JSON_DEPTH, what: str = "JSON") -> None:
-    """Refuse (``InputError`` 422) JSON nested deeper than ``limit``, without parsing it."""
+    """Refuse (``ApiInvalid`` 422) JSON nested deeper than ``limit``, without parsing it."""
     data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
     depth = 0
     in_str = False
@@ -90,7 +88,7 @@ def check_json_depth(text: str | bytes, limit: int = MAX_JSON_DEPTH, what: str =
         elif b in (0x5B, 0x7B):
             depth += 1
             if depth > limit:
-                raise InputError(f"{what}: nested deeper than {limit} levels")
+                raise ApiInvalid(f"{what}: nested deeper than {limit} levels")
         elif b in (0x5D, 0x7D):
             depth -= 1
 
@@ -136,7 +134,7 @@ def _check_text(obj: Any, where: str) -> None:
             try:
                 o.encode("utf-8")
             except UnicodeEncodeError:
-                raise InputError(f"{w}: {_shown(o)} is not valid text (a lone surrogate)") from None
+                raise ApiInvalid(f"{w}: {_shown(o)} is not valid text (a lone surrogate)") from None
         elif isinstance(o, dict):
             for k, v in o.items():
                 kk = k if isinstance(k, str) else str(k)
@@ -184,8 +182,8 @@ class JsonDepthMiddleware:
             check_json_depth(bytes(body), self.limit, "request body")
             if _MAYBE_SURROGATE.search(body):
                 _check_text(json.loads(bytes(body)), "request body")
-        except InputError as e:
-            await JSONResponse({"detail": e.detail}, status_code=e.status)(scope, receive, send)
+        except ApiError as e:
+            await error_response(e)(scope, receive, send)
             return
         it = iter(messages)
 
@@ -199,9 +197,45 @@ class JsonDepthMiddleware:
 
 
 # --------------------------------------------------------------------------------------------
-async def _input_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, InputError)
-    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
+def api_error_of(exc: Exception) -> ApiError:
+    """The ``ApiError`` an exception answers as: itself, or the store's ``NotFound`` (its message
+    names the kind and the id, ``"trajectory 'x' not found"``) as ``ApiNotFound``."""
+    if isinstance(exc, ApiError):
+        return exc
+    if isinstance(exc, NotFound):
+        return ApiNotFound(str(exc))
+    raise TypeError(f"not an API error: {type(exc).__name__}")
+
+
+def error_response(exc: ApiError) -> JSONResponse:
+    return JSONResponse({"detail": exc.detail}, status_code=exc.status, headers=exc.headers)
+
+
+async def _api_error(request: Request, exc: Exception) -> JSONResponse:
+    """The one handler of the error tree (registered for ``ApiError`` and the store's ``NotFound``)."""
+    return error_response(api_error_of(exc))
+
+
+async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    parts = []
+    for err in exc.errors()[:5]:
+        # a key the client sent is echoed in the location: quote it when it is not printable
+        loc = ".".join(str(x) if str(x).isprintable() else repr(x) for x in err.get("loc", ()) if x not in ("body",))
+        parts.append(f"{loc}: {err.get('msg', 'invalid')}" if loc else str(err.get("msg", "invalid")))
+    detail = " ".join(("; ".join(parts) or "invalid request").split())  # always one line
+    return JSONResponse({"detail": detail}, status_code=422)
+
+
+async def _http_error(request: Request, exc: Exception) -> JSONResponse:
+    """Starlette's own errors (404 no such route, 405, the body limit's 413) in the same shape."""
+    assert isinstance(exc, StarletteHTTPException)
+    detail = exc.detail
+    if exc.status_code == 413 and detail == "Content Too Large":
+        limit = request.scope.get("starlette.max_body_size")
+        detail = (f"request body larger than {limit / 2**20:.0f} MB" if isinstance(limit, int)
+                  else "request body too large")
+    return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
 
 
 async def _storage_error(request: Request, exc: Exception) -> JSONResponse:
@@ -223,7 +257,11 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 
 
 def install_error_handlers(app: FastAPI) -> None:
-    app.add_exception_handler(InputError, _input_error)
+    """Every error answers ``{"detail": "one line"}``."""
+    app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(NotFound, _api_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(sqlite3.Error, _storage_error)
     app.add_exception_handler(OSError, _storage_error)
     app.add_exception_handler(Exception, _unexpected)

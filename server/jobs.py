@@ -14,7 +14,7 @@ one ``Manager().Queue()``; each job has a ``Manager().Event()`` for cancel.  Ano
 :class:`JobRunner` without any route changing.
 
 Bounds: at most ``max_running`` jobs execute at once (the pool size) and at most
-``max_queued`` more wait; past that :meth:`JobManager.submit` raises :class:`JobsBusy` (429).
+``max_queued`` more wait; past that :meth:`JobManager.submit` raises ``ApiBusy`` (429).
 Progress is persisted at most every :data:`PERSIST_INTERVAL_S` per job (and always at the
 end); every progress message is fanned out to the job's SSE listeners.
 
@@ -41,31 +41,16 @@ from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
 from . import worker
+from .apierror import ApiBusy, ApiConflict, ApiInvalid
 from .store import TERMINAL_STATUSES, Store
 
-__all__ = ["JobRunner", "ProcessJobRunner", "JobManager", "JobsBusy", "JobError", "PERSIST_INTERVAL_S"]
+__all__ = ["JobRunner", "ProcessJobRunner", "JobManager", "PERSIST_INTERVAL_S"]
 
 log = logging.getLogger("motiontune.jobs")
 
 PERSIST_INTERVAL_S = 0.5
 FINAL_WRITE_TRIES = 3
 FINAL_WRITE_RETRY_S = 0.2
-
-
-class JobError(Exception):
-    """A job request that cannot be honoured: ``status`` (404, 409, 422) and ``detail``."""
-
-    def __init__(self, status: int, detail: str) -> None:
-        super().__init__(detail)
-        self.status = status
-        self.detail = detail
-
-
-class JobsBusy(JobError):
-    """Too many jobs queued or running (HTTP 429)."""
-
-    def __init__(self, detail: str) -> None:
-        super().__init__(429, detail)
 
 
 class Channel(Protocol):
@@ -256,13 +241,13 @@ class JobManager:
         """Create the job record and hand it to the runner; returns the job id. Blocking (call from
         a thread): the first call starts the runner's processes."""
         if kind not in self.kinds:
-            raise JobError(422, f"kind must be one of {', '.join(self.kinds)}, got {kind!r}")
+            raise ApiInvalid(f"kind must be one of {', '.join(self.kinds)}, got {kind!r}")
         limit = self.max_running + self.max_queued
         with self._lock:
             if self._stopping.is_set():
-                raise JobError(503, "the server is shutting down")
+                raise ApiBusy("the server is shutting down", status=503)
             if len(self._active) >= limit:
-                raise JobsBusy(f"too many jobs: {self.max_running} may run and {self.max_queued} wait; "
+                raise ApiBusy(f"too many jobs: {self.max_running} may run and {self.max_queued} wait; "
                                "try again when one finishes or cancel one")
             job_id = self.store.add_job(kind, request)
             self._active[job_id] = _Active(job_id, kind, cancel=_LocalEvent())
@@ -279,7 +264,7 @@ class JobManager:
             fut = self.runner.submit(worker.run_job, job_id, kind, payload, channel, ev)
         except Exception as e:
             self._finish(job_id, "failed", None, f"could not start the job: {e}")
-            raise JobError(503, f"could not start the job: {e}") from e
+            raise ApiBusy(f"could not start the job: {e}", status=503) from e
         with self._lock:
             act = self._active.get(job_id)
             if act is not None:
@@ -293,7 +278,7 @@ class JobManager:
             a = self._active.get(job_id)
         if a is None:
             if job["status"] in TERMINAL_STATUSES:
-                raise JobError(409, f"job {job_id} is already {job['status']}")
+                raise ApiConflict(f"job {job_id} is already {job['status']}")
             self._finish(job_id, "cancelled", None, None)
             return self.store.get_job(job_id)
         a.cancel.set()

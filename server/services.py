@@ -20,23 +20,15 @@ import numpy.typing as npt
 import motioncore as mc
 from motioncore import fidelity
 
+from .apierror import ApiInvalid, ApiNotFound
 from .param_meta import parameter_set_from_dict, split_meta
 from .store import NotFound, Store
 
-__all__ = ["ServiceError", "TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
+__all__ = ["TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
 
 FloatArray = npt.NDArray[np.float64]
 ROUND_DECIMALS = 6
 """Series are rounded to 1e-6 SI units for the screen (metrics use full precision)."""
-
-
-class ServiceError(Exception):
-    """A request that cannot be served: ``status`` (404, 422, ...) and a one-line ``detail``."""
-
-    def __init__(self, status: int, detail: str) -> None:
-        super().__init__(detail)
-        self.status = status
-        self.detail = detail
 
 
 # --------------------------------------------------------------------------------------------
@@ -115,10 +107,7 @@ class TrajectoryCache:
             if tid in self._items:
                 self._items.move_to_end(tid)
                 return self._items[tid]
-        try:
-            traj = self._store.load_trajectory(tid)
-        except NotFound:
-            raise ServiceError(404, f"trajectory {tid!r} not found") from None
+        traj = self._store.load_trajectory(tid)  # NotFound: 404 "trajectory 'x' not found"
         with self._lock:
             self._items[tid] = traj
             while len(self._items) > self._size:
@@ -145,15 +134,15 @@ class Services:
         if isinstance(ref, str):
             try:
                 body = self.store.get_parameter_set(ref)["body"]
-            except NotFound:
-                raise ServiceError(404, f"{what}: parameter set {ref!r} not found") from None
+            except NotFound as e:
+                raise ApiNotFound(f"{what}: {e}") from None
             return parameter_set_from_dict(body)
         if isinstance(ref, Mapping):
             try:
                 return parameter_set_from_dict(ref)
             except ValueError as e:
-                raise ServiceError(422, f"{what}: {e}") from None
-        raise ServiceError(422, f"{what}: give a parameter-set id or a parameter-set object")
+                raise ApiInvalid(f"{what}: {e}") from None
+        raise ApiInvalid(f"{what}: give a parameter-set id or a parameter-set object")
 
     def simulator(self, ref: Any) -> mc.Simulator:
         """A simulator from a stored id, a stored name, a shipped name, ``{"id": ...}`` or an object."""
@@ -171,25 +160,25 @@ class Services:
                 return mc.Simulator.from_dict(doc["body"])
             if ref in mc.shipped_simulators():
                 return mc.load_simulator(ref)
-            raise ServiceError(404, f"simulator {ref!r} not found")
+            raise ApiNotFound(f"simulator {ref!r} not found")
         if isinstance(ref, Mapping):
             try:
                 return mc.Simulator.from_dict(ref)
             except ValueError as e:
-                raise ServiceError(422, f"simulator: {e}") from None
-        raise ServiceError(422, "simulator: give a simulator id or a simulator object")
+                raise ApiInvalid(f"simulator: {e}") from None
+        raise ApiInvalid("simulator: give a simulator id or a simulator object")
 
     @staticmethod
     def weights(w: Mapping[str, float] | None) -> FloatArray:
         try:
             return mc.parse_weights(w)
         except ValueError as e:
-            raise ServiceError(422, str(e)) from None
+            raise ApiInvalid(str(e)) from None
 
     # trajectories ----------------------------------------------------------------------
     def trajectory_series_arrays(self, tid: str, max_points: int) -> dict[str, Any]:
         """As :meth:`trajectory_series` with the series as numpy arrays (for a streamed answer)."""
-        meta = self._meta(tid)
+        meta = self.store.trajectory_meta(tid)
         traj = self.trajectories.get(tid)
         t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
         series: dict[str, Any] = {"time": t}
@@ -202,7 +191,7 @@ class Services:
         return out
 
     def trajectory_series(self, tid: str, max_points: int) -> dict[str, Any]:
-        meta = self._meta(tid)
+        meta = self.store.trajectory_meta(tid)
         traj = self.trajectories.get(tid)
         t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
         series: dict[str, Any] = {"time": _rounded(t)}
@@ -216,12 +205,6 @@ class Services:
         out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
                         "heave": "heave_plus_g is A_heave + g (0 at rest)"}
         return out
-
-    def _meta(self, tid: str) -> Any:
-        try:
-            return self.store.trajectory_meta(tid)
-        except NotFound:
-            raise ServiceError(404, f"trajectory {tid!r} not found") from None
 
     # drive -----------------------------------------------------------------------------
     def drive(self, req: Mapping[str, Any]) -> dict[str, Any]:
@@ -307,7 +290,7 @@ class Services:
         try:
             return mc.drive(traj, params, sim)
         except ValueError as e:  # the set's tilt / initial position do not fit this simulator
-            raise ServiceError(422, f"{what}: {e}") from None
+            raise ApiInvalid(f"{what}: {e}") from None
 
 
 def metrics_dict(m: mc.Metrics) -> dict[str, Any]:
@@ -339,21 +322,21 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
     try:
         from motioncore.importers import PRESETS
     except ImportError:  # pragma: no cover - importer not shipped
-        raise ServiceError(422, "column mappings are not available in this build") from None
+        raise ApiInvalid("column mappings are not available in this build") from None
     if m.lower() in PRESETS:
         return m.lower()
-    from .errors import InputError, check_json_depth
+    from .errors import check_json_depth
 
     try:
         check_json_depth(m, what="mapping")
-    except InputError as e:
-        raise ServiceError(422, f"{e.detail} (fix: a mapping is a flat JSON object of column names)") from None
+    except ApiInvalid as e:
+        raise ApiInvalid(f"{e.detail} (fix: a mapping is a flat JSON object of column names)") from None
     try:
         obj = json.loads(m)
     except json.JSONDecodeError as e:
-        raise ServiceError(422, f"mapping: not a preset ({', '.join(PRESETS)}) and not valid JSON ({e.msg})") from None
+        raise ApiInvalid(f"mapping: not a preset ({', '.join(PRESETS)}) and not valid JSON ({e.msg})") from None
     if not isinstance(obj, dict):
-        raise ServiceError(422, "mapping: must be a preset name or a JSON object")
+        raise ApiInvalid("mapping: must be a preset name or a JSON object")
     return obj
 
 
@@ -370,9 +353,9 @@ def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any
             return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
         return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
     except mc.TrajectoryError as e:
-        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
     except ValueError as e:
-        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -384,7 +367,7 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
     if kind == "sleep":
         return request, {"duration_s": float(req.get("duration_s") or 1.0)}
     if not req.get("trajectory"):
-        raise ServiceError(422, "trajectory: required (a trajectory id)")
+        raise ApiInvalid("trajectory: required (a trajectory id)")
     traj = services.trajectories.get(str(req["trajectory"]))
     sim = services.simulator(req.get("simulator"))
     start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
@@ -393,7 +376,7 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
         try:
             start.apply(sim)
         except ValueError as e:
-            raise ServiceError(422, f"start: {e}") from None
+            raise ApiInvalid(f"start: {e}") from None
     per_axis = req.get("per_axis", True)
     summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
                for k, v in request.items() if k not in ("kind", "name")}

@@ -58,11 +58,24 @@ CREATE TABLE IF NOT EXISTS jobs (
 
 
 class NotFound(KeyError):
-    """No record with that id."""
+    """No record with that id: ``what`` (``"trajectory"``, ``"parameter set"``, ``"simulator"``,
+    ``"job"``) and ``id``; ``str()`` is the message the API answers 404 with."""
+
+    def __init__(self, what: str, id: str) -> None:  # noqa: A002 - the record's id
+        super().__init__(id)
+        self.what = what
+        self.id = id
+
+    def __str__(self) -> str:
+        return f"{self.what} {self.id!r} not found"
 
 
 class StorageUnavailable(RuntimeError):
     """The data directory can be neither written nor read: the server cannot start."""
+
+
+_KIND = {"parameter_sets": "parameter set", "simulators": "simulator"}
+"""Document table -> the kind named in a ``NotFound``."""
 
 
 def _job_number_ok(jid: str) -> bool:
@@ -265,20 +278,20 @@ class Store:
         rows = self._query("SELECT id, name, filename, created, duration_s, rate_hz, n, warnings "
                            "FROM trajectories WHERE id=?", (tid,))
         if not rows:
-            raise NotFound(tid)
+            raise NotFound("trajectory", tid)
         return self._tmeta(rows[0])
 
     def load_trajectory(self, tid: str) -> mc.Trajectory:
         rows = self._query("SELECT name, warnings, data FROM trajectories WHERE id=?", (tid,))
         if not rows:
-            raise NotFound(tid)
+            raise NotFound("trajectory", tid)
         t, a = _blob_to_arrays(rows[0]["data"])
         return mc.Trajectory(t, a, rows[0]["name"], tuple(json.loads(rows[0]["warnings"])))
 
     def delete_trajectory(self, tid: str) -> None:
         with self._tx() as c:
             if c.execute("DELETE FROM trajectories WHERE id=?", (tid,)).rowcount == 0:
-                raise NotFound(tid)
+                raise NotFound("trajectory", tid)
 
     # parameter sets and simulators (same shape) ----------------------------------------
     def _add_doc(self, table: str, body: dict[str, Any], origin: str, fallback: str,
@@ -300,7 +313,7 @@ class Store:
     def _get_doc(self, table: str, did: str) -> dict[str, Any]:
         rows = self._query(f"SELECT * FROM {table} WHERE id=?", (did,))  # noqa: S608
         if not rows:
-            raise NotFound(did)
+            raise NotFound(_KIND[table], did)
         return self._doc_row(rows[0])
 
     def _put_doc(self, table: str, did: str, body: dict[str, Any]) -> None:
@@ -308,12 +321,12 @@ class Store:
             n = c.execute(f"UPDATE {table} SET body=?, name=?, updated=? WHERE id=?",  # noqa: S608
                           (json.dumps(body), str(body.get("name", did)), time.time(), did)).rowcount
             if n == 0:
-                raise NotFound(did)
+                raise NotFound(_KIND[table], did)
 
     def _delete_doc(self, table: str, did: str) -> None:
         with self._tx() as c:
             if c.execute(f"DELETE FROM {table} WHERE id=?", (did,)).rowcount == 0:  # noqa: S608
-                raise NotFound(did)
+                raise NotFound(_KIND[table], did)
 
     def add_parameter_set(self, ps: mc.ParameterSet, origin: str = "user", doc_id: str | None = None,
                           meta: dict[str, Any] | None = None) -> str:
@@ -369,10 +382,10 @@ class Store:
 
     def get_job(self, jid: str) -> dict[str, Any]:
         if not _job_number_ok(jid):
-            raise NotFound(jid)
+            raise NotFound("job", jid)
         rows = self._query("SELECT * FROM jobs WHERE id=?", (int(jid),))
         if not rows:
-            raise NotFound(jid)
+            raise NotFound("job", jid)
         return self._job_row(rows[0])
 
     def list_jobs(self, limit: int = 200) -> list[dict[str, Any]]:

@@ -13,8 +13,10 @@ import asyncio
 import logging
 from pathlib import Path
 
-from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
+
+from .apierror import ApiBusy
 
 log = logging.getLogger("motiontune.viewer")
 
@@ -31,7 +33,7 @@ def _client_page() -> Path:
 async def viewer_page(request: Request) -> FileResponse:
     st = request.app.state.mt
     if st.viewer is None or st.viewer.port is None:
-        raise HTTPException(503, "the 3D viewer is not running")
+        raise ApiBusy("the 3D viewer is not running", status=503)
     return FileResponse(_client_page(), media_type="text/html; charset=utf-8")
 
 

@@ -5,38 +5,28 @@ from collections.abc import AsyncIterator
 from typing import Any
 
 import msgspec
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from ..jobs import JobError, JobManager
+from ..apierror import ApiBusy, ApiConflict
+from ..jobs import JobManager
 from ..models import JobCreate, JobPublic
 from ..services import job_payload
 from ..state import AppState, StateDep
-from ..store import TERMINAL_STATUSES, NotFound
+from ..store import TERMINAL_STATUSES
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 
 def _jobs(st: AppState) -> JobManager:
     if st.jobs is None:
-        raise HTTPException(503, "the job runner is not running")
+        raise ApiBusy("the job runner is not running", status=503)
     return st.jobs
 
 
-def _public(job: dict[str, Any]) -> dict[str, Any]:
-    return job
-
-
 async def _get(st: AppState, jid: str) -> dict[str, Any]:
-    try:
-        return await run_in_threadpool(st.store.get_job, jid)
-    except NotFound:
-        raise HTTPException(404, f"job {jid!r} not found") from None
-
-
-def _raise(e: JobError) -> None:
-    raise HTTPException(e.status, e.detail) from None
+    return await run_in_threadpool(st.store.get_job, jid)
 
 
 @router.post("", status_code=202, responses={429: {"description": "too many jobs queued or running"}})
@@ -44,10 +34,7 @@ async def create_job(st: StateDep, body: JobCreate) -> dict[str, Any]:
     """Queue an optimisation; returns ``{id, status}`` at once. Follow it with GET /{id} or /{id}/events."""
     jobs = _jobs(st)
     request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
-    try:
-        jid = await run_in_threadpool(jobs.submit, body.kind, request, payload)
-    except JobError as e:
-        _raise(e)
+    jid = await run_in_threadpool(jobs.submit, body.kind, request, payload)
     job = await _get(st, jid)
     return {"id": jid, "status": job["status"]}
 
@@ -66,13 +53,7 @@ async def get_job(st: StateDep, jid: str) -> dict[str, Any]:
 async def cancel_job(st: StateDep, jid: str) -> dict[str, Any]:
     """Cancel a queued or running job (a running optimisation stops at its next iteration)."""
     jobs = _jobs(st)
-    try:
-        return await run_in_threadpool(jobs.cancel, jid)
-    except NotFound:
-        raise HTTPException(404, f"job {jid!r} not found") from None
-    except JobError as e:
-        _raise(e)
-        raise
+    return await run_in_threadpool(jobs.cancel, jid)
 
 
 @router.post("/{jid}/rerun", status_code=202)
@@ -80,16 +61,13 @@ async def rerun_job(st: StateDep, jid: str) -> dict[str, Any]:
     """Run a finished (e.g. 'interrupted') job's request again as a new job."""
     old = await _get(st, jid)
     if old["status"] not in TERMINAL_STATUSES:
-        raise HTTPException(409, f"job {jid} is still {old['status']}")
+        raise ApiConflict(f"job {jid} is still {old['status']}")
     req = dict(old["request"])
     req.pop("rerun_of", None)
     body = JobCreate.model_validate(req)
     request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
     request["rerun_of"] = jid
-    try:
-        new = await run_in_threadpool(_jobs(st).submit, body.kind, request, payload)
-    except JobError as e:
-        _raise(e)
+    new = await run_in_threadpool(_jobs(st).submit, body.kind, request, payload)
     job = await _get(st, new)
     return {"id": new, "status": job["status"], "rerun_of": jid}
 

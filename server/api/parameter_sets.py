@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
@@ -10,8 +10,7 @@ import motioncore as mc
 
 from ..models import DocPublic, ParameterSetBody
 from ..state import StateDep
-from ..store import NotFound
-from ._docs import export_response, get_or_404, validate
+from ._docs import export_response, validate
 
 router = APIRouter(prefix="/parameter-sets", tags=["parameter sets"])
 
@@ -30,28 +29,22 @@ async def create_parameter_set(st: StateDep, body: ParameterSetBody) -> dict[str
 
 @router.get("/{did}", response_model=DocPublic)
 async def get_parameter_set(st: StateDep, did: str) -> dict[str, Any]:
-    return await get_or_404(st.store.get_parameter_set, did, "parameter set")
+    return await run_in_threadpool(st.store.get_parameter_set, did)
 
 
 @router.put("/{did}", response_model=DocPublic)
 async def put_parameter_set(st: StateDep, did: str, body: ParameterSetBody) -> dict[str, Any]:
     ps = validate(mc.ParameterSet.from_dict, body.core_dict(), "parameter set")
-    try:
-        await run_in_threadpool(st.store.put_parameter_set, did, ps, body.meta())
-    except NotFound:
-        raise HTTPException(404, f"parameter set {did!r} not found") from None
+    await run_in_threadpool(st.store.put_parameter_set, did, ps, body.meta())
     return await run_in_threadpool(st.store.get_parameter_set, did)
 
 
 @router.delete("/{did}", status_code=204)
 async def delete_parameter_set(st: StateDep, did: str) -> None:
-    try:
-        await run_in_threadpool(st.store.delete_parameter_set, did)
-    except NotFound:
-        raise HTTPException(404, f"parameter set {did!r} not found") from None
+    await run_in_threadpool(st.store.delete_parameter_set, did)
 
 
 @router.get("/{did}/export", response_class=Response)
 async def export_parameter_set(st: StateDep, did: str) -> Response:
     """The section 4 JSON as a download (``<id>.json``)."""
-    return export_response(await get_or_404(st.store.get_parameter_set, did, "parameter set"), ".json")
+    return export_response(await run_in_threadpool(st.store.get_parameter_set, did), ".json")

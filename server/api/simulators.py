@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, HTTPException
+from fastapi import APIRouter, Body
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
@@ -10,8 +10,7 @@ import motioncore as mc
 
 from ..models import DocPublic
 from ..state import StateDep
-from ..store import NotFound
-from ._docs import export_response, get_or_404, validate
+from ._docs import export_response, validate
 
 router = APIRouter(prefix="/simulators", tags=["simulators"])
 
@@ -32,28 +31,22 @@ async def create_simulator(st: StateDep, body: SimBody) -> dict[str, Any]:
 
 @router.get("/{did}", response_model=DocPublic)
 async def get_simulator(st: StateDep, did: str) -> dict[str, Any]:
-    return await get_or_404(st.store.get_simulator, did, "simulator")
+    return await run_in_threadpool(st.store.get_simulator, did)
 
 
 @router.put("/{did}", response_model=DocPublic)
 async def put_simulator(st: StateDep, did: str, body: SimBody) -> dict[str, Any]:
     sim = validate(mc.Simulator.from_dict, body, "simulator")
-    try:
-        await run_in_threadpool(st.store.put_simulator, did, sim)
-    except NotFound:
-        raise HTTPException(404, f"simulator {did!r} not found") from None
+    await run_in_threadpool(st.store.put_simulator, did, sim)
     return await run_in_threadpool(st.store.get_simulator, did)
 
 
 @router.delete("/{did}", status_code=204)
 async def delete_simulator(st: StateDep, did: str) -> None:
-    try:
-        await run_in_threadpool(st.store.delete_simulator, did)
-    except NotFound:
-        raise HTTPException(404, f"simulator {did!r} not found") from None
+    await run_in_threadpool(st.store.delete_simulator, did)
 
 
 @router.get("/{did}/export", response_class=Response)
 async def export_simulator(st: StateDep, did: str) -> Response:
     """The simulator JSON as a download (``<id>.sim.json``)."""
-    return export_response(await get_or_404(st.store.get_simulator, did, "simulator"), ".sim.json")
+    return export_response(await run_in_threadpool(st.store.get_simulator, did), ".sim.json")

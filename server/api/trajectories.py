@@ -2,17 +2,17 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
+from fastapi import APIRouter, File, Form, Query, UploadFile
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from motioncore.trajectory import MAX_BYTES
 
+from ..apierror import ApiInvalid
 from ..concurrency import run_heavy
 from ..models import TrajectoryDetail, TrajectoryPublic
 from ..services import ROUND_DECIMALS, parse_mapping, parse_upload
 from ..state import StateDep
-from ..store import NotFound
 from ..streaming import json_stream
 
 router = APIRouter(tags=["trajectories"])
@@ -45,7 +45,7 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     # the file object to the parser, which reads it in blocks — no copy of the upload in memory
     size = await run_in_threadpool(_spooled_size, file.file)
     if size > MAX_BYTES:
-        raise HTTPException(413, f"the file is larger than {MAX_BYTES // 2**20} MB (fix: decimate it or split it)")
+        raise ApiInvalid(f"the file is larger than {MAX_BYTES // 2**20} MB (fix: decimate it or split it)", status=413)
     data = file.file
     filename = (file.filename or "upload.csv")[-255:]
     stem = filename.rsplit("/", 1)[-1].rsplit("\\", 1)[-1]
@@ -69,8 +69,5 @@ async def get_trajectory(st: StateDep, tid: str,
 
 @router.delete("/trajectories/{tid}", status_code=204)
 async def delete_trajectory(st: StateDep, tid: str) -> None:
-    try:
-        await run_in_threadpool(st.store.delete_trajectory, tid)
-    except NotFound:
-        raise HTTPException(404, f"trajectory {tid!r} not found") from None
+    await run_in_threadpool(st.store.delete_trajectory, tid)
     st.services.trajectories.forget(tid)

@@ -2,9 +2,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Request
 from starlette.concurrency import run_in_threadpool
 
+from ..apierror import ApiBusy
 from ..concurrency import run_heavy
 from ..models import ViewerInfo, ViewerScene, ViewerState, ViewerTime
 from ..state import AppState, StateDep
@@ -15,7 +16,7 @@ router = APIRouter(prefix="/viewer", tags=["3D viewer"])
 
 def _viewer(st: AppState) -> CabViewer:
     if st.viewer is None:
-        raise HTTPException(503, "the 3D viewer is not running")
+        raise ApiBusy("the 3D viewer is not running", status=503)
     return st.viewer
 
 
