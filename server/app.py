@@ -26,7 +26,7 @@ from .datalock import DataDirBusy, DataDirLock
 from .httpserver import uvicorn_limits
 from .pages import pages_router, vendor_plotly
 from .security import BodyLimit, TokenMiddleware, check_token
-from .services import Services, save_job_result
+from .services import Services
 from .state import AppState, Settings
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
@@ -43,7 +43,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 def _lifespan(settings: Settings) -> Any:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        from .jobs import JobManager
+        from .jobs import start_manager
         from .seed import seed_store
 
         store = Store(settings.data_dir).open()
@@ -53,10 +53,7 @@ def _lifespan(settings: Settings) -> Any:
             log.warning("%d job(s) left running by a previous server are now 'interrupted'", n)
         hardening.seed_safely(lambda: seed_store(store, settings.samples_dir))
         st = AppState(settings, store, Services(store))
-        st.jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
-                             test_jobs=settings.test_jobs,
-                             on_result=lambda jid, kind, req, res: save_job_result(store, jid, kind, req, res))
-        st.jobs.start(warm=settings.warm_up)
+        st.jobs = start_manager(store, settings)
         if settings.viewer:
             try:
                 from .viewer import CabViewer

@@ -7,7 +7,6 @@ and may be CPU-bound: routes call it through ``run_in_threadpool``.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import threading
 from collections import OrderedDict
@@ -21,7 +20,7 @@ import motioncore as mc
 from motioncore import fidelity
 
 from .apierror import ApiInvalid, ApiNotFound
-from .param_meta import parameter_set_from_dict, split_meta
+from .param_meta import parameter_set_from_dict
 from .store import NotFound, Store
 
 __all__ = ["TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
@@ -356,68 +355,3 @@ def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any
         raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
     except ValueError as e:
         raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
-
-
-# --------------------------------------------------------------------------------------------
-# jobs
-def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(request as recorded, payload for the worker) of a job request; validates references."""
-    kind = str(req.get("kind", "optimize"))
-    request = {k: v for k, v in req.items() if v is not None}
-    if kind == "sleep":
-        return request, {"duration_s": float(req.get("duration_s") or 1.0)}
-    if not req.get("trajectory"):
-        raise ApiInvalid("trajectory: required (a trajectory id)")
-    traj = services.trajectories.get(str(req["trajectory"]))
-    sim = services.simulator(req.get("simulator"))
-    start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
-    services.weights(req.get("weights"))
-    if start is not None:
-        try:
-            start.apply(sim)
-        except ValueError as e:
-            raise ApiInvalid(f"start: {e}") from None
-    per_axis = req.get("per_axis", True)
-    summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
-               for k, v in request.items() if k not in ("kind", "name")}
-    payload = {
-        "time": traj.time, "accel": traj.accel, "name": traj.name,
-        "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
-        "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
-        "method": str(req.get("method") or "global"),
-        "no_worse": None if per_axis is None or per_axis else False,
-        "no_worse_tolerance": float(req.get("per_axis_tolerance") or 0.0),
-        "min_fidelity": dict(req.get("min_fidelity") or {}) or None,
-        "tune_tilt": bool(req.get("tune_tilt", True)),
-        "tune_initial_position": bool(req.get("tune_initial_position", False)),
-        "extended": None if req.get("extended") is None else bool(req["extended"]),
-        "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
-    }
-    return request, payload
-
-
-def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, Any],
-                    result: dict[str, Any]) -> dict[str, Any]:
-    """When an optimise job is done, its best set becomes a stored parameter set — if it is feasible.
-
-    The result is the core's ``OptimizationResult.to_dict()``; this adds ``parameter_set_id`` (the
-    stored set's id, or null when nothing was saved: an ``infeasible`` result).  The stored set
-    carries the result's tilt / initial position, ``schema_version`` and ``provenance``.
-    Cancelled jobs never get here (nothing is saved for them).
-    """
-    if kind != "optimize" or "params" not in result:
-        return result
-    result = dict(result)
-    if result.get("status") == "infeasible" or not result.get("feasible", False):
-        result["parameter_set_id"] = None
-        return result
-    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
-    core, _ = split_meta(result["params"])
-    ps = mc.ParameterSet.from_dict(core)
-    emc = result.get("metrics", {}).get("emc")
-    notes = (f"optimised by job {job_id} ({result.get('method', 'global')}): seed {result.get('seed')}, "
-             f"margin {request.get('margin', 1.0)}, E_MC {emc}; {result.get('message', '')}").strip()
-    ps = dataclasses.replace(ps, name=str(name), notes=notes)
-    meta = {k: result[k] for k in ("schema_version", "provenance") if result.get(k) is not None}
-    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer", meta=meta)
-    return result

@@ -356,7 +356,7 @@ def test_every_optimiser_status_maps_to_a_job_status() -> None:
     from typing import get_args
 
     from motioncore.optimize import Status
-    from server.worker import JOB_STATUS_OF_RESULT, job_status_of
+    from server.jobs.worker import JOB_STATUS_OF_RESULT, job_status_of
 
     assert set(JOB_STATUS_OF_RESULT) == set(get_args(Status))
     assert job_status_of("cancelled") == "cancelled"
@@ -391,7 +391,7 @@ def test_worker_reports_cancel_by_status_not_message() -> None:
     import numpy as np
 
     import motioncore as mc
-    from server import worker
+    from server.jobs import worker
 
     t = np.arange(0.0, 20.0, 0.01)
     a = np.zeros((t.size, 6))

@@ -10,9 +10,8 @@ from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
 from ..apierror import ApiBusy, ApiConflict
-from ..jobs import JobManager
+from ..jobs import JobManager, submit_request
 from ..models import JobCreate, JobPublic
-from ..services import job_payload
 from ..state import AppState, StateDep
 from ..store import TERMINAL_STATUSES
 
@@ -32,9 +31,7 @@ async def _get(st: AppState, jid: str) -> dict[str, Any]:
 @router.post("", status_code=202, responses={429: {"description": "too many jobs queued or running"}})
 async def create_job(st: StateDep, body: JobCreate) -> dict[str, Any]:
     """Queue an optimisation; returns ``{id, status}`` at once. Follow it with GET /{id} or /{id}/events."""
-    jobs = _jobs(st)
-    request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
-    jid = await run_in_threadpool(jobs.submit, body.kind, request, payload)
+    jid = await run_in_threadpool(submit_request, _jobs(st), st.services, body.model_dump())
     job = await _get(st, jid)
     return {"id": jid, "status": job["status"]}
 
@@ -65,9 +62,7 @@ async def rerun_job(st: StateDep, jid: str) -> dict[str, Any]:
     req = dict(old["request"])
     req.pop("rerun_of", None)
     body = JobCreate.model_validate(req)
-    request, payload = await run_in_threadpool(job_payload, st.services, body.model_dump())
-    request["rerun_of"] = jid
-    new = await run_in_threadpool(_jobs(st).submit, body.kind, request, payload)
+    new = await run_in_threadpool(submit_request, _jobs(st), st.services, body.model_dump(), jid)
     job = await _get(st, new)
     return {"id": new, "status": job["status"], "rerun_of": jid}
 

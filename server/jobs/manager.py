@@ -1,4 +1,4 @@
-"""Jobs: a job-runner interface shaped like ``concurrent.futures.Executor``, its process-pool
+"""The job runner: an interface shaped like ``concurrent.futures.Executor``, its process-pool
 implementation, and the manager that ties jobs to the store and to SSE listeners.
 
 ::
@@ -19,7 +19,7 @@ Progress is persisted at most every :data:`PERSIST_INTERVAL_S` per job (and alwa
 end); every progress message is fanned out to the job's SSE listeners.
 
 Warm workers: :meth:`JobManager.start` starts the pool processes in the background and runs
-:func:`server.worker.warm_up` once in each (imports, numba caches, scipy), so an optimisation
+:func:`server.jobs.worker.warm_up` once in each (imports, numba caches, scipy), so an optimisation
 from the dashboard costs what the optimiser costs — not a process spawn plus a cache load.
 """
 
@@ -40,9 +40,9 @@ from multiprocessing import get_context
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
+from ..apierror import ApiBusy, ApiConflict, ApiInvalid
+from ..store import TERMINAL_STATUSES, Store
 from . import worker
-from .apierror import ApiBusy, ApiConflict, ApiInvalid
-from .store import TERMINAL_STATUSES, Store
 
 __all__ = ["JobRunner", "ProcessJobRunner", "JobManager", "PERSIST_INTERVAL_S"]
 
@@ -127,7 +127,7 @@ class ProcessJobRunner:
 
     def warm(self, timeout_s: float = 120.0) -> list[dict[str, Any]]:
         """Start the manager and every pool process now, and load the optimiser into each
-        (:func:`server.worker.warm_up`: imports, numba caches, scipy), so that a user's first job
+        (:func:`server.jobs.worker.warm_up`: imports, numba caches, scipy), so that a user's first job
         pays none of it.  Blocking; returns one ``{pid, warm_s}`` per process."""
         m = self._ensure_manager()
         barrier = m.Barrier(self._max_workers)
@@ -404,7 +404,7 @@ class JobManager:
                      progress: dict[str, Any] | None) -> bool | None:
         """Record the job's end; retried, then recorded as a short 'failed'. None if nothing could be
         written: the job is then kept in ``_pending_final`` and retried."""
-        from .errors import storage_message
+        from ..errors import storage_message
 
         last: BaseException | None = None
         for attempt in range(FINAL_WRITE_TRIES):

@@ -1,7 +1,7 @@
 """What runs inside a job-runner worker process.
 
-Kept import-light (no FastAPI, no viser): a spawned worker imports this module and
-:mod:`motioncore` only.  Every job function takes ``(job_id, kind, payload, channel, cancel)``:
+Kept import-light (no FastAPI, no viser): a spawned worker imports this module (its package's
+``__init__`` imports nothing) and :mod:`motioncore` only; ``tests/test_layers.py`` checks it.  Every job function takes ``(job_id, kind, payload, channel, cancel)``:
 ``channel.put((job_id, type, data))`` reports (``type`` is ``"started"`` or ``"progress"``) and
 ``cancel.is_set()`` asks whether to stop.  It returns ``{"status": "done"|"cancelled", "result":
 {...}}``; an exception marks the job failed with the exception's one-line message.

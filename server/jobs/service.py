@@ -1,0 +1,108 @@
+"""What the routes and the app call for jobs: a job request validated into the worker's payload,
+its submission (new or re-run), the result saved as a parameter set, and the manager's start.
+
+Synchronous and possibly slow (store reads, a trajectory's arrays): routes call it through
+``run_in_threadpool``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import motioncore as mc
+
+from ..apierror import ApiInvalid
+from ..param_meta import split_meta
+from ..services import Services
+from ..store import Store
+from .manager import JobManager
+
+if TYPE_CHECKING:
+    from ..state import Settings
+
+__all__ = ["job_payload", "submit_request", "save_job_result", "start_manager"]
+
+
+def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(request as recorded, payload for the worker) of a job request; validates references."""
+    kind = str(req.get("kind", "optimize"))
+    request = {k: v for k, v in req.items() if v is not None}
+    if kind == "sleep":
+        return request, {"duration_s": float(req.get("duration_s") or 1.0)}
+    if not req.get("trajectory"):
+        raise ApiInvalid("trajectory: required (a trajectory id)")
+    traj = services.trajectories.get(str(req["trajectory"]))
+    sim = services.simulator(req.get("simulator"))
+    start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
+    services.weights(req.get("weights"))
+    if start is not None:
+        try:
+            start.apply(sim)
+        except ValueError as e:
+            raise ApiInvalid(f"start: {e}") from None
+    per_axis = req.get("per_axis", True)
+    summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
+               for k, v in request.items() if k not in ("kind", "name")}
+    payload = {
+        "time": traj.time, "accel": traj.accel, "name": traj.name,
+        "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
+        "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
+        "method": str(req.get("method") or "global"),
+        "no_worse": None if per_axis is None or per_axis else False,
+        "no_worse_tolerance": float(req.get("per_axis_tolerance") or 0.0),
+        "min_fidelity": dict(req.get("min_fidelity") or {}) or None,
+        "tune_tilt": bool(req.get("tune_tilt", True)),
+        "tune_initial_position": bool(req.get("tune_initial_position", False)),
+        "extended": None if req.get("extended") is None else bool(req["extended"]),
+        "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
+    }
+    return request, payload
+
+
+def submit_request(jobs: JobManager, services: Services, req: Mapping[str, Any], rerun_of: str | None = None) -> str:
+    """Validate a job request (``JobCreate`` as a dict) and queue it; returns the new job's id.
+    ``rerun_of`` (the id of the job it repeats) is recorded in the new job's request."""
+    request, payload = job_payload(services, req)
+    if rerun_of is not None:
+        request["rerun_of"] = rerun_of
+    return jobs.submit(str(req.get("kind", "optimize")), request, payload)
+
+
+def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, Any],
+                    result: dict[str, Any]) -> dict[str, Any]:
+    """When an optimise job is done, its best set becomes a stored parameter set — if it is feasible.
+
+    The result is the core's ``OptimizationResult.to_dict()``; this adds ``parameter_set_id`` (the
+    stored set's id, or null when nothing was saved: an ``infeasible`` result).  The stored set
+    carries the result's tilt / initial position, ``schema_version`` and ``provenance``.
+    Cancelled jobs never get here (nothing is saved for them).
+    """
+    if kind != "optimize" or "params" not in result:
+        return result
+    result = dict(result)
+    if result.get("status") == "infeasible" or not result.get("feasible", False):
+        result["parameter_set_id"] = None
+        return result
+    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
+    core, _ = split_meta(result["params"])
+    ps = mc.ParameterSet.from_dict(core)
+    emc = result.get("metrics", {}).get("emc")
+    notes = (f"optimised by job {job_id} ({result.get('method', 'global')}): seed {result.get('seed')}, "
+             f"margin {request.get('margin', 1.0)}, E_MC {emc}; {result.get('message', '')}").strip()
+    ps = dataclasses.replace(ps, name=str(name), notes=notes)
+    meta = {k: result[k] for k in ("schema_version", "provenance") if result.get(k) is not None}
+    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer", meta=meta)
+    return result
+
+
+def start_manager(store: Store, settings: Settings) -> JobManager:
+    """The app's job manager (bounds from ``settings``; a finished optimisation's set saved to ``store``),
+    started: with ``settings.warm_up`` its workers are spawned and warmed in the background."""
+    jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
+                      test_jobs=settings.test_jobs, on_result=functools.partial(save_job_result, store))
+    jobs.start(warm=settings.warm_up)
+    return jobs
