@@ -1,12 +1,11 @@
 """The FastAPI application: routes mounted, lifespan starts the store, the job runner and the viewer.
 
-``create_app(data_dir)`` builds the app; ``serve(host, port, data_dir, token, viewer_port)`` runs it
-under uvicorn (the ``motiontune serve`` command).
+``create_app(data_dir)`` builds the app; :func:`server.serve.serve` runs it under uvicorn (the
+``motiontune serve`` command).
 """
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import os
 import threading
@@ -14,7 +13,6 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
@@ -22,16 +20,14 @@ from fastapi.staticfiles import StaticFiles
 from . import hardening
 from .api import api_router
 from .api.trajectories import UPLOAD_BODY_LIMIT
-from .datalock import DataDirBusy, DataDirLock
-from .httpserver import uvicorn_limits
 from .pages import pages_router, vendor_plotly
-from .security import BodyLimit, TokenMiddleware, check_token
+from .security import BodyLimit, TokenMiddleware
 from .services import Services
 from .state import AppState, Settings
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
 
-__all__ = ["create_app", "serve", "JSON_BODY_LIMIT"]
+__all__ = ["create_app", "JSON_BODY_LIMIT"]
 
 log = logging.getLogger("motiontune")
 
@@ -140,82 +136,3 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
 
 
 # --------------------------------------------------------------------------------------------
-# --------------------------------------------------------------------------------------------
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
-def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike[str] = "data",
-          token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = ()) -> int:
-    """Run the server (blocking); returns the process exit code.
-
-    A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
-    refuses to start (exit 2).
-    """
-    import sys
-
-    import uvicorn
-
-    token = token or os.environ.get("MOTIONTUNE_TOKEN") or None
-    if not is_loopback(host) and not token:
-        sys.stderr.write(f"motiontune serve: refusing to bind {host} without an access token "
-                         "(give --token or set MOTIONTUNE_TOKEN)\n")
-        return 2
-    if not (0 <= port <= 65535) or not (0 <= viewer_port <= 65535):
-        sys.stderr.write("motiontune serve: ports must be in 0..65535\n")
-        return 2
-    why = check_token(token, exposed=not is_loopback(host)) if token else None
-    if why:
-        sys.stderr.write(f"motiontune serve: {why}\n")
-        return 2
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-    lock = DataDirLock(data_dir)  # one server per data dir (flock; released by the kernel on kill -9)
-    try:
-        lock.acquire(host=shown, port=port or None)
-    except (DataDirBusy, OSError) as e:
-        sys.stderr.write(f"motiontune serve: {e}\n")
-        return 2
-    # viser itself listens on loopback only; the page reaches it through /viewer on this port,
-    # behind the same token check (server/viewer_proxy.py)
-    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
-                     allowed_hosts=allowed_hosts, bound_host=host)
-
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
-                            timeout_graceful_shutdown=3, **uvicorn_limits())  # timeouts, connection cap
-    from .lifecycle import CleanExitServer
-
-    server = CleanExitServer(config)  # SIGTERM / SIGINT: graceful shutdown, exit 0
-
-    orig_startup = server.startup
-
-    async def startup(sockets: Any = None) -> None:
-        await orig_startup(sockets=sockets)
-        bound = port
-        for srv in getattr(server, "servers", []):
-            for sock in getattr(srv, "sockets", []):
-                bound = sock.getsockname()[1]
-                break
-        lock.update(port=bound)
-        q = f"/?token={quote(token, safe='')}" if token else "/"
-        st: AppState | None = getattr(app.state, "mt", None)
-        print(f"motiontune dashboard: http://{shown}:{bound}{q}", flush=True)
-        print(f"motiontune API docs:  http://{shown}:{bound}/docs", flush=True)
-        if st is not None and st.viewer is not None and st.viewer.url:
-            print(f"motiontune 3D viewer: {st.viewer.url}", flush=True)
-        else:
-            print("motiontune 3D viewer: not running", flush=True)
-
-    server.startup = startup  # type: ignore[method-assign]
-    try:
-        server.run()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        lock.release()
-    return 0 if server.started else 1

@@ -277,7 +277,7 @@ def cmd_fidelity(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from .app import serve
+    from .serve import serve
 
     token = args.token
     if args.token_file is not None:
