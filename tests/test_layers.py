@@ -26,3 +26,19 @@ def test_job_worker_imports_no_web_packages() -> None:
             "print(','.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_architecture_doc_lists_every_server_file_where_it_is() -> None:
+    """docs/architecture.md's file list names each server/**/*.py by its path under server/ (one entry per
+    line, at the start), and names no file that is not there."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    doc = (root / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = doc[doc.index("\nserver/\n") + 1:]
+    section = section[: section.index("\nweb/")]
+    listed = set(re.findall(r"^  ([\w/]+\.py)\s", section, flags=re.MULTILINE))
+    present = {p.relative_to(root / "server").as_posix() for p in (root / "server").rglob("*.py")}
+    assert present - listed == set(), f"server files missing from docs/architecture.md: {sorted(present - listed)}"
+    assert listed - present == set(), f"docs/architecture.md lists files that do not exist: {sorted(listed - present)}"
