@@ -1,12 +1,11 @@
 """The FastAPI application: routes mounted, lifespan starts the store, the job runner and the viewer.
 
-``create_app(data_dir)`` builds the app; ``serve(host, port, data_dir, token, viewer_port)`` runs it
-under uvicorn (the ``motiontune serve`` command).
+``create_app(data_dir)`` builds the app; :func:`server.serve.serve` runs it under uvicorn (the
+``motiontune serve`` command).
 """
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import os
 import threading
@@ -14,27 +13,21 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
-from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import hardening
 from .api import api_router
 from .api.trajectories import UPLOAD_BODY_LIMIT
-from .datalock import DataDirBusy, DataDirLock
-from .httpserver import uvicorn_limits
 from .pages import pages_router, vendor_plotly
-from .security import BodyLimit, TokenMiddleware, check_token
-from .services import ServiceError, Services, save_job_result
+from .security import BodyLimit, TokenMiddleware
+from .services import Services
 from .state import AppState, Settings
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
 
-__all__ = ["create_app", "serve", "JSON_BODY_LIMIT"]
+__all__ = ["create_app", "JSON_BODY_LIMIT"]
 
 log = logging.getLogger("motiontune")
 
@@ -46,7 +39,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 def _lifespan(settings: Settings) -> Any:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        from .jobs import JobManager
+        from .jobs import start_manager
         from .memory import configure_allocator
         from .seed import seed_store
 
@@ -58,10 +51,7 @@ def _lifespan(settings: Settings) -> Any:
             log.warning("%d job(s) left running by a previous server are now 'interrupted'", n)
         hardening.seed_safely(lambda: seed_store(store, settings.samples_dir))
         st = AppState(settings, store, Services(store))
-        st.jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
-                             test_jobs=settings.test_jobs,
-                             on_result=lambda jid, kind, req, res: save_job_result(store, jid, kind, req, res))
-        st.jobs.start(warm=settings.warm_up)
+        st.jobs = start_manager(store, settings)
         if settings.viewer:
             try:
                 from .viewer import CabViewer
@@ -132,9 +122,6 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
-    app.add_exception_handler(ServiceError, _service_error)
-    app.add_exception_handler(RequestValidationError, _validation_error)
-    app.add_exception_handler(StarletteHTTPException, _http_error)
     app.include_router(api_router)
     app.include_router(pages_router)
     app.include_router(viewer_proxy_router)  # /viewer/ page and /viewer websocket relay
@@ -151,109 +138,3 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
 
 
 # --------------------------------------------------------------------------------------------
-# errors: always {"detail": "one line"}
-async def _service_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, ServiceError)
-    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
-
-
-async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RequestValidationError)
-    parts = []
-    for err in exc.errors()[:5]:
-        # a key the client sent is echoed in the location: quote it when it is not printable
-        loc = ".".join(str(x) if str(x).isprintable() else repr(x) for x in err.get("loc", ()) if x not in ("body",))
-        parts.append(f"{loc}: {err.get('msg', 'invalid')}" if loc else str(err.get("msg", "invalid")))
-    detail = " ".join(("; ".join(parts) or "invalid request").split())  # always one line
-    return JSONResponse({"detail": detail}, status_code=422)
-
-
-async def _http_error(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, StarletteHTTPException)
-    detail = exc.detail
-    if exc.status_code == 413 and detail == "Content Too Large":
-        limit = request.scope.get("starlette.max_body_size")
-        detail = (f"request body larger than {limit / 2**20:.0f} MB" if isinstance(limit, int)
-                  else "request body too large")
-    return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
-
-
-# --------------------------------------------------------------------------------------------
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
-def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike[str] = "data",
-          token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = ()) -> int:
-    """Run the server (blocking); returns the process exit code.
-
-    A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
-    refuses to start (exit 2).
-    """
-    import sys
-
-    import uvicorn
-
-    token = token or os.environ.get("MOTIONTUNE_TOKEN") or None
-    if not is_loopback(host) and not token:
-        sys.stderr.write(f"motiontune serve: refusing to bind {host} without an access token "
-                         "(give --token or set MOTIONTUNE_TOKEN)\n")
-        return 2
-    if not (0 <= port <= 65535) or not (0 <= viewer_port <= 65535):
-        sys.stderr.write("motiontune serve: ports must be in 0..65535\n")
-        return 2
-    why = check_token(token, exposed=not is_loopback(host)) if token else None
-    if why:
-        sys.stderr.write(f"motiontune serve: {why}\n")
-        return 2
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-    lock = DataDirLock(data_dir)  # one server per data dir (flock; released by the kernel on kill -9)
-    try:
-        lock.acquire(host=shown, port=port or None)
-    except (DataDirBusy, OSError) as e:
-        sys.stderr.write(f"motiontune serve: {e}\n")
-        return 2
-    # viser itself listens on loopback only; the page reaches it through /viewer on this port,
-    # behind the same token check (server/viewer_proxy.py)
-    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
-                     allowed_hosts=allowed_hosts, bound_host=host)
-
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
-                            timeout_graceful_shutdown=3, **uvicorn_limits())  # timeouts, connection cap
-    from .lifecycle import CleanExitServer
-
-    server = CleanExitServer(config)  # SIGTERM / SIGINT: graceful shutdown, exit 0
-
-    orig_startup = server.startup
-
-    async def startup(sockets: Any = None) -> None:
-        await orig_startup(sockets=sockets)
-        bound = port
-        for srv in getattr(server, "servers", []):
-            for sock in getattr(srv, "sockets", []):
-                bound = sock.getsockname()[1]
-                break
-        lock.update(port=bound)
-        q = f"/?token={quote(token, safe='')}" if token else "/"
-        st: AppState | None = getattr(app.state, "mt", None)
-        print(f"motiontune dashboard: http://{shown}:{bound}{q}", flush=True)
-        print(f"motiontune API docs:  http://{shown}:{bound}/docs", flush=True)
-        if st is not None and st.viewer is not None and st.viewer.url:
-            print(f"motiontune 3D viewer: {st.viewer.url}", flush=True)
-        else:
-            print("motiontune 3D viewer: not running", flush=True)
-
-    server.startup = startup  # type: ignore[method-assign]
-    try:
-        server.run()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        lock.release()
-    return 0 if server.started else 1

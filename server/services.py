@@ -7,7 +7,6 @@ and may be CPU-bound: routes call it through ``run_in_threadpool``.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import threading
 from collections import OrderedDict
@@ -20,23 +19,15 @@ import numpy.typing as npt
 import motioncore as mc
 from motioncore import fidelity
 
-from .param_meta import parameter_set_from_dict, split_meta
+from .apierror import ApiInvalid, ApiNotFound
+from .param_meta import parameter_set_from_dict
 from .store import NotFound, Store
 
-__all__ = ["ServiceError", "TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
+__all__ = ["TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
 
 FloatArray = npt.NDArray[np.float64]
 ROUND_DECIMALS = 6
 """Series are rounded to 1e-6 SI units for the screen (metrics use full precision)."""
-
-
-class ServiceError(Exception):
-    """A request that cannot be served: ``status`` (404, 422, ...) and a one-line ``detail``."""
-
-    def __init__(self, status: int, detail: str) -> None:
-        super().__init__(detail)
-        self.status = status
-        self.detail = detail
 
 
 # --------------------------------------------------------------------------------------------
@@ -129,10 +120,7 @@ class TrajectoryCache:
             if tid in self._items:
                 self._items.move_to_end(tid)
                 return self._items[tid]
-        try:
-            traj = self._store.load_trajectory(tid)
-        except NotFound:
-            raise ServiceError(404, f"trajectory {tid!r} not found") from None
+        traj = self._store.load_trajectory(tid)  # NotFound: 404 "trajectory 'x' not found"
         if self._nbytes(traj) > self._max_bytes:
             return traj
         with self._lock:
@@ -163,15 +151,15 @@ class Services:
         if isinstance(ref, str):
             try:
                 body = self.store.get_parameter_set(ref)["body"]
-            except NotFound:
-                raise ServiceError(404, f"{what}: parameter set {ref!r} not found") from None
+            except NotFound as e:
+                raise ApiNotFound(f"{what}: {e}") from None
             return parameter_set_from_dict(body)
         if isinstance(ref, Mapping):
             try:
                 return parameter_set_from_dict(ref)
             except ValueError as e:
-                raise ServiceError(422, f"{what}: {e}") from None
-        raise ServiceError(422, f"{what}: give a parameter-set id or a parameter-set object")
+                raise ApiInvalid(f"{what}: {e}") from None
+        raise ApiInvalid(f"{what}: give a parameter-set id or a parameter-set object")
 
     def simulator(self, ref: Any) -> mc.Simulator:
         """A simulator from a stored id, a stored name, a shipped name, ``{"id": ...}`` or an object."""
@@ -189,25 +177,25 @@ class Services:
                 return mc.Simulator.from_dict(doc["body"])
             if ref in mc.shipped_simulators():
                 return mc.load_simulator(ref)
-            raise ServiceError(404, f"simulator {ref!r} not found")
+            raise ApiNotFound(f"simulator {ref!r} not found")
         if isinstance(ref, Mapping):
             try:
                 return mc.Simulator.from_dict(ref)
             except ValueError as e:
-                raise ServiceError(422, f"simulator: {e}") from None
-        raise ServiceError(422, "simulator: give a simulator id or a simulator object")
+                raise ApiInvalid(f"simulator: {e}") from None
+        raise ApiInvalid("simulator: give a simulator id or a simulator object")
 
     @staticmethod
     def weights(w: Mapping[str, float] | None) -> FloatArray:
         try:
             return mc.parse_weights(w)
         except ValueError as e:
-            raise ServiceError(422, str(e)) from None
+            raise ApiInvalid(str(e)) from None
 
     # trajectories ----------------------------------------------------------------------
     def trajectory_series_arrays(self, tid: str, max_points: int) -> dict[str, Any]:
         """Metadata plus the desired channels as numpy arrays, min/max-decimated (for a streamed answer)."""
-        meta = self._meta(tid)
+        meta = self.store.trajectory_meta(tid)
         traj = self.trajectories.get(tid)
         t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
         series: dict[str, Any] = {"time": t}
@@ -219,11 +207,6 @@ class Services:
                         "heave": "heave_plus_g is A_heave + g (0 at rest)"}
         return out
 
-    def _meta(self, tid: str) -> Any:
-        try:
-            return self.store.trajectory_meta(tid)
-        except NotFound:
-            raise ServiceError(404, f"trajectory {tid!r} not found") from None
 
     # drive -----------------------------------------------------------------------------
     def drive(self, req: Mapping[str, Any]) -> dict[str, Any]:
@@ -312,7 +295,7 @@ class Services:
         try:
             return mc.drive(traj, params, sim)
         except ValueError as e:  # the set's tilt / initial position do not fit this simulator
-            raise ServiceError(422, f"{what}: {e}") from None
+            raise ApiInvalid(f"{what}: {e}") from None
 
 
 def metrics_dict(m: mc.Metrics) -> dict[str, Any]:
@@ -344,21 +327,21 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
     try:
         from motioncore.importers import PRESETS
     except ImportError:  # pragma: no cover - importer not shipped
-        raise ServiceError(422, "column mappings are not available in this build") from None
+        raise ApiInvalid("column mappings are not available in this build") from None
     if m.lower() in PRESETS:
         return m.lower()
-    from .errors import InputError, check_json_depth
+    from .errors import check_json_depth
 
     try:
         check_json_depth(m, what="mapping")
-    except InputError as e:
-        raise ServiceError(422, f"{e.detail} (fix: a mapping is a flat JSON object of column names)") from None
+    except ApiInvalid as e:
+        raise ApiInvalid(f"{e.detail} (fix: a mapping is a flat JSON object of column names)") from None
     try:
         obj = json.loads(m)
     except json.JSONDecodeError as e:
-        raise ServiceError(422, f"mapping: not a preset ({', '.join(PRESETS)}) and not valid JSON ({e.msg})") from None
+        raise ApiInvalid(f"mapping: not a preset ({', '.join(PRESETS)}) and not valid JSON ({e.msg})") from None
     if not isinstance(obj, dict):
-        raise ServiceError(422, "mapping: must be a preset name or a JSON object")
+        raise ApiInvalid("mapping: must be a preset name or a JSON object")
     return obj
 
 
@@ -375,71 +358,6 @@ def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any
             return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
         return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
     except mc.TrajectoryError as e:
-        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
     except ValueError as e:
-        raise ServiceError(422, str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
-
-
-# --------------------------------------------------------------------------------------------
-# jobs
-def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(request as recorded, payload for the worker) of a job request; validates references."""
-    kind = str(req.get("kind", "optimize"))
-    request = {k: v for k, v in req.items() if v is not None}
-    if kind == "sleep":
-        return request, {"duration_s": float(req.get("duration_s") or 1.0)}
-    if not req.get("trajectory"):
-        raise ServiceError(422, "trajectory: required (a trajectory id)")
-    traj = services.trajectories.get(str(req["trajectory"]))
-    sim = services.simulator(req.get("simulator"))
-    start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
-    services.weights(req.get("weights"))
-    if start is not None:
-        try:
-            start.apply(sim)
-        except ValueError as e:
-            raise ServiceError(422, f"start: {e}") from None
-    per_axis = req.get("per_axis", True)
-    summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
-               for k, v in request.items() if k not in ("kind", "name")}
-    payload = {
-        "time": traj.time, "accel": traj.accel, "name": traj.name,
-        "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
-        "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
-        "method": str(req.get("method") or "global"),
-        "no_worse": None if per_axis is None or per_axis else False,
-        "no_worse_tolerance": float(req.get("per_axis_tolerance") or 0.0),
-        "min_fidelity": dict(req.get("min_fidelity") or {}) or None,
-        "tune_tilt": bool(req.get("tune_tilt", True)),
-        "tune_initial_position": bool(req.get("tune_initial_position", False)),
-        "extended": None if req.get("extended") is None else bool(req["extended"]),
-        "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
-    }
-    return request, payload
-
-
-def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, Any],
-                    result: dict[str, Any]) -> dict[str, Any]:
-    """When an optimise job is done, its best set becomes a stored parameter set — if it is feasible.
-
-    The result is the core's ``OptimizationResult.to_dict()``; this adds ``parameter_set_id`` (the
-    stored set's id, or null when nothing was saved: an ``infeasible`` result).  The stored set
-    carries the result's tilt / initial position, ``schema_version`` and ``provenance``.
-    Cancelled jobs never get here (nothing is saved for them).
-    """
-    if kind != "optimize" or "params" not in result:
-        return result
-    result = dict(result)
-    if result.get("status") == "infeasible" or not result.get("feasible", False):
-        result["parameter_set_id"] = None
-        return result
-    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
-    core, _ = split_meta(result["params"])
-    ps = mc.ParameterSet.from_dict(core)
-    emc = result.get("metrics", {}).get("emc")
-    notes = (f"optimised by job {job_id} ({result.get('method', 'global')}): seed {result.get('seed')}, "
-             f"margin {request.get('margin', 1.0)}, E_MC {emc}; {result.get('message', '')}").strip()
-    ps = dataclasses.replace(ps, name=str(name), notes=notes)
-    meta = {k: result[k] for k in ("schema_version", "provenance") if result.get(k) is not None}
-    result["parameter_set_id"] = store.add_parameter_set(ps, origin="optimizer", meta=meta)
-    return result
+        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
