@@ -255,8 +255,7 @@ class Criteria:
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "notes": self.notes, "illustrative": self.illustrative,
                 "tests": {str(n): [{"frequency_rad_s": p.frequency_rad_s,
-                                    "gain": list(p.gain) if p.gain else None,
-                                    "phase_deg": list(p.phase_deg) if p.phase_deg else None} for p in pts]
+                                    "gain": _band_dict(p.gain), "phase_deg": _band_dict(p.phase_deg)} for p in pts]
                           for n, pts in sorted(self.tests.items())}}
 
     @classmethod
@@ -305,6 +304,10 @@ class Criteria:
                 parsed.append(cp)
             out[num] = tuple(sorted(parsed, key=lambda c: c.frequency_rad_s))
         return cls(name, notes, out, illus)
+
+
+def _band_dict(b: tuple[float, float] | None) -> dict[str, float] | None:
+    return None if b is None else {"lower": b[0], "upper": b[1]}
 
 
 def _band(v: Any, where: str) -> tuple[float, float] | None:
