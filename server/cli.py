@@ -152,6 +152,78 @@ def cmd_drive(args: argparse.Namespace) -> int:
     return 0
 
 
+def _omct_out(d: dict[str, Any], units: str) -> dict[str, Any]:
+    """The OMCT JSON with the input amplitudes in the unit system asked for (gains are ratios: tests
+    1-6 dimensionless, 7-8 g/rad, 9-10 rad/g, whatever the units; phases in degrees)."""
+    from motioncore.units import DEG, FT
+
+    if units != "paper":
+        return d
+    out = dict(d)
+    tests = []
+    for t in d["tests"]:
+        t = dict(t)
+        rad = t["amplitude_unit"] == "rad"
+        t["amplitude"] = [a / (DEG if rad else FT) for a in t["amplitude"]]
+        t["amplitude_unit"] = "deg" if rad else "ft/s^2"
+        tests.append(t)
+    out["tests"] = tests
+    return out
+
+
+def _write_omct_csv(d: dict[str, Any], path: str) -> None:
+    """One row per test and frequency, every header with its unit."""
+    head = ["test", "name", "frequency [rad/s]", "gain", "gain_unit", "phase [deg]", "amplitude", "amplitude_unit",
+            "nonlinear [0/1]", "in_band [1/0/empty]", "distortion [-]", "nonlinear_reasons"]
+    rows = [",".join(head)]
+    for t in d["tests"]:
+        inb = t["in_band"] or [None] * len(t["gain"])
+        for k, w in enumerate(t["frequencies_rad_s"]):
+            ib = "" if inb[k] is None else str(int(inb[k]))
+            rows.append(",".join([str(t["number"]), t["name"], f"{w:.6g}", f"{t['gain'][k]:.9g}", t["gain_unit"],
+                                  f"{t['phase_deg'][k]:.9g}", f"{t['amplitude'][k]:.9g}", t["amplitude_unit"],
+                                  str(int(t["nonlinear"][k])), ib, f"{t['distortion'][k]:.6g}",
+                                  '"' + "; ".join(t["nonlinear_reasons"][k]) + '"']))
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write("\n".join(rows) + "\n")
+    except OSError as e:
+        raise UsageError(f"cannot write {path}: {e.strerror}") from None
+
+
+def cmd_omct(args: argparse.Namespace) -> int:
+    import motioncore as mc
+    from motioncore.omct import OmctSettings, load_criteria, omct
+
+    from .param_meta import load_parameter_set
+
+    try:
+        sim = mc.load_simulator(args.simulator)
+    except (ValueError, OSError) as e:
+        raise UsageError(f"simulator: {e}") from None
+    try:
+        params = load_parameter_set(args.params)
+    except ValueError as e:
+        raise UsageError(f"params: {e}") from None
+    criteria = None
+    if args.criteria:
+        try:
+            criteria = load_criteria(args.criteria)
+        except (ValueError, OSError) as e:
+            raise UsageError(f"criteria: {e}") from None
+    if args.pure_filter:
+        sim = sim.pure_filter()
+    try:
+        res = omct(params, sim, settings=OmctSettings(rotational_input=args.rotational_input), criteria=criteria)
+    except ValueError as e:  # e.g. the set's tilt does not fit this simulator
+        raise UsageError(f"params: {e}") from None
+    d = _omct_out(res.to_dict(), args.units)
+    if args.out:
+        _write_omct_csv(d, args.out)
+    print(_json_line(d))
+    return 0
+
+
 def _parse_min_fidelity(text: str | None) -> dict[str, str] | None:
     """``surge=medium,pitch=high`` -> {"surge": "medium", "pitch": "high"}."""
     from motioncore.units import AXES
@@ -365,6 +437,23 @@ def build_parser() -> argparse.ArgumentParser:
                            help="tune the residual tilt too (the default now; kept for old scripts)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
+
+    o = sub.add_parser("omct", help="Objective Motion Cueing Test: the ten frequency responses of a parameter set")
+    o.add_argument("--params", required=True, help="parameter set JSON (product section 4)")
+    o.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
+    o.add_argument("--criteria", default=None,
+                   help="criterion bands: a JSON file (docs/omct.md) or a shipped name (example-illustrative, an "
+                        "invented illustration, not ICAO); default none (in_band null)")
+    o.add_argument("--out", default=None, help="also write one CSV row per test and frequency to this file")
+    o.add_argument("--pure-filter", action="store_true",
+                   help="tilt, coordination, limiter and pilot offset off: tests 1-6 are then the paper's filter H(jw)")
+    o.add_argument("--rotational-input", choices=("trim", "gravity"), default="trim",
+                   help="rotational tests: trim keeps the specific force at (0, 0, -g) (default, ICAO's reading); "
+                        "gravity feeds the gravity component the aircraft's attitude implies")
+    o.add_argument("--units", choices=UNIT_SYSTEMS, default="paper",
+                   help="units of the printed input amplitudes: paper (deg, ft/s^2; default) or si (rad, m/s^2); "
+                        "gains are ratios (tests 7-8 g/rad, 9-10 rad/g) and phases degrees either way")
+    o.set_defaults(func=cmd_omct)
 
     f = sub.add_parser("fidelity", help="modified-Sinacori boundaries and classes in (G, Omega) space")
     fs = f.add_subparsers(dest="fid_cmd", required=True, parser_class=_Parser)
