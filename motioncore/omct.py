@@ -413,10 +413,12 @@ class OmctTestResult:
 
     @property
     def kp(self) -> dict[str, float] | None:
-        """K (gain) and P (phase lead, deg) at 1 rad/s for the direct tests 1-6 (domain section 1.2)."""
+        """K (gain) and P (phase lead, deg, in (-180, 180]: the unwrapped curve may sit a turn away) at
+        1 rad/s for the direct tests 1-6 (domain section 1.2)."""
         if self.number > 6:
             return None
-        return {"K": self.gain[KP_INDEX], "P": self.phase_deg[KP_INDEX]}
+        p = self.phase_deg[KP_INDEX]
+        return {"K": self.gain[KP_INDEX], "P": float(-((-p + 180.0) % 360.0 - 180.0))}
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {

@@ -223,6 +223,17 @@ def test_many_runs_agree_with_the_full_drive() -> None:
         assert r.test(n).phase_deg[KP_INDEX] == pytest.approx(math.degrees(math.atan2(h.imag, h.real)), abs=1e-7)
 
 
+def test_kp_phase_is_wrapped() -> None:
+    # the standard set's sway response has a notch near 0.4 rad/s (tilt and washout cancel): the
+    # unwrapped phase at 1 rad/s sits a full turn below the lead P that the Sinacori chart needs
+    t5 = _run(STANDARD, VMS, (STANDARD.name, "vms")).test(5)
+    kp = t5.kp
+    assert kp is not None
+    assert -180.0 < kp["P"] <= 180.0
+    assert abs((t5.phase_deg[KP_INDEX] - kp["P"] + 180.0) % 360.0 - 180.0) < 1e-9
+    assert t5.phase_deg[KP_INDEX] < -180.0  # (so the wrap did something here)
+
+
 def test_runs_share_inputs_and_skip_the_tail() -> None:
     r = _run(STANDARD, VMS, (STANDARD.name, "vms"))
     assert r.runs == 72  # six distinct inputs x 12 frequencies: 7-8 reuse 1-2, 9-10 reuse 4-5

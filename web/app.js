@@ -17,6 +17,7 @@ import { TrajectoryPanel } from "./trajectory.js";
 import { OptimizePanel, DEFAULT_WEIGHTS } from "./optimize.js";
 import { Viewer } from "./viewer.js";
 import { buildReport, download, paramSetJson, safeName } from "./export.js";
+import { OmctTab } from "./omct.js";
 
 const $ = (id) => document.getElementById(id);
 const MAX_POINTS = 800;   // per series; min/max decimation keeps every peak (≈ 1.4 points per pixel)
@@ -75,7 +76,10 @@ const trajPanel = new TrajectoryPanel({
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
                             slider: $("time-slider"), label: $("time-label") }, onTime);
 MT.viewer = viewer;
-MT.refreshSets = () => refreshSets();   // tests: redraw the tables after changing state (e.g. atBounds)
+MT.refreshSets = () => refreshSets();
+// OMCT tab (web/omct.js): told of every change of A, B or the simulator (it debounces and skips repeats)
+const omct = new OmctTab(() => (S.a ? { a: paramsRef(S.a), b: S.b ? paramsRef(S.b) : null, sim: S.sim, names: names() } : null));
+MT.omct = omct;   // tests: redraw the tables after changing state (e.g. atBounds)
 const optimize = new OptimizePanel({
   weights: $("weights"), margin: $("margin"), seed: $("seed"), slot: $("result-slot"),
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
@@ -303,6 +307,7 @@ function driveBody(reuseCompare) {
 }
 
 async function requestDrive() {
+  omct.changed();
   if (!S.traj || !S.a) return;
   if (inFlight) { pending = true; return; }
   pending = false;
@@ -500,6 +505,7 @@ $("export-report").addEventListener("click", async () => {
       margin: S.margin, weights: S.weights,
       classify: (a, g, w) => fidelity.classify(a, g, w),
       els: { fidT: $("fid-translation"), fidR: $("fid-rotation"), overlays: $("overlays"), travel: $("travel") },
+      omct: () => omct.reportFigures(),
     });
     download(`motiontune-report-${safeName(S.traj?.name)}.html`, html, "text/html");
   } finally {

@@ -93,6 +93,15 @@ async function plotImage(el, width, height) {
   }
 }
 
+async function figureImage(fig, width, height) {
+  if (!fig) return null;
+  try {
+    return await Plotly.toImage({ data: fig.data, layout: { ...fig.layout, width, height } }, { format: "png", width, height, scale: 1 });
+  } catch {
+    return null;
+  }
+}
+
 /** Build the self-contained report; ctx = {drive, setA, setB, units, trajectory, simulator, margin, weights, classes, els}. */
 export async function buildReport(ctx) {
   const { drive, setA, setB, units, trajectory, simulator, margin, weights, els, classify } = ctx;
@@ -105,6 +114,10 @@ export async function buildReport(ctx) {
     overlays: await plotImage(els.overlays, 1150, 620),
     travel: await plotImage(els.travel, 1150, 520),
   };
+  // the OMCT (web/omct.js), computed for the report if its tab was never opened
+  const om = ctx.omct ? await ctx.omct() : null;
+  imgs.omctBode = await figureImage(om?.bode, 1150, 800);
+  imgs.omctKp = await figureImage(om?.kp, 1000, 340);
   const img = (src, alt) => (src ? `<img src="${src}" alt="${esc(alt)}">` : `<p class="muted">(${esc(alt)} not available)</p>`);
   const paramRows = AXES.map((a) => {
     const ka = classify(a, setA.axes[a].gain, setA.axes[a].washout);
@@ -125,7 +138,7 @@ export async function buildReport(ctx) {
   const emcPct = hasB ? pctChange(ma.emc, mb.emc) : null;
   const data = { generated: new Date().toISOString(), trajectory, simulator, margin, weights,
                  setA: paramSetJson(setA), setB: setB ? paramSetJson(setB) : null,
-                 metricsA: ma, metricsB: mb ?? null };
+                 metricsA: ma, metricsB: mb ?? null, omct: om?.result ?? null };
   const trajName = trajectory?.name ?? trajectory?.id ?? "";
   return `<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>motiontune report — ${esc(trajName)}</title>
@@ -160,6 +173,10 @@ ${violations ? `<ul>${violations}</ul>` : ""}
 ${img(imgs.overlays, "acceleration overlays")}
 <h2>Cab travel</h2>
 ${img(imgs.travel, "cab travel histories")}
+<h2>Objective Motion Cueing Test (ten tests, 0.1–15.85 rad/s; A blue, B red; × non-linear point)</h2>
+${om?.result?.criteria ? `<p class="muted">Criteria: ${esc(om.result.criteria.name)}${om.result.criteria.illustrative ? " — an invented illustration, not an ICAO or published boundary" : ""}.</p>` : ""}
+${img(imgs.omctBode, "OMCT Bode plots")}
+${img(imgs.omctKp, "OMCT K and P at 1 rad/s on the Sinacori charts")}
 <h2>Data</h2>
 <script type="application/json" id="motiontune-data">${JSON.stringify(data).replace(/</g, "\\u003c")}</script>
 <p class="muted">The parameter sets and metrics above are embedded in this file as JSON (element <code>#motiontune-data</code>).</p>
