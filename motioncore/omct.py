@@ -509,7 +509,10 @@ class _Run:
     w1: int
 
 
-def _build_input(run: _Run, omega: float, dt: float, fade_s: float, rot_mode: str) -> FloatArray:
+def input_history(run: _Run, omega: float, dt: float, fade_s: float, rot_mode: str) -> FloatArray:
+    """The (n, 6) drive input of one OMCT run (numpy; the compiled path builds the same in
+    ``motioncore.drive._many.fill_sine``): desired specific force (heave -g at trim) and body angular
+    acceleration, for ``mc.drive`` on a trajectory of your own."""
     t = np.arange(run.n, dtype=np.float64) * dt
     w, w1, w2 = _smoothstep(np.asarray(t / fade_s, dtype=np.float64))
     w1 = w1 / fade_s
@@ -569,23 +572,23 @@ def omct(params: ParameterSet, sim: Simulator, *, settings: OmctSettings | None 
             w1 = w0 + round(st.analysis_periods * period / dt)
             key_of[key] = len(runs)
             runs.append(_Run(t.input_kind, k, key[2], w1, w0, w1))
-    starts = np.zeros(len(runs) + 1, dtype=np.int64)
-    starts[1:] = np.cumsum([r.n for r in runs])
-    u = np.empty((int(starts[-1]), 6))
-    for i, r in enumerate(runs):
-        om = FREQUENCIES_RAD_S[r.k]
-        u[starts[i]:starts[i + 1]] = _build_input(r, om, dt, st.fade_periods * 2.0 * math.pi / om, st.rotational_input)
-
     nr = len(runs)
-    fit = np.empty((nr, 12, 4))
+    fit = np.empty((nr, 13, 4))
     flags = np.zeros((nr, 6), dtype=np.int64)
     tilt = np.zeros((nr, 4))
     sums = np.zeros((nr, N_SUMS))
-    _many.run_many(u, starts, np.array([r.w0 for r in runs], dtype=np.int64),
-                   np.array([r.w1 for r in runs], dtype=np.int64),
-                   np.array([FREQUENCIES_RAD_S[r.k] for r in runs]),
-                   np.asarray(params.gains, dtype=np.float64), np.asarray(params.washouts, dtype=np.float64),
-                   pack_config(sim), fit, flags, tilt, sums)
+    umax = np.zeros((nr, 6))
+    gsum = np.zeros((nr, 5))
+    omegas = np.array([FREQUENCIES_RAD_S[r.k] for r in runs])
+    # one compiled call: every run builds its own input (motioncore.drive._many.fill_sine, the twin of
+    # input_history below) and drives it in a parallel loop
+    _many.run_sines(np.array([_INPUT_COLUMN[r.kind] for r in runs], dtype=np.int64),
+                    np.array([r.amplitude for r in runs]), omegas,
+                    np.array([r.n for r in runs], dtype=np.int64), np.array([r.w0 for r in runs], dtype=np.int64),
+                    np.array([r.w1 for r in runs], dtype=np.int64),
+                    st.fade_periods * 2.0 * math.pi / omegas, st.rotational_input == "gravity",
+                    np.asarray(params.gains, dtype=np.float64), np.asarray(params.washouts, dtype=np.float64),
+                    pack_config(sim), fit, flags, tilt, sums, umax, gsum)
 
     # per run: the Gram matrix of (1, sin, cos) over its window, the input's first harmonic, and
     # why it is non-linear (if it is)
@@ -593,18 +596,11 @@ def omct(params: ParameterSet, sim: Simulator, *, settings: OmctSettings | None 
     inputs: list[complex] = []
     reasons: list[tuple[str, ...]] = []
     for i, r in enumerate(runs):
-        om = FREQUENCIES_RAD_S[r.k]
-        tt = np.arange(r.w0, r.w1) * om * dt
-        s, c = np.sin(tt), np.cos(tt)
-        gram = np.array([[len(tt), s.sum(), c.sum()], [s.sum(), s @ s, s @ c], [c.sum(), s @ c, c @ c]])
+        ss, cs, s2, sc, c2 = gsum[i]
+        gram = np.array([[float(r.w1 - r.w0), ss, cs], [ss, s2, sc], [cs, sc, c2]])
         grams.append(gram)
-        if r.kind in ("roll", "pitch", "yaw"):
-            y = r.amplitude * s  # the aircraft attitude in the window (the fade-in is over)
-        else:
-            y = u[starts[i] + r.w0:starts[i] + r.w1, _INPUT_COLUMN[r.kind]] + (G0 if r.kind == "heave" else 0.0)
-        ins = np.array([y.sum(), y @ y, y @ s, y @ c])
-        inputs.append(_fit(ins, gram)[0])
-        reasons.append(_reasons(flags[i], tilt[i], sums[i], u[starts[i]:starts[i + 1]], params, sim, st.tolerance))
+        inputs.append(_fit(fit[i, 12], gram)[0])
+        reasons.append(_reasons(flags[i], tilt[i], sums[i], umax[i], params, sim, st.tolerance))
 
     results = []
     for t in TESTS:
@@ -627,14 +623,14 @@ def omct(params: ParameterSet, sim: Simulator, *, settings: OmctSettings | None 
             t.number, t.name, t.gain_unit, tuple(amps), "rad" if t.rotational_input else "m/s^2",
             tuple(float(g) for g in gains), tuple(float(p) for p in ph), tuple(nl), tuple(why), tuple(dist),
             tuple(inb) if criteria is not None else None))
-    return OmctResult(tuple(results), params, sim, st, nr, int(starts[-1]), criteria)
+    return OmctResult(tuple(results), params, sim, st, nr, int(sum(r.n for r in runs)), criteria)
 
 
 _FLAG_NAMES = ((FLAG_ACCEL, "acceleration"), (FLAG_POSITION, "position"), (FLAG_JERK, "jerk"),
                (FLAG_VELOCITY, "velocity"))
 
 
-def _reasons(flags: npt.NDArray[np.int64], tilt: FloatArray, sums: FloatArray, u: FloatArray,
+def _reasons(flags: npt.NDArray[np.int64], tilt: FloatArray, sums: FloatArray, umax: FloatArray,
              params: ParameterSet, sim: Simulator, tol: float) -> tuple[str, ...]:
     """Why a run is not a linear response (empty when it is): limiter functions that acted, travel
     beyond a position limit (the optimiser-mode limiter does not hold position), residual-tilt rate or
@@ -654,6 +650,6 @@ def _reasons(flags: npt.NDArray[np.int64], tilt: FloatArray, sums: FloatArray, u
         if tilt[2 + j] >= tc.accel_limit_rad_s2 * (1.0 - tol):
             out.append(f"{name} acceleration limit")
         knee = tc.saturation_knee * G0 * math.sin(tc.max_tilt_rad)
-        if float(np.max(np.abs(params.gains[col] * u[:, col]))) > knee:
+        if params.gains[col] * float(umax[col]) > knee:
             out.append(f"{name} saturation")
     return tuple(out)

@@ -202,7 +202,7 @@ def test_hexapod_operational_limiter_flags() -> None:
 def test_many_runs_agree_with_the_full_drive() -> None:
     # the batch path (motioncore.drive._many) against drive() on the same input: the fitted
     # first harmonic of the cab pitch for test 1 at 1 rad/s
-    from motioncore.omct import _build_input, _Run
+    from motioncore.omct import _Run, input_history
 
     sim = replace(STANDARD.apply(VMS), settling_tail_s=0.0)
     r = _run(STANDARD, VMS, (STANDARD.name, "vms"))
@@ -212,7 +212,7 @@ def test_many_runs_agree_with_the_full_drive() -> None:
     n_settle = max(3, math.ceil(8.0 / (0.7 * 0.3) / per - 1e-9))
     w0 = math.ceil((2 + n_settle) * per / 0.01)
     w1 = w0 + round(4 * per / 0.01)
-    u = _build_input(_Run("pitch", KP_INDEX, amp, w1, w0, w1), om, 0.01, 2 * per, "trim")
+    u = input_history(_Run("pitch", KP_INDEX, amp, w1, w0, w1), om, 0.01, 2 * per, "trim")
     res = mc.drive(Trajectory(np.arange(w1) * 0.01, u, "omct"), STANDARD, sim)
     t = np.arange(w0, w1) * 0.01
     basis = np.column_stack([np.ones_like(t), np.sin(om * t), np.cos(om * t)])
@@ -232,6 +232,56 @@ def test_kp_phase_is_wrapped() -> None:
     assert -180.0 < kp["P"] <= 180.0
     assert abs((t5.phase_deg[KP_INDEX] - kp["P"] + 180.0) % 360.0 - 180.0) < 1e-9
     assert t5.phase_deg[KP_INDEX] < -180.0  # (so the wrap did something here)
+
+
+@pytest.mark.parametrize("kind,gravity", [("pitch", False), ("pitch", True), ("roll", True), ("yaw", False),
+                                          ("surge", False), ("heave", False)])
+def test_compiled_input_equals_the_numpy_input(kind: str, gravity: bool) -> None:
+    from motioncore.omct import _INPUT_COLUMN, _Run, input_history
+
+    many = sys.modules["motioncore.drive._many"]
+    om, n, fade = 2.5, 1500, 5.0
+    ref = input_history(_Run(kind, 0, 0.02, n, 0, n), om, 0.01, fade, "gravity" if gravity else "trim")
+    u = np.empty((n, 6))
+    many.fill_sine(u, _INPUT_COLUMN[kind], 0.02, om, 0.01, fade, gravity)
+    assert np.max(np.abs(u - ref)) < 1e-12
+    col = _INPUT_COLUMN[kind]
+    assert abs(ref[0, col] + (mc.G0 if kind == "heave" else 0.0)) < 1e-15  # faded in from rest
+    assert np.max(np.abs(ref[:5, col] + (mc.G0 if kind == "heave" else 0.0))) < 1e-3 * np.max(np.abs(ref[:, col]))
+
+
+def test_prebuilt_input_path_agrees_with_the_sines_path() -> None:
+    # run_many (inputs given) and run_sines (inputs built in the kernel) on the same runs
+    from motioncore.drive.config import pack_config
+    from motioncore.omct import _INPUT_COLUMN, _Run, input_history
+
+    many = sys.modules["motioncore.drive._many"]
+    sim = replace(STANDARD.apply(HEX), settling_tail_s=0.0)
+    specs = [("pitch", 3, 0.017, 4000, 3000), ("surge", 7, 0.4, 2500, 2000), ("sway", 0, 0.01, 9000, 6000)]
+    oms = np.array([FREQUENCIES_RAD_S[k] for _, k, _, _, _ in specs])
+    fades = 2 * 2 * math.pi / oms
+    u = np.vstack([input_history(_Run(kd, k, a, n, w0, n), om, 0.01, f, "trim")
+                   for (kd, k, a, n, w0), om, f in zip(specs, oms, fades, strict=True)])
+    starts = np.r_[0, np.cumsum([s[3] for s in specs])].astype(np.int64)
+    w0 = np.array([s[4] for s in specs], dtype=np.int64)
+    w1 = np.array([s[3] for s in specs], dtype=np.int64)
+    g = np.asarray(STANDARD.gains)
+    w = np.asarray(STANDARD.washouts)
+    cfg = pack_config(sim)
+    fa, fb = np.zeros((3, 12, 4)), np.zeros((3, 13, 4))
+    la, lb = np.zeros((3, 6), dtype=np.int64), np.zeros((3, 6), dtype=np.int64)
+    ta, tb = np.zeros((3, 4)), np.zeros((3, 4))
+    sa, sb = np.zeros((3, 36)), np.zeros((3, 36))
+    ga, gb = np.zeros((3, 5)), np.zeros((3, 5))
+    many.run_many(u, starts, w0, w1, oms, g, w, cfg, fa, la, ta, sa, ga)
+    many.run_sines(np.array([_INPUT_COLUMN[s[0]] for s in specs], dtype=np.int64), np.array([s[2] for s in specs]),
+                   oms, w1.copy(), w0, w1, fades, False, g, w, cfg, fb, lb, tb, sb, np.zeros((3, 6)), gb)
+    assert np.allclose(fa, fb[:, :12], rtol=1e-9, atol=1e-12)
+    assert np.array_equal(la, lb) and np.allclose(ta, tb) and np.allclose(sa, sb) and np.allclose(ga, gb)
+    t = np.arange(w0[0], w1[0]) * oms[0] * 0.01
+    assert ga[0] == pytest.approx([np.sin(t).sum(), np.cos(t).sum(), np.sin(t) @ np.sin(t), np.sin(t) @ np.cos(t),
+                                   np.cos(t) @ np.cos(t)], rel=1e-9, abs=1e-9)
+    assert np.any(fa[:, :, 2] != 0)
 
 
 def test_runs_share_inputs_and_skip_the_tail() -> None:
