@@ -182,6 +182,8 @@ def test_nonlinear_flag_when_the_limiter_acts() -> None:
     t4 = r.test(4)
     why = [w for ws in t4.nonlinear_reasons for w in ws]
     assert "pitch tilt rate limit" in why
+    assert "pitch tilt acceleration limit" in why
+    assert "pitch tilt saturation" in why  # 0.3 g x 0.8 is beyond 0.8 x g sin(11 deg)
     assert any(w.startswith("travel surge") or w.startswith("limiter") for w in why)
     # untouched tests keep their default amplitudes and stay linear
     assert not any(r.test(3).nonlinear)
