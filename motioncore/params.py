@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .hexapod import HexapodGeometry
 from .units import AXES, ROTATIONAL
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
     "AxisLimits",
     "TiltChannel",
     "Simulator",
+    "HexapodGeometry",
     "DEFAULT_WEIGHTS",
     "LIMITER_MODES",
     "load_parameter_set",
@@ -311,6 +313,10 @@ class Simulator:
         accelerations 0, heave -g) for this long; travel limits must hold during it too
     neutral_tolerance : the cab must end the tail within this fraction of every limit of the
         zero pose (rotations by their total angle, washout + tilt)
+    hexapod : optional six-actuator geometry (:class:`~motioncore.hexapod.HexapodGeometry`); with
+        one, feasibility is in leg space (stroke x margin, leg velocity and acceleration) and the
+        per-axis ``limits`` are for reference and the limiter's velocity/acceleration stages;
+        ``pilot_offset_m`` must then be the geometry's pilot point relative to its centre of rotation
     """
 
     name: str
@@ -330,6 +336,7 @@ class Simulator:
     settling_tail_s: float = 30.0
     neutral_tolerance: float = 0.05
     notes: str = ""
+    hexapod: HexapodGeometry | None = None
 
     def __post_init__(self) -> None:
         if len(self.limits) != 6:
@@ -379,6 +386,14 @@ class Simulator:
                                  f"limit {self.limits[rot].position:g} rad")
             if not (0.0 <= tc.saturation_knee < 1.0):
                 raise ValueError(f"{nm}.saturation_knee = {tc.saturation_knee} is outside [0, 1)")
+        if self.hexapod is not None:
+            if not isinstance(self.hexapod, HexapodGeometry):
+                raise ValueError("hexapod must be a HexapodGeometry")
+            want = self.hexapod.pilot_offset_m
+            if max(abs(a - b) for a, b in zip(self.pilot_offset_m, want, strict=True)) > 1e-9:
+                raise ValueError(f"pilot_offset_m = {list(self.pilot_offset_m)} disagrees with the hexapod geometry: "
+                                 f"hexapod.pilot_point_m - hexapod.centre_of_rotation_m = {list(want)} (leave "
+                                 f"pilot_offset_m out and it is derived)")
 
     # convenience -----------------------------------------------------------------------
     def position_limits(self) -> FloatArray:
@@ -388,10 +403,15 @@ class Simulator:
     def pure_filter(self) -> Simulator:
         """This simulator with tilt, coordination, limiter, pilot offset off and small-angle kinematics.
 
-        Every axis is then exactly H(s) = G s^2 / (s^2 + 2 zeta Omega s + Omega^2).
+        Every axis is then exactly H(s) = G s^2 / (s^2 + 2 zeta Omega s + Omega^2).  A hexapod keeps its
+        legs (its pilot point moves to the centre of rotation).
         """
+        hexa = self.hexapod
+        if hexa is not None:
+            hexa = replace(hexa, pilot_point_m=hexa.centre_of_rotation_m.copy())
         return replace(
             self,
+            hexapod=hexa,
             name=f"{self.name}-pure-filter",
             pilot_offset_m=(0.0, 0.0, 0.0),
             tilt_surge=replace(self.tilt_surge, enabled=False),
@@ -425,13 +445,14 @@ class Simulator:
             "settling_tail_s": self.settling_tail_s,
             "neutral_tolerance": self.neutral_tolerance,
             "notes": self.notes,
+            **({"hexapod": self.hexapod.to_dict()} if self.hexapod is not None else {}),
         }
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Simulator:
         top = {"name", "limits", "long_axis", "pilot_offset_m", "tilt", "turn_coordination", "offset_compensation",
                "damping", "limiter_mode", "rate_hz", "braking_fraction", "kinematics", "notes",
-               "initial_position_m", "settling_tail_s", "neutral_tolerance"}
+               "initial_position_m", "settling_tail_s", "neutral_tolerance", "hexapod"}
         _check_keys(d, top, "simulator")
         for req in ("name", "limits"):
             if req not in d:
@@ -487,6 +508,10 @@ class Simulator:
             kw["pilot_offset_m"] = tuple(float(v) for v in po)
         if "initial_position_m" in d:
             kw["initial_position_m"] = _vec3(d["initial_position_m"], "initial_position_m")
+        if d.get("hexapod") is not None:
+            geo = HexapodGeometry.from_dict(d["hexapod"])
+            kw["hexapod"] = geo
+            kw.setdefault("pilot_offset_m", geo.pilot_offset_m)
         name = d["name"]
         if not isinstance(name, str) or not name:
             raise ValueError("simulator name must be a non-empty string")
