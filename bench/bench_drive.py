@@ -118,6 +118,7 @@ def main() -> None:
 
     n = tr.n + int(cfg_tail(sim))
     bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(N_SUMS)]
+    bufs += [np.empty((1, 6))] * 3   # leg histories: unused for vms
     g, w, cfg = np.array(ps.gains), np.array(ps.washouts), pack_config(sim)
     kernel = timed(lambda: _kernel.run(tr.accel, g, w, cfg, True, *bufs), 50)
     res: dict[str, object] = {

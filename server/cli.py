@@ -90,8 +90,14 @@ def _json_line(obj: Any) -> str:
 def _write_drive_csv(res: Any, path: str, units: str) -> None:
     """Time, desired and produced pilot-station accelerations and cab position for the six axes, every
     header labelled with its unit (``units``: paper = ft/s^2, deg/s^2, ft, deg; si = m/s^2, rad/s^2, m,
-    rad); the rows of the settling tail follow the run's, marked ``in_tail = 1`` (desired = rest)."""
+    rad); the rows of the settling tail follow the run's, marked ``in_tail = 1`` (desired = rest).
+
+    For a hexapod simulator the cab columns are the platform centroid's displacement from neutral and its
+    3-2-1 angles (converted from the drive's centre of rotation), and ``leg1 [m]`` .. ``leg6 [m]`` follow:
+    the actuator lengths, in metres in both unit systems (strokes are specified in metres)."""
     import numpy as np
+
+    from motioncore.hexapod import centroid_displacement
 
     from motioncore.units import AXES, DEG, FT, G0, ROTATIONAL
 
@@ -103,6 +109,9 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
     desired = np.vstack([res.desired, rest])
     produced = np.vstack([res.produced, res.tail_produced])
     position = np.vstack([res.position, res.tail_position])
+    geo = res.simulator.hexapod
+    if geo is not None:
+        position = centroid_displacement(geo, position)
     head = ["time [s]", "in_tail [0/1]"]
     cols = [time, np.r_[np.zeros(res.time.size), np.ones(nt)]]
     for kind, arr in (("desired", desired), ("produced", produced)):
@@ -121,6 +130,11 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
         unit = ("deg" if rot else "ft") if paper else ("rad" if rot else "m")
         head.append(f"cab_{a} [{unit}]")
         cols.append(position[:, i] * ((1 / DEG if rot else 1 / FT) if paper else 1.0))
+    if geo is not None:
+        legs = np.vstack([res.leg_length, res.tail_leg_length])
+        for i in range(6):
+            head.append(f"leg{i + 1} [m]")
+            cols.append(legs[:, i])
     try:
         with open(path, "w", encoding="utf-8") as f:
             f.write(",".join(head) + "\n")

@@ -67,6 +67,28 @@ def test_drive_pure_filter_and_simulator_file(tmp_path: Path) -> None:
     assert a["emc"] != b["emc"]
 
 
+@pytest.mark.parametrize("name", ["hexapod", "hexapod-ffs"])
+def test_drive_on_a_hexapod_writes_leg_columns_that_match_the_pose(tmp_path: Path, name: str) -> None:
+    import motioncore as mc
+    from motioncore import hexapod as hx
+
+    out = tmp_path / "legs.csv"
+    m = json.loads(run("drive", "sample_trajectories/b737_crosswind_takeoff.csv", "--params", STANDARD,
+                       "--simulator", name, "--out", str(out), "--units", "si").stdout)
+    assert "leg1" in m["travel"] and m["legs"]["binding"]["leg"].startswith("leg")
+    head = out.read_text().splitlines()[0].split(",")
+    assert head[-6:] == [f"leg{i} [m]" for i in range(1, 7)]
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    cab = data[:, [head.index(f"cab_{a} [{'rad' if a in ('roll', 'pitch', 'yaw') else 'm'}]") for a in mc.AXES]]
+    # the cab columns are the platform centroid's displacement from neutral and its angles: the legs
+    # follow from them with the published geometry alone (centre of rotation at the centroid)
+    geo = mc.load_simulator(name).hexapod
+    assert geo is not None
+    at_centroid = hx.HexapodGeometry(geo.base_joints_m, geo.platform_joints_m, geo.neutral_position_m,
+                                     geo.leg_length_limits_m, 1.0, 1.0)
+    np.testing.assert_allclose(hx.leg_lengths(at_centroid, cab), data[:, -6:], atol=2e-8)
+
+
 def test_drive_units_paper_converts_rms_only() -> None:
     si = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "si").stdout)
     paper = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "paper").stdout)

@@ -17,8 +17,10 @@ from motioncore.signals import double_pulse_trajectory, sine_trajectory
 from motioncore.units import AXES, DEG, FT
 
 VMS = mc.load_simulator("vms")
+HEXAPOD = mc.load_simulator("hexapod")
 OUTPUTS = ("produced", "position", "velocity", "acceleration", "tilt_pitch", "tilt_roll", "tail_time",
-           "tail_produced", "tail_position")
+           "tail_produced", "tail_position", "leg_length", "leg_rate", "leg_acceleration", "tail_leg_length",
+           "tail_leg_rate", "tail_leg_acceleration")
 
 
 def _random_case(seed: int) -> tuple[mc.Trajectory, mc.ParameterSet, mc.Simulator]:
@@ -41,6 +43,11 @@ def _random_case(seed: int) -> tuple[mc.Trajectory, mc.ParameterSet, mc.Simulato
         initial_position_m=tuple(rng.uniform(-0.5, 0.5) * lim.position for lim in VMS.limits[:3]),
         settling_tail_s=float(rng.uniform(0.0, 4.0)),
     )
+    if seed % 2:  # a hexapod whose centre of rotation is off the platform centroid: the legs too
+        assert HEXAPOD.hexapod is not None
+        cor = rng.uniform(-0.3, 0.3, 3)   # the drive itself (pilot offset from the CoR) is unchanged
+        geo = replace(HEXAPOD.hexapod, centre_of_rotation_m=cor, pilot_point_m=cor + np.array(sim.pilot_offset_m))
+        sim = replace(sim, hexapod=geo)
     return mc.Trajectory(t, a), ps, sim
 
 
@@ -53,6 +60,7 @@ def test_compiled_matches_reference(seed: int) -> None:
         np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name)
     np.testing.assert_array_equal(fast.limiter_flags, ref.limiter_flags)
     np.testing.assert_array_equal(fast.tail_limiter_flags, ref.tail_limiter_flags)
+    assert (fast.leg_length.shape[0] == fast.time.size) == (sim.hexapod is not None)
 
 
 def test_reference_cases_exercise_the_limiter() -> None:

@@ -27,6 +27,10 @@ from .config import (
     FLAG_VELOCITY,
     N_SUMS,
     SUM_FINAL,
+    SUM_LEG_ACC,
+    SUM_LEG_STROKE,
+    SUM_LEG_TAIL_STROKE,
+    SUM_LEG_VEL,
     SUM_MAX,
     SUM_PLIM,
     SUM_SQ,
@@ -61,6 +65,9 @@ class DriveResult:
     tail_time : (Nt,) s, the settling tail after the run (``simulator.settling_tail_s``), on rest input
     tail_produced, tail_position : (Nt, 6) what the cab delivered and where it went during the tail
     tail_limiter_flags : (Nt, 6)
+    leg_length, leg_rate, leg_acceleration : (N, 6) for a hexapod simulator, the six legs' length (m),
+        rate (m/s) and acceleration (m/s^2) over the run (empty (0, 6) otherwise);
+        ``tail_leg_length`` ... the same over the settling tail
     """
 
     time: FloatArray
@@ -79,6 +86,12 @@ class DriveResult:
     tail_produced: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
     tail_position: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
     tail_limiter_flags: npt.NDArray[np.uint8] = field(default_factory=lambda: np.zeros((0, 6), dtype=np.uint8))
+    leg_length: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    leg_rate: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    leg_acceleration: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    tail_leg_length: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    tail_leg_rate: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    tail_leg_acceleration: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
 
     @property
     def limiter_active(self) -> npt.NDArray[np.bool_]:
@@ -122,12 +135,18 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult
     sums = np.zeros(N_SUMS)
     g = np.asarray(params.gains, dtype=np.float64)
     w = np.asarray(params.washouts, dtype=np.float64)
-    _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums)
+    ml = m if sim.hexapod is not None else 1
+    llen, lrate, lacc = np.empty((3, ml, 6))
+    _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc)
     t_end = float(tr.time[-1]) if n else 0.0
+    legs: dict[str, FloatArray] = {}
+    if sim.hexapod is not None:
+        legs = {"leg_length": llen[:n], "leg_rate": lrate[:n], "leg_acceleration": lacc[:n],
+                "tail_leg_length": llen[n:], "tail_leg_rate": lrate[n:], "tail_leg_acceleration": lacc[n:]}
     return DriveResult(tr.time, u, prod[:n], pos[:n], vel[:n], acc[:n], tilt[:n, 0].copy(), tilt[:n, 1].copy(),
                        flags[:n], params, sim, tr.name,
                        tail_time=t_end + np.arange(1, nt + 1) / sim.rate_hz, tail_produced=prod[n:],
-                       tail_position=pos[n:], tail_limiter_flags=flags[n:])
+                       tail_position=pos[n:], tail_limiter_flags=flags[n:], **legs)
 
 
 @dataclass(frozen=True)
@@ -140,6 +159,10 @@ class BatchSums:
     tail_max_position : max |position| over the settling tail
     final_position : |position| at the last sample
     tail_position_limited_steps : steps of the tail at which position limiting acted
+    leg_stroke, tail_leg_stroke : hexapod: max stroke use per leg over the run / the tail (fraction of
+        the stroke on that side of the neutral length); zero for other simulators
+    leg_velocity, leg_acceleration : hexapod: max |leg rate| (m/s) and |leg acceleration| (m/s^2) over
+        the run and the tail
     """
 
     sq_error: FloatArray
@@ -148,13 +171,19 @@ class BatchSums:
     tail_max_position: FloatArray
     final_position: FloatArray
     tail_position_limited_steps: FloatArray
+    leg_stroke: FloatArray
+    tail_leg_stroke: FloatArray
+    leg_velocity: FloatArray
+    leg_acceleration: FloatArray
 
     @classmethod
     def from_array(cls, out: FloatArray) -> BatchSums:
         """From the kernel's (M, N_SUMS) layout."""
         return cls(out[:, SUM_SQ:SUM_SQ + 6], out[:, SUM_MAX:SUM_MAX + 6], out[:, SUM_PLIM:SUM_PLIM + 6],
                    out[:, SUM_TAIL_MAX:SUM_TAIL_MAX + 6], out[:, SUM_FINAL:SUM_FINAL + 6],
-                   out[:, SUM_TAIL_PLIM:SUM_TAIL_PLIM + 6])
+                   out[:, SUM_TAIL_PLIM:SUM_TAIL_PLIM + 6], out[:, SUM_LEG_STROKE:SUM_LEG_STROKE + 6],
+                   out[:, SUM_LEG_TAIL_STROKE:SUM_LEG_TAIL_STROKE + 6], out[:, SUM_LEG_VEL:SUM_LEG_VEL + 6],
+                   out[:, SUM_LEG_ACC:SUM_LEG_ACC + 6])
 
 
 def batch_configs(sim: Simulator, m: int) -> npt.NDArray[np.void]:

@@ -23,6 +23,10 @@ from .config import (
     MODE_OPTIMIZER,
     N_SUMS,
     SUM_FINAL,
+    SUM_LEG_ACC,
+    SUM_LEG_STROKE,
+    SUM_LEG_TAIL_STROKE,
+    SUM_LEG_VEL,
     SUM_MAX,
     SUM_PLIM,
     SUM_SQ,
@@ -129,15 +133,39 @@ def _tilt_step(target: float, ang: float, rate: float, rmax: float, amax: float,
     return _clip(_sign(e) * q, rate - amax * dt, rate + amax * dt)
 
 
+@njit(cache=True, inline="always")
+def _euler_kinematics(e0: float, e1: float, e2: float, ed0: float, ed1: float, ed2: float, edd0: float,
+                      edd1: float, edd2: float) -> tuple[float, float, float, float, float, float, float, float,
+                                                         float, float, float, float, float, float, float]:
+    """R_NB (9, row-major), body rates and body angular accelerations from Euler angles (docs/drive.md 4)."""
+    sph, cph = _sincos(e0)
+    sth, cth = _sincos(e1)
+    sps, cps = _sincos(e2)
+    wx = ed0 - sth * ed2
+    wy = cph * ed1 + sph * cth * ed2
+    wz = -sph * ed1 + cph * cth * ed2
+    ax_ = edd0 - sth * edd2 - cth * ed1 * ed2
+    ay_ = cph * edd1 + sph * cth * edd2 - sph * ed0 * ed1 + (cph * cth * ed0 - sph * sth * ed1) * ed2
+    az_ = -sph * edd1 + cph * cth * edd2 - cph * ed0 * ed1 + (-sph * cth * ed0 - cph * sth * ed1) * ed2
+    return (cth * cps, sph * sth * cps - cph * sps, cph * sth * cps + sph * sps,
+            cth * sps, sph * sth * sps + cph * cps, cph * sth * sps - sph * cps,
+            -sth, sph * cth, cph * cth, wx, wy, wz, ax_, ay_, az_)
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
-        prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any) -> None:
+        prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any,
+        llen: Any, lrate: Any, lacc: Any) -> None:
     """Drive the trajectory ``u`` (N, 6), then ``cfg.n_tail`` rest steps, with one parameter set.
 
     ``cfg`` is a (1,) record array of :data:`~motioncore.drive.config.CFG_DTYPE`.  When ``store``
     is true the (N + n_tail, 6)/(N + n_tail, 2) histories are filled; ``sums`` (N_SUMS,) is always
     filled (layout: the ``SUM_*`` offsets of :mod:`~motioncore.drive.config`).  During the tail the
     desired accelerations are rest: 0, heave -g, no rotation.
+
+    For a hexapod (``cfg.hexapod``) every step also computes the six legs' length, rate and
+    acceleration from the pose, its rates and accelerations (domain reference 9.2) into the leg sums,
+    and, when ``store``, into ``llen``, ``lrate``, ``lacc`` (N + n_tail, 6).
 
     The states are scalars (not small arrays) so that they live in registers.
     """
@@ -175,6 +203,10 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
 
     for j in range(N_SUMS):
         sums[j] = 0.0
+    legs_on = c.hexapod == 1
+    qa = c.leg_a
+    qq = c.leg_q
+    p0x, p0y, p0z = c.leg_p0[0], c.leg_p0[1], c.leg_p0[2]
 
     # states: rail position/velocity, washout angles and rates, previous commanded accelerations
     x0, x1, x2 = c.x_init[0], c.x_init[1], c.x_init[2]
@@ -318,6 +350,54 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         fy = r01 * apx + r11 * apy + r21 * apz
         fz = r02 * apx + r12 * apy + r22 * apz
 
+        # hexapod legs from the pose (x, v, a of the centre of rotation; Euler angles, rates, accelerations)
+        if legs_on:
+            if fullkin:
+                q00, q01, q02, q10, q11, q12, q20, q21, q22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+                bwx, bwy, bwz, bax, bay, baz = wx, wy, wz, ax_, ay_, az_
+            else:  # small-angle drive: the legs still see the true rotation
+                (q00, q01, q02, q10, q11, q12, q20, q21, q22, bwx, bwy, bwz, bax, bay,
+                 baz) = _euler_kinematics(e0, e1, e2, ed0, ed1, ed2, edd0, edd1, edd2)
+            # omega and alpha in the base frame
+            nwx = q00 * bwx + q01 * bwy + q02 * bwz
+            nwy = q10 * bwx + q11 * bwy + q12 * bwz
+            nwz = q20 * bwx + q21 * bwy + q22 * bwz
+            nax = q00 * bax + q01 * bay + q02 * baz
+            nay = q10 * bax + q11 * bay + q12 * baz
+            naz = q20 * bax + q21 * bay + q22 * baz
+            px, py, pz = p0x + x0, p0y + x1, p0z + x2
+            so = SUM_LEG_STROKE if k < n else SUM_LEG_TAIL_STROKE
+            for i in range(6):
+                bx, by, bz = qq[i, 0], qq[i, 1], qq[i, 2]
+                rx_ = q00 * bx + q01 * by + q02 * bz
+                ry_ = q10 * bx + q11 * by + q12 * bz
+                rz_ = q20 * bx + q21 * by + q22 * bz
+                dx = px + rx_ - qa[i, 0]
+                dy = py + ry_ - qa[i, 1]
+                dz = pz + rz_ - qa[i, 2]
+                ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+                il = 1.0 / ln
+                nx, ny, nz = dx * il, dy * il, dz * il
+                # omega x r, then the joint's velocity and acceleration
+                wrx = nwy * rz_ - nwz * ry_
+                wry = nwz * rx_ - nwx * rz_
+                wrz = nwx * ry_ - nwy * rx_
+                vx, vy, vz = v0 + wrx, v1 + wry, v2 + wrz
+                ld = nx * vx + ny * vy + nz * vz
+                jx = a0 + (nay * rz_ - naz * ry_) + (nwy * wrz - nwz * wry)
+                jy = a1 + (naz * rx_ - nax * rz_) + (nwz * wrx - nwx * wrz)
+                jz = a2 + (nax * ry_ - nay * rx_) + (nwx * wry - nwy * wrx)
+                ldd = nx * jx + ny * jy + nz * jz + (vx * vx + vy * vy + vz * vz - ld * ld) * il
+                e = ln - c.leg_l0[i]
+                use = e * c.leg_up[i] if e >= 0.0 else -e * c.leg_dn[i]
+                sums[so + i] = max(sums[so + i], use)
+                sums[SUM_LEG_VEL + i] = max(sums[SUM_LEG_VEL + i], abs(ld))
+                sums[SUM_LEG_ACC + i] = max(sums[SUM_LEG_ACC + i], abs(ldd))
+                if store:
+                    llen[k, i] = ln
+                    lrate[k, i] = ld
+                    lacc[k, i] = ldd
+
         if store:
             prod[k, 0] = fx
             prod[k, 1] = fy
@@ -440,4 +520,4 @@ def run_batch(u: Any, params: Any, cfgs: Any, out: Any) -> None:
     dflags = np.empty((1, 6), dtype=np.uint8)
     for p in prange(m):
         run(u, params[p, :6], params[p, 6:], cfgs[p:p + 1], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags,
-            out[p])
+            out[p], dummy6, dummy6, dummy6)

@@ -20,8 +20,8 @@ from ..params import Simulator
 
 __all__ = ["CFG_DTYPE", "pack_config", "MODE_OFF", "MODE_OPTIMIZER", "MODE_OPERATIONAL",
            "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK", "FLAG_VELOCITY",
-           "SUM_SQ", "SUM_MAX", "SUM_PLIM", "SUM_TAIL_MAX", "SUM_FINAL", "SUM_TAIL_PLIM", "N_SUMS",
-           "tail_steps"]
+           "SUM_SQ", "SUM_MAX", "SUM_PLIM", "SUM_TAIL_MAX", "SUM_FINAL", "SUM_TAIL_PLIM", "SUM_LEG_STROKE",
+           "SUM_LEG_TAIL_STROKE", "SUM_LEG_VEL", "SUM_LEG_ACC", "N_SUMS", "tail_steps"]
 
 MODE_OFF, MODE_OPTIMIZER, MODE_OPERATIONAL = 0, 1, 2
 _MODES = {"off": MODE_OFF, "optimizer": MODE_OPTIMIZER, "operational": MODE_OPERATIONAL}
@@ -52,6 +52,14 @@ CFG_DTYPE = np.dtype([
     ("lim_acc", np.float64, (6,)),
     ("lim_jerk", np.float64, (6,)),       # 1e300 = none
     ("n_tail", np.int64),            # settling-tail steps after the trajectory
+    # hexapod legs (docs/hexapod.md); all zero and unused when ``hexapod`` is 0
+    ("hexapod", np.int64),           # 1: compute the six legs' length, rate and acceleration every step
+    ("leg_a", np.float64, (6, 3)),   # base joints, base frame, m
+    ("leg_q", np.float64, (6, 3)),   # platform joints relative to the centre of rotation, platform frame, m
+    ("leg_p0", np.float64, (3,)),    # the centre of rotation at neutral, base frame, m
+    ("leg_l0", np.float64, (6,)),    # neutral leg lengths, m
+    ("leg_up", np.float64, (6,)),    # 1 / (l_max - l0): stroke use when longer than at neutral
+    ("leg_dn", np.float64, (6,)),    # 1 / (l0 - l_min): stroke use when shorter
 ])
 
 SUM_SQ = 0          # sum over the run of (produced - desired)^2 per axis
@@ -60,7 +68,11 @@ SUM_PLIM = 12       # steps of the run at which position limiting acted, per axi
 SUM_TAIL_MAX = 18   # max |position| over the settling tail
 SUM_FINAL = 24      # |position| at the end of the tail
 SUM_TAIL_PLIM = 30  # steps of the tail at which position limiting acted
-N_SUMS = 36
+SUM_LEG_STROKE = 36       # hexapod: max stroke use per leg over the run (fraction of the stroke from neutral)
+SUM_LEG_TAIL_STROKE = 42  # hexapod: the same over the settling tail
+SUM_LEG_VEL = 48          # hexapod: max |leg rate| over the run and the tail, m/s
+SUM_LEG_ACC = 54          # hexapod: max |leg acceleration| over the run and the tail, m/s^2
+N_SUMS = 60
 
 
 def tail_steps(sim: Simulator) -> int:
@@ -95,4 +107,15 @@ def pack_config(sim: Simulator) -> npt.NDArray[np.void]:
         r["lim_acc"][i] = lim.acceleration
         r["lim_jerk"][i] = lim.jerk if math.isfinite(lim.jerk) else 1e300
     r["n_tail"] = tail_steps(sim)
+    geo = sim.hexapod
+    if geo is not None:
+        lo, hi = geo.leg_length_limits_m
+        l0 = geo.neutral_lengths
+        r["hexapod"] = 1
+        r["leg_a"] = geo.base_joints_m
+        r["leg_q"] = geo.joints_about_cor
+        r["leg_p0"] = geo.cor_neutral
+        r["leg_l0"] = l0
+        r["leg_up"] = 1.0 / (hi - l0)
+        r["leg_dn"] = 1.0 / (l0 - lo)
     return c

@@ -19,6 +19,10 @@ every output.  Per step (docs/drive.md, domain reference section 2.4):
 
 After the trajectory the same loop runs for the simulator's settling tail on rest input
 (desired accelerations 0, heave -g).  The cab starts at the simulator's initial position.
+
+For a hexapod simulator every step also computes the six legs (domain reference 9.2) from the
+pose, its rates and accelerations, with 3-vectors: d = p + R q - a, l = |d|, l' = n . v,
+l'' = n . (a + alpha x r + w x (w x r)) + (|v|^2 - l'^2) / l.
 """
 
 from __future__ import annotations
@@ -63,6 +67,29 @@ def euler_rate_matrix_dot(phi: float, theta: float, phid: float, thetad: float) 
     return np.array([[0.0, 0.0, -ct * thetad],
                      [0.0, -sp * phid, cp * ct * phid - sp * st * thetad],
                      [0.0, -cp * phid, -sp * ct * phid - cp * st * thetad]])
+
+
+def reference_legs(sim: Simulator, x: FloatArray, v: FloatArray, a: FloatArray, eta: FloatArray,
+                   eta_d: FloatArray, eta_dd: FloatArray) -> FloatArray:
+    """(3, 6) leg lengths, rates and accelerations at one step (true rotation, whatever ``kinematics``)."""
+    geo = sim.hexapod
+    assert geo is not None
+    r_nb = rot_body_to_rail(*eta)
+    e = euler_rate_matrix(eta[0], eta[1])
+    omega = r_nb @ (e @ eta_d)
+    alpha = r_nb @ (euler_rate_matrix_dot(eta[0], eta[1], eta_d[0], eta_d[1]) @ eta_d + e @ eta_dd)
+    p = geo.neutral_position_m + geo.centre_of_rotation_m + x
+    out = np.zeros((3, 6))
+    for i in range(6):
+        r = r_nb @ (geo.platform_joints_m[i] - geo.centre_of_rotation_m)
+        d = p + r - geo.base_joints_m[i]
+        length = float(np.linalg.norm(d))
+        unit = d / length
+        vel = v + np.cross(omega, r)
+        rate = float(unit @ vel)
+        acc = a + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
+        out[:, i] = (length, rate, float(unit @ acc) + (float(vel @ vel) - rate * rate) / length)
+    return out
 
 
 def reference_limit(x: float, v: float, a_cmd: float, a_prev: float, lim: AxisLimits, brake_frac: float,
@@ -193,6 +220,7 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
     acc = np.zeros((n_all, 6))
     tilt = np.zeros((n_all, 2))
     flags = np.zeros((n_all, 6), dtype=np.uint8)
+    legs = np.zeros((3, n_all, 6))
 
     for k in range(n_all):
         s = np.array([gain[0] * u[k, 0], gain[1] * u[k, 1], gain[2] * (u[k, 2] + G) - G])
@@ -244,6 +272,8 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
         vel[k] = np.concatenate([v, eta_d])
         acc[k] = np.concatenate([a_cab, eta_dd])
         tilt[k] = (pitch_tilt.angle, roll_tilt.angle)
+        if sim.hexapod is not None:
+            legs[:, k, :] = reference_legs(sim, x, v, a_cab, eta, eta_d, eta_dd)
 
         v = v + a_cab * dt
         x = x + v * dt
@@ -265,4 +295,8 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
     return DriveResult(tr.time, u[:n].copy(), prod[:n], pos[:n], vel[:n], acc[:n], tilt[:n, 0].copy(),
                        tilt[:n, 1].copy(), flags[:n], params, sim, tr.name,
                        tail_time=t_end + np.arange(1, n_tail + 1) / sim.rate_hz, tail_produced=prod[n:],
-                       tail_position=pos[n:], tail_limiter_flags=flags[n:])
+                       tail_position=pos[n:], tail_limiter_flags=flags[n:],
+                       **({} if sim.hexapod is None else
+                          {"leg_length": legs[0, :n], "leg_rate": legs[1, :n], "leg_acceleration": legs[2, :n],
+                           "tail_leg_length": legs[0, n:], "tail_leg_rate": legs[1, n:],
+                           "tail_leg_acceleration": legs[2, n:]}))
