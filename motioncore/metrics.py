@@ -14,16 +14,19 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from .drive import FLAG_POSITION, BatchSums, DriveResult
+from .hexapod import stroke_use
 from .params import Simulator, parse_weights
 from .units import AXES, DEG, FT, G0, ROTATIONAL
 
 __all__ = ["Metrics", "evaluate", "denominators", "metrics_from_sums", "emc_of", "constraints_of",
-           "DEFAULT_FLOORS", "SCHEMA_VERSION", "neutral_tolerance_of", "sums_of", "CONSTRAINT_NAMES", "metrics_units"]
+           "DEFAULT_FLOORS", "SCHEMA_VERSION", "neutral_tolerance_of", "sums_of", "CONSTRAINT_NAMES", "metrics_units",
+           "LEGS", "LegLimits", "leg_limits_of", "constraint_names"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -35,7 +38,48 @@ DEFAULT_FLOORS: tuple[float, ...] = (0.07 * FT,) * 3 + (0.1 * DEG,) * 3
 
 CONSTRAINT_NAMES: tuple[str, ...] = (tuple(f"travel.{a}" for a in AXES) + tuple(f"travel_tail.{a}" for a in AXES)
                                      + tuple(f"final_offset.{a}" for a in AXES))
-"""The feasibility constraints, in the column order of :func:`constraints_of` (each <= 0 is feasible)."""
+"""The feasibility constraints of a per-axis simulator, in the column order of :func:`constraints_of`
+(each <= 0 is feasible); a hexapod's are :func:`constraint_names`."""
+
+LEGS: tuple[str, ...] = tuple(f"leg{i}" for i in range(1, 7))
+"""Names of a hexapod's six legs (keys in ``Metrics.travel`` and ``Metrics.legs``)."""
+
+
+@dataclass(frozen=True)
+class LegLimits:
+    """What the leg constraints need from a hexapod geometry: velocity and acceleration limits
+    (stroke use is already a fraction of the stroke in the sums)."""
+
+    velocity: float
+    acceleration: float
+    length: tuple[float, float]
+    neutral: tuple[float, ...]
+
+
+def leg_limits_of(sim: Simulator) -> LegLimits | None:
+    """The simulator's leg limits, or None when it has no hexapod geometry."""
+    g = sim.hexapod
+    if g is None:
+        return None
+    return LegLimits(g.leg_velocity_m_s, g.leg_acceleration_m_s2, g.leg_length_limits_m,
+                     tuple(float(v) for v in g.neutral_lengths))
+
+
+def constraint_names(sim: Simulator) -> tuple[str, ...]:
+    """The feasibility constraints of ``sim`` in the column order of :func:`constraints_of`.
+
+    Per-axis simulators: :data:`CONSTRAINT_NAMES`.  Hexapods: leg stroke over the run and over the
+    tail, leg velocity and leg acceleration (run and tail), the per-axis final offset, and in
+    operational limiter mode one "position limiting acted" column per axis.
+    """
+    if sim.hexapod is None:
+        return CONSTRAINT_NAMES
+    names = (tuple(f"leg_stroke.{leg}" for leg in LEGS) + tuple(f"leg_stroke_tail.{leg}" for leg in LEGS)
+             + tuple(f"leg_velocity.{leg}" for leg in LEGS) + tuple(f"leg_acceleration.{leg}" for leg in LEGS)
+             + tuple(f"final_offset.{a}" for a in AXES))
+    if sim.limiter_mode == "operational":
+        names += tuple(f"position_limited.{a}" for a in AXES)
+    return names
 
 
 def metrics_units() -> dict[str, object]:
@@ -50,6 +94,8 @@ def metrics_units() -> dict[str, object]:
         "margin": "fraction of the position limit",
         "neutral_tolerance": "fraction of the position limit",
         "settling_tail_s": "s",
+        "legs": "hexapod only: stroke = fraction of the stroke on that side of the neutral length (also "
+                "travel.leg1..leg6), velocity / acceleration = fraction of the leg limit; binding.time_s in s",
     }
 
 
@@ -65,6 +111,11 @@ class Metrics:
     feasible : travel and travel_tail <= margin, final_offset <= neutral_tolerance on every axis
         (and, in operational limiter mode, position limiting never acted)
     violations : one readable line per violated constraint (empty when feasible)
+    legs : hexapod only (else None): per leg ``stroke`` (run), ``stroke_tail``, ``velocity`` and
+        ``acceleration`` as fractions of their limits, the ``binding`` leg (the largest of those, with
+        the quantity and, from a drive's histories, the time), the limits and neutral lengths.  For a
+        hexapod, ``travel`` and ``travel_tail`` also carry ``leg1`` .. ``leg6`` (stroke use) beside the
+        per-axis figures, which are then for reference only (fractions of the single-axis excursions)
     """
 
     emc: float
@@ -79,15 +130,17 @@ class Metrics:
     neutral_tolerance: float = 0.05
     settling_tail_s: float = 0.0
     violations: tuple[str, ...] = ()
+    legs: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, object]:
+        extra: dict[str, object] = {} if self.legs is None else {"legs": self.legs}
         return {"schema_version": SCHEMA_VERSION, "emc": self.emc, "rms": dict(self.rms),
                 "normalized": dict(self.normalized), "travel": dict(self.travel),
                 "travel_tail": dict(self.travel_tail), "final_offset": dict(self.final_offset),
                 "feasible": self.feasible, "violations": list(self.violations), "margin": self.margin,
                 "neutral_tolerance": self.neutral_tolerance if math.isfinite(self.neutral_tolerance) else None,
                 "settling_tail_s": self.settling_tail_s,
-                "position_limited": dict(self.position_limited), "units": metrics_units()}
+                "position_limited": dict(self.position_limited), "units": metrics_units(), **extra}
 
 
 def neutral_tolerance_of(sim: Simulator) -> float:
@@ -109,59 +162,120 @@ def emc_of(sums: BatchSums, denom: FloatArray, weights: FloatArray) -> FloatArra
 
 
 def constraints_of(sums: BatchSums, limits: FloatArray, margin: float, neutral_tolerance: float,
-                   operational: bool) -> FloatArray:
-    """(M, 18) feasibility constraints of a batch, each <= 0 when met (columns: :data:`CONSTRAINT_NAMES`).
+                   operational: bool, legs: LegLimits | None = None) -> FloatArray:
+    """(M, K) feasibility constraints of a batch, each <= 0 when met (columns: :func:`constraint_names`).
 
-    travel / margin - 1 over the run and over the tail; final offset / tolerance - 1.  In
-    operational limiter mode, position limiting acting at all (run or tail) is a violation of that
-    axis' travel constraint.  The optimiser and :func:`evaluate` both use this function.
+    Per-axis simulator (``legs`` None), K = 18: travel / margin - 1 over the run and over the tail;
+    final offset / tolerance - 1.  In operational limiter mode, position limiting acting at all (run or
+    tail) is a violation of that axis' travel constraint.
+
+    Hexapod (``legs`` given), K = 30 (+6 in operational mode): leg stroke use / margin - 1 over the run
+    and over the tail, |leg rate| / v_max - 1 and |leg acceleration| / a_max - 1 (run and tail), the
+    per-axis final offset as above, then (operational) one column per axis that is positive when
+    position limiting acted.  The per-axis travel is not a constraint for a hexapod: the legs are.
+
+    The optimiser and :func:`evaluate` both use this function.
     """
-    cons = np.concatenate([sums.max_position / (margin * limits) - 1.0,
-                           sums.tail_max_position / (margin * limits) - 1.0,
-                           sums.final_position / (neutral_tolerance * limits) - 1.0], axis=1)
+    final = sums.final_position / (neutral_tolerance * limits) - 1.0
+    hit = (sums.position_limited_steps + sums.tail_position_limited_steps) > 0
+    if legs is None:
+        cons = np.concatenate([sums.max_position / (margin * limits) - 1.0,
+                               sums.tail_max_position / (margin * limits) - 1.0, final], axis=1)
+        if operational:
+            cons[:, :6] = np.maximum(cons[:, :6], np.where(hit, 1e-3, -np.inf))
+        return cons
+    parts = [sums.leg_stroke / margin - 1.0, sums.tail_leg_stroke / margin - 1.0,
+             sums.leg_velocity / legs.velocity - 1.0, sums.leg_acceleration / legs.acceleration - 1.0, final]
     if operational:
-        hit = (sums.position_limited_steps + sums.tail_position_limited_steps) > 0
-        cons[:, :6] = np.maximum(cons[:, :6], np.where(hit, 1e-3, -np.inf))
-    return cons
+        parts.append(np.where(hit, 1e-3, -1.0))
+    return np.concatenate(parts, axis=1)
+
+
+def _leg_report(one: BatchSums, legs: LegLimits, margin: float,
+                when: dict[str, tuple[float, ...]] | None) -> tuple[dict[str, Any], list[str]]:
+    """The ``legs`` object of :class:`Metrics` and the leg violation lines, from one row of sums."""
+    stroke, tail = one.leg_stroke[0], one.tail_leg_stroke[0]
+    vel = one.leg_velocity[0] / legs.velocity
+    acc = one.leg_acceleration[0] / legs.acceleration
+    table = {"stroke": np.maximum(stroke, tail) / margin, "velocity": vel, "acceleration": acc}
+    q, i = max(((k, int(np.argmax(v))) for k, v in table.items()), key=lambda t: float(table[t[0]][t[1]]))
+    binding: dict[str, Any] = {"leg": LEGS[i], "quantity": q, "use": float(table[q][i]) * (margin if q == "stroke" else 1),
+                               "time_s": None if when is None else float(when[q][i])}
+    out = {"stroke": dict(zip(LEGS, map(float, stroke), strict=True)),
+           "stroke_tail": dict(zip(LEGS, map(float, tail), strict=True)),
+           "velocity": dict(zip(LEGS, map(float, vel), strict=True)),
+           "acceleration": dict(zip(LEGS, map(float, acc), strict=True)),
+           "binding": binding,
+           "limits": {"length_m": list(legs.length), "velocity_m_s": legs.velocity,
+                      "acceleration_m_s2": legs.acceleration},
+           "neutral_length_m": list(legs.neutral)}
+    lines = []
+    for k, leg in enumerate(LEGS):
+        if stroke[k] > margin * (1 + 1e-12):
+            lines.append(f"{leg}: stroke use {stroke[k]:.3f} exceeds the margin {margin:g}")
+        if tail[k] > margin * (1 + 1e-12):
+            lines.append(f"{leg}: settling-tail stroke use {tail[k]:.3f} exceeds the margin {margin:g}")
+        if vel[k] > 1 + 1e-12:
+            lines.append(f"{leg}: rate {one.leg_velocity[0, k]:.3f} m/s exceeds the limit {legs.velocity:g} m/s")
+        if acc[k] > 1 + 1e-12:
+            lines.append(f"{leg}: acceleration {one.leg_acceleration[0, k]:.3f} m/s^2 exceeds the limit "
+                         f"{legs.acceleration:g} m/s^2")
+    return out, lines
 
 
 def metrics_from_sums(sums: BatchSums, n: int, denom: FloatArray, weights: FloatArray, limits: FloatArray,
                       margin: float, operational: bool, neutral_tolerance: float = 0.05,
-                      settling_tail_s: float = 0.0, row: int = 0) -> Metrics:
-    """:class:`Metrics` of row ``row`` of a batch (the batch path and :func:`evaluate` share this)."""
+                      settling_tail_s: float = 0.0, row: int = 0, legs: LegLimits | None = None,
+                      when: dict[str, tuple[float, ...]] | None = None) -> Metrics:
+    """:class:`Metrics` of row ``row`` of a batch (the batch path and :func:`evaluate` share this).
+
+    ``legs``: a hexapod's leg limits (feasibility in leg space); ``when``: per quantity ("stroke",
+    "velocity", "acceleration") the time of each leg's maximum, when the histories are known.
+    """
     one = BatchSums(*(getattr(sums, f)[row:row + 1] for f in BatchSums.__dataclass_fields__))
     emc = float(emc_of(one, denom, weights)[0])
-    cons = constraints_of(one, limits, margin, neutral_tolerance, operational)[0]
+    cons = constraints_of(one, limits, margin, neutral_tolerance, operational, legs)[0]
     sq = one.sq_error[0]
     norm = sq / denom
     travel = one.max_position[0] / limits
     tail = one.tail_max_position[0] / limits
     final = one.final_position[0] / limits
     plim = (one.position_limited_steps[0] + one.tail_position_limited_steps[0]) > 0
-    violations = []
+    violations: list[str] = []
+    leg_info: dict[str, Any] | None = None
+    if legs is not None:
+        leg_info, violations = _leg_report(one, legs, margin, when)
     for i, a in enumerate(AXES):
-        if cons[i] > 1e-12:
+        if legs is None and cons[i] > 1e-12:
             violations.append(f"{a}: travel {travel[i]:.3f} of the limit exceeds the margin {margin:g}"
                               if not (operational and plim[i]) or travel[i] > margin
                               else f"{a}: position limiting acted (operational mode)")
-        if cons[6 + i] > 1e-12:
+        if legs is None and cons[6 + i] > 1e-12:
             violations.append(f"{a}: settling-tail travel {tail[i]:.3f} of the limit exceeds the margin {margin:g}")
-        if cons[12 + i] > 1e-12:
+        if cons[(24 if legs is not None else 12) + i] > 1e-12:
             violations.append(f"{a}: ends {final[i]:.3f} of the limit from neutral after the "
                               f"{settling_tail_s:g} s tail (tolerance {neutral_tolerance:g})")
+        if legs is not None and operational and plim[i]:
+            violations.append(f"{a}: position limiting acted (operational mode)")
+    travel_d = {a: float(travel[i]) for i, a in enumerate(AXES)}
+    tail_d = {a: float(tail[i]) for i, a in enumerate(AXES)}
+    if legs is not None:
+        travel_d.update(zip(LEGS, map(float, one.leg_stroke[0]), strict=True))
+        tail_d.update(zip(LEGS, map(float, one.tail_leg_stroke[0]), strict=True))
     return Metrics(
         emc=emc,
         rms={a: float(math.sqrt(sq[i] / max(n, 1))) for i, a in enumerate(AXES)},
         normalized={a: float(norm[i]) for i, a in enumerate(AXES)},
-        travel={a: float(travel[i]) for i, a in enumerate(AXES)},
+        travel=travel_d,
         feasible=not violations,
         margin=margin,
         position_limited={a: bool(plim[i]) for i, a in enumerate(AXES)},
-        travel_tail={a: float(tail[i]) for i, a in enumerate(AXES)},
+        travel_tail=tail_d,
         final_offset={a: float(final[i]) for i, a in enumerate(AXES)},
         neutral_tolerance=neutral_tolerance,
         settling_tail_s=settling_tail_s,
         violations=tuple(violations),
+        legs=leg_info,
     )
 
 
@@ -182,7 +296,35 @@ def sums_of(result: DriveResult) -> BatchSums:
         tail_max_position=row(np.max(np.abs(tail), axis=0) if nt else np.zeros(6)),
         final_position=row(np.abs(result.final_position)),
         tail_position_limited_steps=row(np.sum((result.tail_limiter_flags & FLAG_POSITION) != 0, axis=0)),
+        **_leg_sums(result),
     )
+
+
+def _leg_sums(result: DriveResult) -> dict[str, FloatArray]:
+    """The leg sums from a hexapod drive's leg histories (zeros otherwise), with numpy."""
+    geo = result.simulator.hexapod
+    if geo is None or result.leg_length.shape[0] + result.tail_leg_length.shape[0] == 0:
+        z = np.zeros((1, 6))
+        return {"leg_stroke": z, "tail_leg_stroke": z.copy(), "leg_velocity": z.copy(), "leg_acceleration": z.copy()}
+    run = stroke_use(geo, result.leg_length) if result.leg_length.shape[0] else np.zeros((1, 6))
+    tail = stroke_use(geo, result.tail_leg_length) if result.tail_leg_length.shape[0] else np.zeros((1, 6))
+    rate = np.abs(np.vstack([result.leg_rate, result.tail_leg_rate]))
+    acc = np.abs(np.vstack([result.leg_acceleration, result.tail_leg_acceleration]))
+    return {"leg_stroke": run.max(axis=0)[None, :], "tail_leg_stroke": tail.max(axis=0)[None, :],
+            "leg_velocity": rate.max(axis=0)[None, :], "leg_acceleration": acc.max(axis=0)[None, :]}
+
+
+def _leg_times(result: DriveResult) -> dict[str, tuple[float, ...]] | None:
+    """Per quantity, the time of each leg's largest use over the run and the tail."""
+    geo = result.simulator.hexapod
+    if geo is None or result.leg_length.shape[0] == 0:
+        return None
+    t = np.r_[result.time, result.tail_time]
+    use = stroke_use(geo, np.vstack([result.leg_length, result.tail_leg_length]))
+    rate = np.abs(np.vstack([result.leg_rate, result.tail_leg_rate]))
+    acc = np.abs(np.vstack([result.leg_acceleration, result.tail_leg_acceleration]))
+    return {k: tuple(float(t[j]) for j in np.argmax(v, axis=0))
+            for k, v in (("stroke", use), ("velocity", rate), ("acceleration", acc))}
 
 
 def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArray | None = None,
@@ -204,4 +346,5 @@ def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArra
     sim = result.simulator
     return metrics_from_sums(sums_of(result), result.time.size, denominators(result.desired, floors), w,
                              sim.position_limits(), margin, sim.limiter_mode == "operational",
-                             neutral_tolerance_of(sim), sim.settling_tail_s)
+                             neutral_tolerance_of(sim), sim.settling_tail_s, legs=leg_limits_of(sim),
+                             when=_leg_times(result))

@@ -40,14 +40,15 @@ from . import fidelity
 from .drive import BatchSums, batch_configs, drive, drive_batch_resampled
 from .drive.config import N_SUMS
 from .metrics import (
-    CONSTRAINT_NAMES,
     DEFAULT_FLOORS,
     SCHEMA_VERSION,
     Metrics,
+    constraint_names,
     constraints_of,
     denominators,
     emc_of,
     evaluate,
+    leg_limits_of,
     neutral_tolerance_of,
 )
 from .params import ParameterSet, Simulator, parse_weights
@@ -231,7 +232,8 @@ class Problem:
     """The optimisation problem in normalised coordinates z in [0, 1]^d (log scale where marked).
 
     ``evaluate(Z)`` runs the batch drive and returns (E_MC (M,), constraints (M, K)), every
-    constraint <= 0 when met: the 18 feasibility constraints of :func:`motioncore.metrics.constraints_of`,
+    constraint <= 0 when met: the feasibility constraints of :func:`motioncore.metrics.constraints_of`
+    (per-axis travel, or for a hexapod the legs' stroke, rate and acceleration),
     then the per-axis "no worse than start" and fidelity-class constraints in force.  It counts
     evaluations and polls ``cancel``.
     """
@@ -260,7 +262,8 @@ class Problem:
         self.tolerance = neutral_tolerance_of(sim)
         self.operational = sim.limiter_mode == "operational"
         self.evaluations = 0
-        self.constraint_names: list[str] = list(CONSTRAINT_NAMES)
+        self.legs = leg_limits_of(sim)
+        self.constraint_names: list[str] = list(constraint_names(sim))
         self._rms_cap: FloatArray | None = None   # (6,) RMS caps per axis (inf = no cap)
         self._fid: list[tuple[int, str, str]] = []  # (axis index, kind, level)
         self._cfg_cache: dict[int, npt.NDArray[np.void]] = {}
@@ -335,7 +338,7 @@ class Problem:
         z = np.atleast_2d(z)
         s = self.sums(z)
         f = emc_of(s, self.denom, self.weights)
-        cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational)]
+        cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)]
         if self._rms_cap is not None:
             keep = np.isfinite(self._rms_cap)
             rms = np.sqrt(s.sq_error[:, keep] / max(self.n, 1))

@@ -232,3 +232,79 @@ def test_centroid_displacement_about_another_centre_of_rotation() -> None:
     g0 = generic()
     b = hx.leg_lengths(g0, out)
     np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# drive, metrics and the batch path in leg space
+B737 = "sample_trajectories/b737_crosswind_takeoff.csv"
+
+
+def test_drive_carries_leg_histories_that_match_the_pose() -> None:
+    tr = mc.read_trajectory(B737)
+    res = mc.drive(tr, mc.ParameterSet.uniform(0.4, 1.2), HEX)
+    assert res.leg_length.shape == (res.time.size, 6) and res.tail_leg_length.shape == (res.tail_time.size, 6)
+    for pos, vel, acc, ln, lr, la in ((res.position, res.velocity, res.acceleration, res.leg_length, res.leg_rate,
+                                       res.leg_acceleration),):
+        kin = hx.leg_kinematics(GEO, pos, vel, acc)
+        np.testing.assert_allclose(ln, kin.length, atol=1e-12)
+        np.testing.assert_allclose(lr, kin.rate, atol=1e-12)
+        np.testing.assert_allclose(la, kin.acceleration, atol=1e-9)
+    np.testing.assert_allclose(res.tail_leg_length, hx.leg_lengths(GEO, res.tail_position), atol=1e-12)
+    # FK of the legs gives the pose back
+    k = res.time.size // 2
+    np.testing.assert_allclose(hx.forward_kinematics(GEO, res.leg_length[k]), res.position[k], atol=1e-9)
+    assert mc.drive(tr, mc.ParameterSet.uniform(0.4, 1.2), mc.load_simulator("vms")).leg_length.shape == (0, 6)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_batch_leg_sums_equal_evaluate_of_the_full_drive(seed: int) -> None:
+    from motioncore.drive import drive_batch
+    from motioncore.metrics import constraints_of, leg_limits_of, neutral_tolerance_of
+
+    rng = np.random.default_rng(seed)
+    tr = mc.read_trajectory(B737)
+    sim = FFS if seed == 2 else HEX
+    vectors = np.column_stack([rng.uniform(0.05, 1.0, (4, 6)), np.exp(rng.uniform(np.log(0.05), np.log(3.0), (4, 6)))])
+    s = drive_batch(tr, vectors, sim)
+    legs = leg_limits_of(sim)
+    assert legs is not None
+    cons = constraints_of(s, sim.position_limits(), 0.9, neutral_tolerance_of(sim), False, legs)
+    assert cons.shape == (4, 30)
+    for j, v in enumerate(vectors):
+        res = mc.drive(tr, mc.ParameterSet.from_vector(v), sim)
+        full = mc.evaluate(res, margin=0.9)
+        use = hx.stroke_use(sim.hexapod, res.leg_length).max(axis=0)
+        np.testing.assert_allclose(s.leg_stroke[j], use, rtol=1e-9)
+        np.testing.assert_allclose(s.tail_leg_stroke[j], hx.stroke_use(sim.hexapod, res.tail_leg_length).max(axis=0),
+                                   rtol=1e-9)
+        vmax = np.abs(np.vstack([res.leg_rate, res.tail_leg_rate])).max(axis=0)
+        np.testing.assert_allclose(s.leg_velocity[j], vmax, rtol=1e-9)
+        assert [full.travel[leg] for leg in mc.metrics.LEGS] == pytest.approx(list(use), rel=1e-9)
+        np.testing.assert_allclose(cons[j, :6], use / 0.9 - 1, rtol=1e-9, atol=1e-12)
+        assert bool(np.all(cons[j] <= 1e-12)) == full.feasible
+        assert full.legs is not None and full.legs["binding"]["leg"] in mc.metrics.LEGS
+
+
+def test_metrics_name_the_binding_leg_and_when() -> None:
+    """Leg use in the metrics: the binding leg, its quantity and time; the box version has no legs."""
+    tr = mc.read_trajectory(B737)
+    ps = mc.ParameterSet((0.6, 0.5, 0.3, 0.5, 0.5, 0.5), (1.2, 1.0, 1.0, 1.0, 1.0, 1.0),
+                         tilt={"surge": {"max_tilt_rad": 0.26}})
+    res = mc.drive(tr, ps, HEX)
+    m = mc.evaluate(res)
+    box = mc.evaluate(mc.drive(tr, ps, replace_geo(HEX, None)))
+    assert box.legs is None and set(box.travel) == set(mc.AXES)
+    assert m.legs is not None
+    b = m.legs["binding"]
+    assert b["time_s"] is not None and 0 <= b["time_s"] <= res.tail_time[-1]
+    # the binding leg and quantity really are the largest use
+    assert b["use"] == pytest.approx(max(max(m.legs["stroke"].values()), max(m.legs["stroke_tail"].values()),
+                                         max(m.legs["velocity"].values()), max(m.legs["acceleration"].values())))
+    d = m.to_dict()
+    assert "legs" in d and "leg1" in d["travel"]  # type: ignore[operator]
+
+
+def replace_geo(sim: mc.Simulator, geo: hx.HexapodGeometry | None) -> mc.Simulator:
+    from dataclasses import replace
+
+    return replace(sim, hexapod=geo)
