@@ -98,7 +98,6 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
     import numpy as np
 
     from motioncore.hexapod import centroid_displacement
-
     from motioncore.units import AXES, DEG, FT, G0, ROTATIONAL
 
     paper = units == "paper"
