@@ -152,6 +152,65 @@ def _euler_kinematics(e0: float, e1: float, e2: float, ed0: float, ed1: float, e
             -sth, sph * cth, cph * cth, wx, wy, wz, ax_, ay_, az_)
 
 
+_CHUNK = 64
+"""Steps per leg chunk: the legs are computed over a chunk of buffered steps, a loop over time that
+LLVM vectorises (a loop over the six legs within one step does not vectorise)."""
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _legs_chunk(buf: Any, cnt: int, lconst: Any, m_st: Any, m_vel: Any, m_acc: Any, tmp: Any, store: bool,
+                llen: Any, lrate: Any, lacc: Any, k0: int) -> None:
+    """Leg length, rate, acceleration (domain reference 9.2) for the ``cnt`` buffered steps, each leg in
+    turn: d = p + R q - a, l = |d|, n = d / l, v = x' + w x r, l' = n . v,
+    l'' = n . (x'' + alpha x r + w x (w x r)) + (|v|^2 - l'^2) / l; maxima into the accumulators."""
+    for i in range(6):
+        ax, ay, az = lconst[i, 0], lconst[i, 1], lconst[i, 2]
+        bx, by, bz = lconst[i, 3], lconst[i, 4], lconst[i, 5]
+        l0, up, dn = lconst[i, 6], lconst[i, 7], lconst[i, 8]
+        su = m_st[i]
+        sv = m_vel[i]
+        sa = m_acc[i]
+        for j in range(cnt):
+            rx_ = buf[0, j] * bx + buf[1, j] * by + buf[2, j] * bz
+            ry_ = buf[3, j] * bx + buf[4, j] * by + buf[5, j] * bz
+            rz_ = buf[6, j] * bx + buf[7, j] * by + buf[8, j] * bz
+            nwx, nwy, nwz = buf[9, j], buf[10, j], buf[11, j]
+            nax, nay, naz = buf[12, j], buf[13, j], buf[14, j]
+            dx = buf[15, j] + rx_ - ax
+            dy = buf[16, j] + ry_ - ay
+            dz = buf[17, j] + rz_ - az
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            il = 1.0 / ln
+            nx, ny, nz = dx * il, dy * il, dz * il
+            wrx = nwy * rz_ - nwz * ry_
+            wry = nwz * rx_ - nwx * rz_
+            wrz = nwx * ry_ - nwy * rx_
+            vx, vy, vz = buf[18, j] + wrx, buf[19, j] + wry, buf[20, j] + wrz
+            ld = nx * vx + ny * vy + nz * vz
+            jx = buf[21, j] + (nay * rz_ - naz * ry_) + (nwy * wrz - nwz * wry)
+            jy = buf[22, j] + (naz * rx_ - nax * rz_) + (nwz * wrx - nwx * wrz)
+            jz = buf[23, j] + (nax * ry_ - nay * rx_) + (nwx * wry - nwy * wrx)
+            ldd = nx * jx + ny * jy + nz * jz + (vx * vx + vy * vy + vz * vz - ld * ld) * il
+            tmp[0, j] = ln
+            tmp[1, j] = ld
+            tmp[2, j] = ldd
+        # the maxima in a second loop: a max reduction would keep the loop above from vectorising
+        for j in range(cnt):
+            e = tmp[0, j] - l0
+            use = max(e * up, -e * dn)   # up, dn > 0: the side of neutral picks itself
+            su = max(su, use)
+            sv = max(sv, abs(tmp[1, j]))
+            sa = max(sa, abs(tmp[2, j]))
+        m_st[i] = su
+        m_vel[i] = sv
+        m_acc[i] = sa
+        if store:
+            for j in range(cnt):
+                llen[k0 + j, i] = tmp[0, j]
+                lrate[k0 + j, i] = tmp[1, j]
+                lacc[k0 + j, i] = tmp[2, j]
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any,
@@ -204,8 +263,19 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
     for j in range(N_SUMS):
         sums[j] = 0.0
     legs_on = c.hexapod == 1
-    qa = c.leg_a
-    qq = c.leg_q
+    # leg constants (per leg: base joint, platform joint about the CoR, l0, 1/(lmax-l0), 1/(l0-lmin)),
+    # per-leg accumulators and the chunk buffer of per-step pose quantities
+    lconst = np.empty((6, 9))
+    for i in range(6):
+        for j in range(3):
+            lconst[i, j] = c.leg_a[i, j]
+            lconst[i, 3 + j] = c.leg_q[i, j]
+        lconst[i, 6], lconst[i, 7], lconst[i, 8] = c.leg_l0[i], c.leg_up[i], c.leg_dn[i]
+    m_run, m_tail, m_vel, m_acc = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6)
+    nb = _CHUNK if legs_on else 1
+    buf = np.empty((24, nb))
+    tmp = np.empty((3, nb))
+    cnt = 0
     p0x, p0y, p0z = c.leg_p0[0], c.leg_p0[1], c.leg_p0[2]
 
     # states: rail position/velocity, washout angles and rates, previous commanded accelerations
@@ -365,38 +435,20 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
             nax = q00 * bax + q01 * bay + q02 * baz
             nay = q10 * bax + q11 * bay + q12 * baz
             naz = q20 * bax + q21 * bay + q22 * baz
-            px, py, pz = p0x + x0, p0y + x1, p0z + x2
-            so = SUM_LEG_STROKE if k < n else SUM_LEG_TAIL_STROKE
-            for i in range(6):
-                bx, by, bz = qq[i, 0], qq[i, 1], qq[i, 2]
-                rx_ = q00 * bx + q01 * by + q02 * bz
-                ry_ = q10 * bx + q11 * by + q12 * bz
-                rz_ = q20 * bx + q21 * by + q22 * bz
-                dx = px + rx_ - qa[i, 0]
-                dy = py + ry_ - qa[i, 1]
-                dz = pz + rz_ - qa[i, 2]
-                ln = math.sqrt(dx * dx + dy * dy + dz * dz)
-                il = 1.0 / ln
-                nx, ny, nz = dx * il, dy * il, dz * il
-                # omega x r, then the joint's velocity and acceleration
-                wrx = nwy * rz_ - nwz * ry_
-                wry = nwz * rx_ - nwx * rz_
-                wrz = nwx * ry_ - nwy * rx_
-                vx, vy, vz = v0 + wrx, v1 + wry, v2 + wrz
-                ld = nx * vx + ny * vy + nz * vz
-                jx = a0 + (nay * rz_ - naz * ry_) + (nwy * wrz - nwz * wry)
-                jy = a1 + (naz * rx_ - nax * rz_) + (nwz * wrx - nwx * wrz)
-                jz = a2 + (nax * ry_ - nay * rx_) + (nwx * wry - nwy * wrx)
-                ldd = nx * jx + ny * jy + nz * jz + (vx * vx + vy * vy + vz * vz - ld * ld) * il
-                e = ln - c.leg_l0[i]
-                use = e * c.leg_up[i] if e >= 0.0 else -e * c.leg_dn[i]
-                sums[so + i] = max(sums[so + i], use)
-                sums[SUM_LEG_VEL + i] = max(sums[SUM_LEG_VEL + i], abs(ld))
-                sums[SUM_LEG_ACC + i] = max(sums[SUM_LEG_ACC + i], abs(ldd))
-                if store:
-                    llen[k, i] = ln
-                    lrate[k, i] = ld
-                    lacc[k, i] = ldd
+            # buffer the step; the legs are computed per chunk of steps, vectorised over time
+            buf[0, cnt], buf[1, cnt], buf[2, cnt] = q00, q01, q02
+            buf[3, cnt], buf[4, cnt], buf[5, cnt] = q10, q11, q12
+            buf[6, cnt], buf[7, cnt], buf[8, cnt] = q20, q21, q22
+            buf[9, cnt], buf[10, cnt], buf[11, cnt] = nwx, nwy, nwz
+            buf[12, cnt], buf[13, cnt], buf[14, cnt] = nax, nay, naz
+            buf[15, cnt], buf[16, cnt], buf[17, cnt] = p0x + x0, p0y + x1, p0z + x2
+            buf[18, cnt], buf[19, cnt], buf[20, cnt] = v0, v1, v2
+            buf[21, cnt], buf[22, cnt], buf[23, cnt] = a0, a1, a2
+            cnt += 1
+            if cnt == _CHUNK or k == n - 1 or k == last:
+                _legs_chunk(buf, cnt, lconst, m_run if k < n else m_tail, m_vel, m_acc, tmp, store,
+                            llen, lrate, lacc, k + 1 - cnt)
+                cnt = 0
 
         if store:
             prod[k, 0] = fx
@@ -505,6 +557,12 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
                 b1 += _sign(tot) * pl4 - tot
             b2 = _clip(b2, -pl5, pl5)
 
+    if legs_on:
+        for i in range(6):
+            sums[SUM_LEG_STROKE + i] = m_run[i]
+            sums[SUM_LEG_TAIL_STROKE + i] = m_tail[i]
+            sums[SUM_LEG_VEL + i] = m_vel[i]
+            sums[SUM_LEG_ACC + i] = m_acc[i]
 
 
 @njit(cache=True, parallel=True)
