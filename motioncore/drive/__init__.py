@@ -129,14 +129,18 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult
     m = n + nt
     # one block for the four (N, 6) histories: a single large allocation that the C allocator keeps
     # between calls, instead of four that it maps and unmaps (page faults cost as much as the drive)
-    prod, pos, vel, acc = np.empty((4, m, 6))
+    hexa = sim.hexapod is not None
+    block = np.empty((7 if hexa else 4, m, 6))   # leg histories in the same block, for a hexapod
+    prod, pos, vel, acc = block[0], block[1], block[2], block[3]
     tilt = np.empty((m, 2))
     flags = np.zeros((m, 6), dtype=np.uint8)
     sums = np.zeros(N_SUMS)
     g = np.asarray(params.gains, dtype=np.float64)
     w = np.asarray(params.washouts, dtype=np.float64)
-    ml = m if sim.hexapod is not None else 1
-    llen, lrate, lacc = np.empty((3, ml, 6))
+    if hexa:
+        llen, lrate, lacc = block[4], block[5], block[6]
+    else:
+        llen = lrate = lacc = np.empty((1, 6))
     _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc)
     t_end = float(tr.time[-1]) if n else 0.0
     legs: dict[str, FloatArray] = {}
