@@ -40,10 +40,22 @@ def test_health(client: httpx.Client) -> None:
 
 def test_seeded_at_first_start(client: httpx.Client) -> None:
     sims = {s["id"] for s in client.get("/api/simulators").json()}
-    assert {"vms", "hexapod"} <= sims
+    assert {"vms", "hexapod", "hexapod-ffs"} <= sims
     ps = {p["id"]: p for p in client.get("/api/parameter-sets").json()}
     pi = ps["paper-illustrative"]["body"]["axes"]
     assert all(pi[a] == {"gain": 0.75, "washout": 0.3} for a in AXES)
+
+
+def test_a_hexapod_simulator_carries_its_expanded_geometry(client: httpx.Client) -> None:
+    body = client.get("/api/simulators/hexapod").json()["body"]
+    h = body["hexapod"]
+    assert np.array(h["base_joints_m"]).shape == (6, 3) and np.array(h["platform_joints_m"]).shape == (6, 3)
+    assert len(h["neutral_position_m"]) == 3 and h["leg_length_limits_m"][0] < h["leg_length_limits_m"][1]
+    assert "hexapod" not in client.get("/api/simulators/vms").json()["body"]
+    # a geometry that puts a leg out of stroke at neutral is refused, naming the field
+    bad = dict(body, name="bad-hexapod", hexapod=dict(h, leg_length_limits_m=[2.0, 3.0]))
+    r = client.post("/api/simulators", json=bad)
+    assert r.status_code == 422 and "hexapod.leg_length_limits_m" in r.text, r.text
 
 
 def test_upload_good_then_get_and_delete(client: httpx.Client) -> None:
