@@ -101,14 +101,15 @@ def plot(row: dict[str, Any], path: Path) -> None:
         ax.set_ylim(0, max(1.5, float(np.max(box["_use"])) * 1.05))
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=6, fontsize=8, loc="upper left")
-    axes[0].text(box["_t_end"] + 0.5, 0.05, "settling tail (rest)", fontsize=8, color="0.4")
+    axes[0].text(box["_t_end"] + 0.5, 1.3, "settling tail (rest)", fontsize=8, color="0.4")
     for a, j in (("surge", 0), ("heave", 2), ("pitch", 4)):
         axes[2].plot(box["_time"], np.abs(box["_position"][:, j]) / lim[j], lw=1.1, label=f"|{a}| / single-axis limit")
     axes[2].axhline(1.0, color="k", ls="--", lw=1)
     axes[2].set_ylabel("box set: per-axis\ntravel / limit")
     axes[2].set_xlabel("time, s")
     axes[2].set_title("the box set's per-axis travel: every axis within its single-axis limit", fontsize=10)
-    axes[2].legend(fontsize=8, loc="upper left")
+    axes[2].set_ylim(0, 1.15)
+    axes[2].legend(fontsize=8, loc="upper right")
     axes[2].grid(alpha=0.3)
     fig.savefig(path, dpi=110)
 
@@ -118,6 +119,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ap.add_argument("--all", action="store_true", help="also the other flown samples")
     ap.add_argument("--plot", action="store_true", help="write docs/img/hexapod_box_vs_legs.png (needs matplotlib)")
     ap.add_argument("--json", default=None, help="write the figures (no histories) to this JSON")
+    ap.add_argument("--write-sets", action="store_true",
+                    help="write the first trajectory's two optimised sets to sample_trajectories/"
+                         "<name>_hexapod_{box,legs}.json (checked by tests/test_hexapod.py)")
     args = ap.parse_args(argv)
     names = list(SAMPLES) if args.all else ["b737_crosswind_takeoff"]
     rows = [compare(n) for n in names]
@@ -126,6 +130,14 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         clean = [{k: ({kk: vv for kk, vv in v.items() if not kk.startswith("_")} if isinstance(v, dict) else v)
                   for k, v in row.items()} for row in rows]
         Path(args.json).write_text(json.dumps(clean, indent=1) + "\n")
+    if args.write_sets:
+        for kind in ("box", "legs"):
+            d = dict(rows[0][kind]["params"], name=f"{rows[0]['trajectory']}-hexapod-{kind}")
+            d["notes"] = (f"examples/03_hexapod.py: optimised on the small hexapod against its "
+                          f"{'per-axis box' if kind == 'box' else 'legs'} (seed 0, defaults)")
+            path = ROOT / "sample_trajectories" / f"{rows[0]['trajectory']}_hexapod_{kind}.json"
+            path.write_text(json.dumps(d, indent=1) + "\n")
+            print(f"wrote {path}")
     if args.plot:
         path = ROOT / "docs" / "img" / "hexapod_box_vs_legs.png"
         plot(rows[0], path)

@@ -308,3 +308,31 @@ def replace_geo(sim: mc.Simulator, geo: hx.HexapodGeometry | None) -> mc.Simulat
     from dataclasses import replace
 
     return replace(sim, hexapod=geo)
+
+
+def test_the_optimiser_result_on_a_hexapod_stays_inside_every_leg_limit_when_re_driven() -> None:
+    tr = mc.read_trajectory(B737)
+    r = mc.optimize(tr, HEX, start=mc.ParameterSet.uniform(0.3, 1.5), seed=1, population=12, generations=8)
+    assert r.rules["constraints"][:2] == ["leg_stroke.leg1", "leg_stroke.leg2"]
+    assert r.feasible and HEX.settling_tail_s == 30.0
+    res = mc.drive(tr, r.params, HEX)
+    use = np.max(hx.stroke_use(GEO, np.vstack([res.leg_length, res.tail_leg_length])))
+    assert 0.9 < use <= 1.0   # the leg constraint is (nearly) binding: the check is not trivially met
+    assert np.max(np.abs(np.vstack([res.leg_rate, res.tail_leg_rate]))) <= GEO.leg_velocity_m_s
+    assert np.max(np.abs(np.vstack([res.leg_acceleration, res.tail_leg_acceleration]))) <= GEO.leg_acceleration_m_s2
+
+
+def test_the_box_optimum_overdrives_a_leg_where_the_leg_optimum_fits() -> None:
+    """The two sets examples/03_hexapod.py found on the B737 take-off (docs/hexapod.md)."""
+    from dataclasses import replace
+
+    tr = mc.read_trajectory(B737)
+    box_set = mc.load_parameter_set("sample_trajectories/b737_crosswind_takeoff_hexapod_box.json")
+    leg_set = mc.load_parameter_set("sample_trajectories/b737_crosswind_takeoff_hexapod_legs.json")
+    box_sim = replace(HEX, hexapod=None)
+    assert mc.evaluate(mc.drive(tr, box_set, box_sim)).feasible        # inside every single-axis limit
+    on_legs = mc.evaluate(mc.drive(tr, box_set, HEX))
+    assert not on_legs.feasible and on_legs.legs is not None
+    assert max(on_legs.legs["stroke"].values()) > 1.1                  # ... but a leg beyond its end stop
+    assert all(v <= 1.0 for a, v in on_legs.travel.items() if a in mc.AXES)
+    assert mc.evaluate(mc.drive(tr, leg_set, HEX)).feasible
