@@ -27,6 +27,8 @@ import numpy.typing as npt
 
 import motioncore as mc
 
+from .hexapod_scene import envelope_segments_hexapod, leg_colours, leg_segments
+
 __all__ = ["CabViewer", "euler321_to_wxyz", "core_to_viser_position", "core_to_viser_wxyz", "envelope_segments",
            "FPS"]
 
@@ -90,6 +92,10 @@ class CabViewer:
         self._frames_pos: FloatArray = np.zeros((1, 3))
         self._frames_wxyz: FloatArray = np.array([[1.0, 0.0, 0.0, 0.0]])
         self._loaded = False
+        # hexapod legs per frame (viser axes) and their colours; None for a per-axis simulator
+        self._frames_legs: FloatArray | None = None
+        self._frames_leg_rgb: npt.NDArray[np.uint8] | None = None
+        self._legs_drawn = False
         self._scene_info: dict[str, Any] = {}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -153,10 +159,15 @@ class CabViewer:
             log.debug("viser panel not minimised: %s", e)
 
     # scene -----------------------------------------------------------------------------
-    def _envelope(self, limits: FloatArray) -> None:
-        """The travel envelope (± position limits) as 12 orange edges."""
+    def _envelope(self, limits: FloatArray, geo: Any = None) -> None:
+        """The travel envelope as orange lines: the box of ± position limits (12 edges), or for a
+        hexapod the reachable translational workspace at neutral attitude (radial bisection)."""
         seg = envelope_segments(limits)
         lx, ly, lz = (float(v) for v in limits[:3])
+        if geo is not None:
+            seg = core_to_viser_position(envelope_segments_hexapod(geo))
+            lx, ly = (float(v) for v in np.max(np.abs(seg[..., :2]), axis=(0, 1)))
+            lz = float(np.max(-seg[..., 2]))
         self.server.scene.add_line_segments("/envelope", points=seg, colors=(230, 120, 20),
                                             thickness=max(0.02, 0.006 * max(lx, ly, lz)))
         # the envelope's floor as a grid (viser is z up): where "down" ends
@@ -175,7 +186,14 @@ class CabViewer:
         pos = np.column_stack([np.interp(ft, tt, res.position[:, i]) for i in range(3)])
         ang = np.column_stack([np.interp(ft, tt, res.position[:, i]) for i in range(3, 6)])
         wxyz = core_to_viser_wxyz(euler321_to_wxyz(ang[:, 0], ang[:, 1], ang[:, 2]))
+        legs = rgb = None
+        if sim.hexapod is not None:
+            # the legs at the frame times, from the interpolated pose (lengths and colours follow it)
+            fpose = np.hstack([pos, ang])
+            legs = core_to_viser_position(leg_segments(sim.hexapod, fpose))
+            rgb = leg_colours(sim.hexapod, mc.hexapod.leg_lengths(sim.hexapod, fpose))
         with self._lock:
+            self._frames_legs, self._frames_leg_rgb = legs, rgb
             self._frames_t, self._frames_pos, self._frames_wxyz = ft, core_to_viser_position(pos), wxyz
             self._duration = duration
             self._loaded = True
@@ -186,7 +204,18 @@ class CabViewer:
         reaim = not np.allclose(new_limits[:3], self._limits[:3])
         self._limits = new_limits
         with self.server.atomic():
-            self._envelope(new_limits)
+            self._envelope(new_limits, sim.hexapod)
+            # a hexapod's cab is drawn as its moving platform (a thin slab over the platform joints, at the
+            # centroid, which sits -c below the centre of rotation), so legs and envelope stay visible
+            if sim.hexapod is not None:
+                g = sim.hexapod
+                span = float(np.max(np.abs(g.platform_joints_m[:, :2]))) * 2.0 + 0.1
+                self.server.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=(span, span, 0.05),
+                                          opacity=0.55,
+                                          position=tuple(core_to_viser_position(-g.centre_of_rotation_m)))
+            else:
+                self.server.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=CAB_DIMENSIONS_M,
+                                          opacity=0.85)
         if reaim:
             for client in self.server.get_clients().values():
                 self._aim(client)
@@ -197,9 +226,19 @@ class CabViewer:
         with self._lock:
             i = int(np.clip(round(t * FPS), 0, self._frames_t.size - 1))
             p, q = self._frames_pos[i], self._frames_wxyz[i]
+            legs = None if self._frames_legs is None else self._frames_legs[i]
+            rgb = None if self._frames_leg_rgb is None else self._frames_leg_rgb[i]
         with self.server.atomic():
             self._cab.position = np.asarray(p, dtype=np.float64)
             self._cab.wxyz = np.asarray(q, dtype=np.float64)
+            if legs is not None and rgb is not None:
+                # viser's line segments cannot be moved point by point: the node is re-sent (6 segments)
+                self.server.scene.add_line_segments("/legs", points=legs,
+                                                    colors=np.repeat(rgb[:, None, :], 2, axis=1), thickness=0.03)
+                self._legs_drawn = True
+            elif self._legs_drawn:
+                self.server.scene.remove_by_name("/legs")
+                self._legs_drawn = False
 
     def set_time(self, t: float) -> dict[str, Any]:
         with self._lock:

@@ -133,7 +133,7 @@ def _tilt_step(target: float, ang: float, rate: float, rmax: float, amax: float,
     return _clip(_sign(e) * q, rate - amax * dt, rate + amax * dt)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _euler_kinematics(e0: float, e1: float, e2: float, ed0: float, ed1: float, ed2: float, edd0: float,
                       edd1: float, edd2: float) -> tuple[float, float, float, float, float, float, float, float,
                                                          float, float, float, float, float, float, float]:
