@@ -37,7 +37,18 @@ import numpy.typing as npt
 
 from . import fidelity
 from .drive import _many
-from .drive.config import FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY, N_SUMS, SUM_MAX, pack_config
+from .drive.config import (
+    FLAG_ACCEL,
+    FLAG_JERK,
+    FLAG_POSITION,
+    FLAG_VELOCITY,
+    N_SUMS,
+    SUM_LEG_ACC,
+    SUM_LEG_STROKE,
+    SUM_LEG_VEL,
+    SUM_MAX,
+    pack_config,
+)
 from .params import ParameterSet, Simulator
 from .units import AXES, DEG, G0
 
@@ -633,7 +644,8 @@ _FLAG_NAMES = ((FLAG_ACCEL, "acceleration"), (FLAG_POSITION, "position"), (FLAG_
 def _reasons(flags: npt.NDArray[np.int64], tilt: FloatArray, sums: FloatArray, umax: FloatArray,
              params: ParameterSet, sim: Simulator, tol: float) -> tuple[str, ...]:
     """Why a run is not a linear response (empty when it is): limiter functions that acted, travel
-    beyond a position limit (the optimiser-mode limiter does not hold position), residual-tilt rate or
+    beyond a position limit (the optimiser-mode limiter does not hold position), a hexapod leg past its
+    stroke, rate or acceleration limit, residual-tilt rate or
     acceleration limits reached, and the tilt demand beyond the smooth saturation's knee."""
     out: list[str] = []
     for j, ax in enumerate(AXES):
@@ -642,6 +654,15 @@ def _reasons(flags: npt.NDArray[np.int64], tilt: FloatArray, sums: FloatArray, u
                 out.append(f"limiter {name} {ax}")
         if sim.limiter_mode != "off" and sums[SUM_MAX + j] > sim.limits[j].position * (1.0 + tol):
             out.append(f"travel {ax}")
+    hexa = sim.hexapod
+    if hexa is not None:  # a hexapod: a leg past its stroke, rate or acceleration limit
+        for i in range(6):
+            if sums[SUM_LEG_STROKE + i] > 1.0 + tol:
+                out.append(f"leg{i + 1} stroke")
+            if sums[SUM_LEG_VEL + i] > hexa.leg_velocity_m_s * (1.0 + tol):
+                out.append(f"leg{i + 1} rate")
+            if sums[SUM_LEG_ACC + i] > hexa.leg_acceleration_m_s2 * (1.0 + tol):
+                out.append(f"leg{i + 1} acceleration")
     for j, (tc, name, col) in enumerate(((sim.tilt_surge, "pitch tilt", 0), (sim.tilt_sway, "roll tilt", 1))):
         if not tc.enabled:
             continue

@@ -189,15 +189,18 @@ def test_nonlinear_flag_when_the_limiter_acts() -> None:
     assert not any(r.test(3).nonlinear)
 
 
-def test_hexapod_operational_limiter_flags() -> None:
+def test_hexapod_flags_the_legs_and_the_limiter() -> None:
     r = omct(STANDARD, HEX, settings=OmctSettings(amplitudes={6: [0.5 * mc.G0] * 12}))
     why = [w for ws in r.test(6).nonlinear_reasons for w in ws]
     assert any(w.endswith("heave") and w.startswith("limiter") for w in why), why
+    assert any(w.startswith("leg") and w.endswith("stroke") for w in why), why  # leg space, not the box
     assert not any(r.test(3).nonlinear)
     # with the default 1 deg of roll, turn coordination asks the sway rail for the gravity the roll
-    # carries; the standard (VMS-tuned) set's sway washout then runs into the hexapod's 0.25 m
+    # carries; the standard (VMS-tuned) set's sway washout then drives the small hexapod's legs
+    # past their stroke (the platform is in optimizer mode: no position limiter holds it)
     t2 = r.test(2)
-    assert "limiter position sway" in t2.nonlinear_reasons[2]
+    assert "travel sway" in t2.nonlinear_reasons[2]
+    assert any(w.startswith("leg") and w.endswith("stroke") for w in t2.nonlinear_reasons[2])
     assert not t2.nonlinear[0] and not t2.nonlinear[-1]
 
 
@@ -254,7 +257,7 @@ def test_compiled_input_equals_the_numpy_input(kind: str, gravity: bool) -> None
 
 def test_prebuilt_input_path_agrees_with_the_sines_path() -> None:
     # run_many (inputs given) and run_sines (inputs built in the kernel) on the same runs
-    from motioncore.drive.config import pack_config
+    from motioncore.drive.config import N_SUMS, pack_config
     from motioncore.omct import _INPUT_COLUMN, _Run, input_history
 
     many = sys.modules["motioncore.drive._many"]
@@ -273,7 +276,7 @@ def test_prebuilt_input_path_agrees_with_the_sines_path() -> None:
     fa, fb = np.zeros((3, 12, 4)), np.zeros((3, 13, 4))
     la, lb = np.zeros((3, 6), dtype=np.int64), np.zeros((3, 6), dtype=np.int64)
     ta, tb = np.zeros((3, 4)), np.zeros((3, 4))
-    sa, sb = np.zeros((3, 36)), np.zeros((3, 36))
+    sa, sb = np.zeros((3, N_SUMS)), np.zeros((3, N_SUMS))
     ga, gb = np.zeros((3, 5)), np.zeros((3, 5))
     many.run_many(u, starts, w0, w1, oms, g, w, cfg, fa, la, ta, sa, ga)
     many.run_sines(np.array([_INPUT_COLUMN[s[0]] for s in specs], dtype=np.int64), np.array([s[2] for s in specs]),

@@ -23,6 +23,10 @@ from .config import (
     MODE_OPTIMIZER,
     N_SUMS,
     SUM_FINAL,
+    SUM_LEG_ACC,
+    SUM_LEG_STROKE,
+    SUM_LEG_TAIL_STROKE,
+    SUM_LEG_VEL,
     SUM_MAX,
     SUM_PLIM,
     SUM_SQ,
@@ -129,15 +133,98 @@ def _tilt_step(target: float, ang: float, rate: float, rmax: float, amax: float,
     return _clip(_sign(e) * q, rate - amax * dt, rate + amax * dt)
 
 
+@njit(cache=True, error_model="numpy")
+def _euler_kinematics(e0: float, e1: float, e2: float, ed0: float, ed1: float, ed2: float, edd0: float,
+                      edd1: float, edd2: float) -> tuple[float, float, float, float, float, float, float, float,
+                                                         float, float, float, float, float, float, float]:
+    """R_NB (9, row-major), body rates and body angular accelerations from Euler angles (docs/drive.md 4)."""
+    sph, cph = _sincos(e0)
+    sth, cth = _sincos(e1)
+    sps, cps = _sincos(e2)
+    wx = ed0 - sth * ed2
+    wy = cph * ed1 + sph * cth * ed2
+    wz = -sph * ed1 + cph * cth * ed2
+    ax_ = edd0 - sth * edd2 - cth * ed1 * ed2
+    ay_ = cph * edd1 + sph * cth * edd2 - sph * ed0 * ed1 + (cph * cth * ed0 - sph * sth * ed1) * ed2
+    az_ = -sph * edd1 + cph * cth * edd2 - cph * ed0 * ed1 + (-sph * cth * ed0 - cph * sth * ed1) * ed2
+    return (cth * cps, sph * sth * cps - cph * sps, cph * sth * cps + sph * sps,
+            cth * sps, sph * sth * sps + cph * cps, cph * sth * sps - sph * cps,
+            -sth, sph * cth, cph * cth, wx, wy, wz, ax_, ay_, az_)
+
+
+_CHUNK = 64
+"""Steps per leg chunk: the legs are computed over a chunk of buffered steps, a loop over time that
+LLVM vectorises (a loop over the six legs within one step does not vectorise)."""
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _legs_chunk(buf: Any, cnt: int, lconst: Any, m_st: Any, m_vel: Any, m_acc: Any, tmp: Any, store: bool,
+                llen: Any, lrate: Any, lacc: Any, k0: int) -> None:
+    """Leg length, rate, acceleration (domain reference 9.2) for the ``cnt`` buffered steps, each leg in
+    turn: d = p + R q - a, l = |d|, n = d / l, v = x' + w x r, l' = n . v,
+    l'' = n . (x'' + alpha x r + w x (w x r)) + (|v|^2 - l'^2) / l; maxima into the accumulators."""
+    for i in range(6):
+        ax, ay, az = lconst[i, 0], lconst[i, 1], lconst[i, 2]
+        bx, by, bz = lconst[i, 3], lconst[i, 4], lconst[i, 5]
+        l0, up, dn = lconst[i, 6], lconst[i, 7], lconst[i, 8]
+        su = m_st[i]
+        sv = m_vel[i]
+        sa = m_acc[i]
+        for j in range(cnt):
+            rx_ = buf[0, j] * bx + buf[1, j] * by + buf[2, j] * bz
+            ry_ = buf[3, j] * bx + buf[4, j] * by + buf[5, j] * bz
+            rz_ = buf[6, j] * bx + buf[7, j] * by + buf[8, j] * bz
+            nwx, nwy, nwz = buf[9, j], buf[10, j], buf[11, j]
+            nax, nay, naz = buf[12, j], buf[13, j], buf[14, j]
+            dx = buf[15, j] + rx_ - ax
+            dy = buf[16, j] + ry_ - ay
+            dz = buf[17, j] + rz_ - az
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            il = 1.0 / ln
+            nx, ny, nz = dx * il, dy * il, dz * il
+            wrx = nwy * rz_ - nwz * ry_
+            wry = nwz * rx_ - nwx * rz_
+            wrz = nwx * ry_ - nwy * rx_
+            vx, vy, vz = buf[18, j] + wrx, buf[19, j] + wry, buf[20, j] + wrz
+            ld = nx * vx + ny * vy + nz * vz
+            jx = buf[21, j] + (nay * rz_ - naz * ry_) + (nwy * wrz - nwz * wry)
+            jy = buf[22, j] + (naz * rx_ - nax * rz_) + (nwz * wrx - nwx * wrz)
+            jz = buf[23, j] + (nax * ry_ - nay * rx_) + (nwx * wry - nwy * wrx)
+            ldd = nx * jx + ny * jy + nz * jz + (vx * vx + vy * vy + vz * vz - ld * ld) * il
+            tmp[0, j] = ln
+            tmp[1, j] = ld
+            tmp[2, j] = ldd
+        # the maxima in a second loop: a max reduction would keep the loop above from vectorising
+        for j in range(cnt):
+            e = tmp[0, j] - l0
+            use = max(e * up, -e * dn)   # up, dn > 0: the side of neutral picks itself
+            su = max(su, use)
+            sv = max(sv, abs(tmp[1, j]))
+            sa = max(sa, abs(tmp[2, j]))
+        m_st[i] = su
+        m_vel[i] = sv
+        m_acc[i] = sa
+        if store:
+            for j in range(cnt):
+                llen[k0 + j, i] = tmp[0, j]
+                lrate[k0 + j, i] = tmp[1, j]
+                lacc[k0 + j, i] = tmp[2, j]
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
-        prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any) -> None:
+        prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any,
+        llen: Any, lrate: Any, lacc: Any) -> None:
     """Drive the trajectory ``u`` (N, 6), then ``cfg.n_tail`` rest steps, with one parameter set.
 
     ``cfg`` is a (1,) record array of :data:`~motioncore.drive.config.CFG_DTYPE`.  When ``store``
     is true the (N + n_tail, 6)/(N + n_tail, 2) histories are filled; ``sums`` (N_SUMS,) is always
     filled (layout: the ``SUM_*`` offsets of :mod:`~motioncore.drive.config`).  During the tail the
     desired accelerations are rest: 0, heave -g, no rotation.
+
+    For a hexapod (``cfg.hexapod``) every step also computes the six legs' length, rate and
+    acceleration from the pose, its rates and accelerations (domain reference 9.2) into the leg sums,
+    and, when ``store``, into ``llen``, ``lrate``, ``lacc`` (N + n_tail, 6).
 
     The states are scalars (not small arrays) so that they live in registers.
     """
@@ -175,6 +262,21 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
 
     for j in range(N_SUMS):
         sums[j] = 0.0
+    legs_on = c.hexapod == 1
+    # leg constants (per leg: base joint, platform joint about the CoR, l0, 1/(lmax-l0), 1/(l0-lmin)),
+    # per-leg accumulators and the chunk buffer of per-step pose quantities
+    lconst = np.empty((6, 9))
+    for i in range(6):
+        for j in range(3):
+            lconst[i, j] = c.leg_a[i, j]
+            lconst[i, 3 + j] = c.leg_q[i, j]
+        lconst[i, 6], lconst[i, 7], lconst[i, 8] = c.leg_l0[i], c.leg_up[i], c.leg_dn[i]
+    m_run, m_tail, m_vel, m_acc = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6)
+    nb = _CHUNK if legs_on else 1
+    buf = np.empty((24, nb))
+    tmp = np.empty((3, nb))
+    cnt = 0
+    p0x, p0y, p0z = c.leg_p0[0], c.leg_p0[1], c.leg_p0[2]
 
     # states: rail position/velocity, washout angles and rates, previous commanded accelerations
     x0, x1, x2 = c.x_init[0], c.x_init[1], c.x_init[2]
@@ -318,6 +420,36 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         fy = r01 * apx + r11 * apy + r21 * apz
         fz = r02 * apx + r12 * apy + r22 * apz
 
+        # hexapod legs from the pose (x, v, a of the centre of rotation; Euler angles, rates, accelerations)
+        if legs_on:
+            if fullkin:
+                q00, q01, q02, q10, q11, q12, q20, q21, q22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+                bwx, bwy, bwz, bax, bay, baz = wx, wy, wz, ax_, ay_, az_
+            else:  # small-angle drive: the legs still see the true rotation
+                (q00, q01, q02, q10, q11, q12, q20, q21, q22, bwx, bwy, bwz, bax, bay,
+                 baz) = _euler_kinematics(e0, e1, e2, ed0, ed1, ed2, edd0, edd1, edd2)
+            # omega and alpha in the base frame
+            nwx = q00 * bwx + q01 * bwy + q02 * bwz
+            nwy = q10 * bwx + q11 * bwy + q12 * bwz
+            nwz = q20 * bwx + q21 * bwy + q22 * bwz
+            nax = q00 * bax + q01 * bay + q02 * baz
+            nay = q10 * bax + q11 * bay + q12 * baz
+            naz = q20 * bax + q21 * bay + q22 * baz
+            # buffer the step; the legs are computed per chunk of steps, vectorised over time
+            buf[0, cnt], buf[1, cnt], buf[2, cnt] = q00, q01, q02
+            buf[3, cnt], buf[4, cnt], buf[5, cnt] = q10, q11, q12
+            buf[6, cnt], buf[7, cnt], buf[8, cnt] = q20, q21, q22
+            buf[9, cnt], buf[10, cnt], buf[11, cnt] = nwx, nwy, nwz
+            buf[12, cnt], buf[13, cnt], buf[14, cnt] = nax, nay, naz
+            buf[15, cnt], buf[16, cnt], buf[17, cnt] = p0x + x0, p0y + x1, p0z + x2
+            buf[18, cnt], buf[19, cnt], buf[20, cnt] = v0, v1, v2
+            buf[21, cnt], buf[22, cnt], buf[23, cnt] = a0, a1, a2
+            cnt += 1
+            if cnt == _CHUNK or k == n - 1 or k == last:
+                _legs_chunk(buf, cnt, lconst, m_run if k < n else m_tail, m_vel, m_acc, tmp, store,
+                            llen, lrate, lacc, k + 1 - cnt)
+                cnt = 0
+
         if store:
             prod[k, 0] = fx
             prod[k, 1] = fy
@@ -425,6 +557,12 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
                 b1 += _sign(tot) * pl4 - tot
             b2 = _clip(b2, -pl5, pl5)
 
+    if legs_on:
+        for i in range(6):
+            sums[SUM_LEG_STROKE + i] = m_run[i]
+            sums[SUM_LEG_TAIL_STROKE + i] = m_tail[i]
+            sums[SUM_LEG_VEL + i] = m_vel[i]
+            sums[SUM_LEG_ACC + i] = m_acc[i]
 
 
 @njit(cache=True, parallel=True)
@@ -440,4 +578,4 @@ def run_batch(u: Any, params: Any, cfgs: Any, out: Any) -> None:
     dflags = np.empty((1, 6), dtype=np.uint8)
     for p in prange(m):
         run(u, params[p, :6], params[p, 6:], cfgs[p:p + 1], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags,
-            out[p])
+            out[p], dummy6, dummy6, dummy6)

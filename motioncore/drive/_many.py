@@ -88,7 +88,11 @@ def _one(ui: Any, w0: int, w1: int, om: float, gains: Any, washouts: Any, cfg: A
     tilt = np.empty((m, 2))
     flags = np.zeros((m, 6), dtype=np.uint8)
     sums = np.zeros(N_SUMS)
-    run(ui, gains, washouts, cfg, True, prod, pos, vel, acc, tilt, flags, sums)
+    ml = m if cfg[0].hexapod == 1 else 1  # leg histories only for a hexapod (the kernel writes them)
+    llen = np.empty((ml, 6))
+    lrate = np.empty((ml, 6))
+    lacc = np.empty((ml, 6))
+    run(ui, gains, washouts, cfg, True, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc)
     for j in range(N_SUMS):
         sums_out[j] = sums[j]
     for c in range(fit.shape[0]):
