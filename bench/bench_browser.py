@@ -2,7 +2,7 @@
 
 Starts a real motiontune server (subprocess, temporary data dir) and a real Chromium, opens
 the dashboard on the Shuttle sample (the default trajectory, sets A = shuttle-standard and
-B = paper-illustrative), then:
+B = shuttle-optimised), then:
 
 - page load: navigation start -> ``mt-ready`` (first drive drawn: fidelity charts, overlays,
   metrics, travel), over fresh browser contexts;
@@ -11,9 +11,16 @@ B = paper-illustrative), then:
   for the released position (``performance.measure("mt-drag-to-redraw")``);
 - table edit: the same measure from a committed table cell.
 
-Target: median drag-to-redraw <= 150 ms.  Prints a summary and writes bench/results/browser.json.
+Also recorded per drag: the same latency from the pointer-up event's own timestamp (includes any
+main-thread backlog before the handler ran), how many times the overlays were redrawn while the
+point was still held, whether the overlays were patched or fully redrawn, and whether they
+already showed the released state (nothing left to draw).
 
-    .venv/bin/python bench/bench_browser.py [--drags 20] [--loads 3]
+Target: drag-to-redraw median <= 80 ms and p90 <= 150 ms.  Prints a summary and writes
+bench/results/browser.json (or --out).  ``--repo DIR`` benchmarks another checkout with this same
+procedure (e.g. a base commit unpacked with ``git archive``), for before/after runs back to back.
+
+    .venv/bin/python bench/bench_browser.py [--drags 20] [--loads 3] [--repo DIR --out FILE]
 """
 
 from __future__ import annotations
@@ -37,7 +44,8 @@ OUT = REPO / "bench" / "results" / "browser.json"
 CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
         "--no-first-run", "--no-default-browser-check", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
-TARGET_MS = 150.0
+TARGET_MEDIAN_MS = 80.0
+TARGET_P90_MS = 150.0
 
 POINT_JS = """([id, axis]) => {
   const el = document.getElementById(id), fl = el._fullLayout, r = el.getBoundingClientRect();
@@ -53,14 +61,14 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(data_dir: Path, log: Path, repo: Path = REPO) -> tuple[subprocess.Popen[bytes], str]:
     port = free_port()
     env = dict(os.environ)
-    env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
+    env.setdefault("NUMBA_CACHE_DIR", str(repo / ".numba_cache"))
     env.pop("MOTIONTUNE_TOKEN", None)
     fh = open(log, "wb")  # noqa: SIM115 - lives as long as the server
     proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port),
-                             "--data-dir", str(data_dir)], cwd=REPO, env=env, stdout=fh, stderr=subprocess.STDOUT)
+                             "--data-dir", str(data_dir)], cwd=repo, env=env, stdout=fh, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}/"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -73,6 +81,14 @@ def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], st
             time.sleep(0.25)
     proc.kill()
     raise SystemExit("server did not start")
+
+
+def git_commit(repo: Path) -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10)
+    except OSError:
+        return None
+    return out.stdout.strip() or None
 
 
 def summary(xs: list[float]) -> dict[str, float]:
@@ -122,13 +138,17 @@ def main() -> None:
     ap.add_argument("--drags", type=int, default=20)
     ap.add_argument("--edits", type=int, default=10)
     ap.add_argument("--loads", type=int, default=3)
+    ap.add_argument("--repo", type=Path, default=REPO, help="checkout whose server and web/ are measured")
+    ap.add_argument("--out", type=Path, default=OUT, help="result JSON (default bench/results/browser.json)")
     args = ap.parse_args()
+    repo = args.repo.resolve()
 
     from playwright.sync_api import sync_playwright
 
     blocked: list[str] = []
+    load_start = round(os.getloadavg()[0], 2)
     with tempfile.TemporaryDirectory(prefix="mt-bench-browser-") as tmp:
-        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log")
+        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log", repo)
         try:
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -164,11 +184,15 @@ def main() -> None:
                     sign = 1 if (k // len(plan)) % 2 == 0 else -1
                     page.mouse.move(pt["x"], pt["y"])
                     page.mouse.down()
+                    before = page.evaluate("window.__mt.overlayDraws ?? null")
                     for i in range(1, 6):
                         page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
                         page.wait_for_timeout(16)
+                    held = page.evaluate("window.__mt.overlayDraws ?? null")
                     page.mouse.up()
-                    drags.append(wait_latency(page, n))
+                    lat = wait_latency(page, n)
+                    lat["redraws_while_held"] = None if before is None else held - before
+                    drags.append(lat)
                 edits = []
                 for k in range(args.edits):
                     n = page.evaluate("window.__mt.latencies.length")
@@ -186,30 +210,48 @@ def main() -> None:
             except subprocess.TimeoutExpired:
                 proc.kill()
 
+    dmed = statistics.median([d["total"] for d in drags]) if drags else None
+    dsum = summary([d["total"] for d in drags])
+    from_event = [d["from_event"] for d in drags if d.get("from_event") is not None]
     res = {
+        "repo": str(repo),
+        "commit": git_commit(repo),
         "trajectory": traj,
         "points_per_series": drive_points,
-        "target_ms": TARGET_MS,
-        "drag_to_redraw_ms": summary([d["total"] for d in drags]),
+        "target_ms": {"median": TARGET_MEDIAN_MS, "p90": TARGET_P90_MS},
+        "drag_to_redraw_ms": dsum,
         "drag_request_ms": summary([d["request"] for d in drags]),
         "drag_overlay_render_ms": summary([d["render"] for d in drags]),
+        "drag_from_pointerup_event_ms": summary(from_event),
+        "drag_overlay_paths": {k: sum(1 for d in drags if d.get("path") == k) for k in ("patch", "full")},
+        "drags_already_shown_at_release": sum(1 for d in drags if d.get("shown")),
+        "overlay_redraws_while_held": summary([float(d["redraws_while_held"]) for d in drags
+                                               if d.get("redraws_while_held") is not None]),
         "table_edit_to_redraw_ms": summary([d["total"] for d in edits]),
         "page_load_ready_ms": {"cold": round(cold["ready"], 1), **summary([x["ready"] for x in warm])},
         "page_load_event_ms": summary([x["load"] for x in warm]),
-        "meets_target": bool(drags) and statistics.median([d["total"] for d in drags]) <= TARGET_MS,
+        "meets_target": bool(drags) and dmed is not None and dmed <= TARGET_MEDIAN_MS and dsum["p90"] <= TARGET_P90_MS,
         "blocked_requests": blocked,
-        "environment": {"chromium": version, "cpus": os.cpu_count(), "loadavg_1m": round(os.getloadavg()[0], 2),
+        "environment": {"chromium": version, "cpus": os.cpu_count(), "loadavg_1m_start": load_start,
+                        "loadavg_1m": round(os.getloadavg()[0], 2),
                         "python": platform.python_version(), "rendering": "headless, SwiftShader (software)"},
         "when": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
     d = res["drag_to_redraw_ms"]
-    print(f"trajectory {traj}, {drive_points} points per series")
-    print(f"drag-to-redraw   median {d['median']} ms  p90 {d['p90']} ms  max {d['max']} ms  (target <= {TARGET_MS:.0f} ms: "
-          f"{'met' if res['meets_target'] else 'NOT met'})")
+    print(f"{repo} @ {res['commit']}: trajectory {traj}, {drive_points} points per series")
+    print(f"drag-to-redraw   min {d['min']} ms  median {d['median']} ms  p90 {d['p90']} ms  max {d['max']} ms  "
+          f"(target median <= {TARGET_MEDIAN_MS:.0f}, p90 <= {TARGET_P90_MS:.0f} ms: {'met' if res['meets_target'] else 'NOT met'})")
     print(f"  of which drive request median {res['drag_request_ms']['median']} ms, overlay redraw median "
-          f"{res['drag_overlay_render_ms']['median']} ms")
+          f"{res['drag_overlay_render_ms']['median']} ms; overlays {res['drag_overlay_paths']}, "
+          f"already shown at release {res['drags_already_shown_at_release']}")
+    fe = res["drag_from_pointerup_event_ms"]
+    if fe:
+        print(f"  from the pointer-up event's timestamp: median {fe['median']} ms  p90 {fe['p90']} ms")
+    rw = res["overlay_redraws_while_held"]
+    if rw:
+        print(f"  overlay redraws while the point was held (5 moves in ~0.1 s): median {rw['median']}  max {rw['max']}")
     e = res["table_edit_to_redraw_ms"]
     print(f"table-edit-to-redraw median {e['median']} ms  p90 {e['p90']} ms")
     pl = res["page_load_ready_ms"]
@@ -217,7 +259,7 @@ def main() -> None:
           f"load event median {res['page_load_event_ms'].get('median')} ms")
     print(f"external requests attempted: {len(blocked)}; load average {res['environment']['loadavg_1m']} "
           f"on {res['environment']['cpus']} CPUs")
-    print(f"saved {OUT.relative_to(REPO)}")
+    print(f"saved {args.out}")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,16 @@
 // motiontune dashboard: wires the panels together.
 //
-// State lives here (current trajectory, simulator, set A being edited, comparison set B,
-// display units, weights, margin).  Every change of set A (drag, table edit, picker) goes
-// through requestDrive(), which keeps at most one POST /api/drive in flight and always sends
-// the latest state once the previous answer has been drawn.
+// State lives in one store (store.js): handlers only say what changed, with
+// setState(patch, meta); the follow-up work is the list of effects subscribed below ("Effects"),
+// each naming the state keys it draws from.  Every drive goes through the one DriveClient
+// (drive_client.js: at most one POST /api/drive in flight, the latest state wins, stale answers
+// dropped), whose answers come back as setState({drive}).
 
 import * as api from "./api.js";
-import { AXES, DEFAULT_UNITS } from "./units.js";
+import { AXES } from "./units.js";
 import { escapeHtml } from "./html.js";
+import { store } from "./store.js";
+import { DriveClient } from "./drive_client.js";
 import { FidelityCharts } from "./fidelity.js";
 import { ParamsTable } from "./params_table.js";
 import { Overlays } from "./overlays.js";
@@ -19,26 +22,13 @@ import { Viewer } from "./viewer.js";
 import { buildReport, download, paramSetJson, safeName } from "./export.js";
 
 const $ = (id) => document.getElementById(id);
-const MAX_POINTS = 800;   // per series; min/max decimation keeps every peak (≈ 1.4 points per pixel)
+const S = store.state;
+const { setState, subscribe } = store;
+setState({ weights: { ...DEFAULT_WEIGHTS } });
 
-const S = {
-  sets: [],
-  simulators: [],
-  traj: null,
-  sim: "vms",
-  a: null,        // {id, name, axes, notes, modified}
-  aOrig: null,
-  b: null,
-  units: { ...DEFAULT_UNITS },
-  weights: { ...DEFAULT_WEIGHTS },
-  margin: 1,
-  drive: null,
-  t: 0,
-  atBounds: {},   // parameter-set id -> names of parameters an optimisation left at a search bound
-};
-
-// Exposed for the browser tests and the benchmark (read-only use).
-const MT = { ready: false, state: S, latencies: [], drives: 0, errors: [], viewer: null };
+// Exposed for the browser tests and the benchmark (read-only use, but for the test hooks).
+const MT = { ready: false, state: S, store, latencies: [], drives: 0, overlayDraws: 0, errors: [], viewer: null,
+             drive: null };
 window.__mt = MT;
 
 const clone = (set) => (set ? JSON.parse(JSON.stringify(set)) : null);
@@ -71,11 +61,10 @@ const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"),
 const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
   fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
-}, (t) => { S.traj = t; S.t = 0; requestDrive(); sceneSoon(0); });
+}, (t) => setState({ traj: t, t: 0 }));
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
-                            slider: $("time-slider"), label: $("time-label") }, onTime);
+                            slider: $("time-slider"), label: $("time-label") }, (t) => setState({ t }));
 MT.viewer = viewer;
-MT.refreshSets = () => refreshSets();   // tests: redraw the tables after changing state (e.g. atBounds)
 const optimize = new OptimizePanel({
   weights: $("weights"), margin: $("margin"), seed: $("seed"), slot: $("result-slot"),
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
@@ -84,8 +73,8 @@ const optimize = new OptimizePanel({
 }, {
   getRequest: () => (S.traj && S.a ? { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim } : null),
   onDone: onOptimized,
-  onMargin: (m) => { S.margin = m; requestDrive(); },
-  onWeights: (w) => { S.weights = w; requestDrive(); },
+  onMargin: (margin) => setState({ margin }),
+  onWeights: (weights) => setState({ weights }),
 });
 
 // ------------------------------------------------------------------------- parameter sets
@@ -107,26 +96,10 @@ function classes(set) {
   return out;
 }
 
-/** The region curves for the selected simulator (its washout damping). */
-async function loadRegions() {
-  const regions = await api.get(`api/fidelity/regions?simulator=${encodeURIComponent(S.sim)}`);
-  fidelity.setRegions(regions);
+/** The region curves for a simulator (its washout damping). */
+function loadRegions(sim) {
+  return api.get(`api/fidelity/regions?simulator=${encodeURIComponent(sim)}`);
 }
-
-function fillSetPickers() {
-  const opts = S.sets.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name)}</option>`).join("");
-  $("set-a").innerHTML = opts;
-  $("set-b").innerHTML = `<option value="">(none)</option>` + opts;
-  if (S.a?.id !== undefined) $("set-a").value = String(S.a.id);
-  $("set-b").value = S.b?.id !== undefined ? String(S.b.id) : "";
-  if (S.a?.modified) markModified();
-}
-
-function markModified() {
-  const opt = $("set-a").selectedOptions[0];
-  if (opt && S.a && !opt.textContent.endsWith(" (edited)")) opt.textContent = `${S.a.name} (edited)`;
-}
-
 
 function findSet(id) {
   return S.sets.find((s) => String(s.id) === String(id)) ?? null;
@@ -150,95 +123,55 @@ function boundsOf(set) {
   return set && !set.modified && set.id !== undefined && set.id !== null ? S.atBounds[String(set.id)] ?? [] : [];
 }
 
-async function loadSets() {
-  S.sets = (await api.get("api/parameter-sets")).map(normaliseSet);
+async function fetchSets() {
+  return (await api.get("api/parameter-sets")).map(normaliseSet);
 }
 
 /** The first screen: the Shuttle's standard set (A) against the shipped optimised set (B), as
  *  seeded by server/seed.py under fixed ids; without them, by name, as before. */
-function chooseDefaults() {
-  const std = findSet("shuttle-standard") ?? S.sets.find((s) => /shuttle[-_ ]?standard/i.test(s.name)) ??
-              S.sets.find((s) => /standard/i.test(s.name)) ?? S.sets[0];
-  S.a = clone(std);
-  S.aOrig = clone(std);
-  const other = findSet("shuttle-optimised") ?? S.sets.find((s) => s !== std && /optim/i.test(s.name)) ??
-                S.sets.find((s) => s !== std && /illustrative/i.test(s.name)) ?? S.sets.find((s) => s !== std);
-  S.b = clone(other ?? null);
+function defaults(sets) {
+  const byId = (id) => sets.find((s) => String(s.id) === id) ?? null;
+  const std = byId("shuttle-standard") ?? sets.find((s) => /shuttle[-_ ]?standard/i.test(s.name)) ??
+              sets.find((s) => /standard/i.test(s.name)) ?? sets[0];
+  const other = byId("shuttle-optimised") ?? sets.find((s) => s !== std && /optim/i.test(s.name)) ??
+                sets.find((s) => s !== std && /illustrative/i.test(s.name)) ?? sets.find((s) => s !== std);
+  return { a: clone(std ?? null), aOrig: clone(std ?? null), b: clone(other ?? null) };
 }
 
-function refreshSets({ full = true, axis = null } = {}) {
-  const bounds = { a: boundsOf(S.a), b: boundsOf(S.b) };
-  table.update(S.a, S.b, classes(S.a), bounds, S.units);
-  $("bounds-hint").hidden = !(bounds.a.length || bounds.b.length);
-  return full ? fidelity.render(S.a, S.b) : fidelity.moveA(S.a, axis);
+/** Set A with one axis moved (a new object: the store sees the change). */
+function withAxis(set, axis, gain, omega) {
+  return { ...set, modified: true, axes: { ...set.axes, [axis]: { ...set.axes[axis], gain, washout: omega } } };
 }
 
-function applyEdit(axis, gain, omega) {
-  S.a.axes[axis] = { gain, washout: omega };
-  if (!S.a.modified) { S.a.modified = true; markModified(); }
-  refreshSets({ full: false, axis });
-}
-
-function onDrag(axis, gain, omega, phase) {
-  applyEdit(axis, gain, omega);
-  if (phase === "end") {
-    markEdit();
-    sceneSoon();
-  }
-  requestDrive();
+function onDrag(axis, gain, omega, phase, eventTime) {
+  const meta = { phase, axis, eventTime };
+  if (phase === "end") meta.edit = true;
+  setState({ a: withAxis(S.a, axis, gain, omega) }, meta);
 }
 
 function onCellEdit(axis, field, value) {
   const cur = S.a.axes[axis];
-  markEdit();
-  applyEdit(axis, field === "gain" ? value : cur.gain, field === "washout" ? value : cur.washout);
-  requestDrive();
-  sceneSoon();
+  setState({ a: withAxis(S.a, axis, field === "gain" ? value : cur.gain, field === "washout" ? value : cur.washout) },
+           { axis, edit: true });
 }
 
 $("set-a").addEventListener("change", () => {
-  S.a = clone(findSet($("set-a").value));
-  S.aOrig = clone(S.a);
-  fillSetPickers();
-  refreshSets();
-  markEdit();
-  requestDrive();
-  sceneSoon();
+  const a = clone(findSet($("set-a").value));
+  setState({ a, aOrig: clone(a) }, { edit: true });
 });
-$("set-b").addEventListener("change", () => {
-  S.b = clone(findSet($("set-b").value));
-  refreshSets();
-  markEdit();
-  requestDrive();
-  if (S.view === "b") sceneSoon();
-});
-$("reset-a").addEventListener("click", () => {
-  S.a = clone(S.aOrig);
-  fillSetPickers();
-  refreshSets();
-  requestDrive();
-  sceneSoon();
-});
+$("set-b").addEventListener("change", () => setState({ b: clone(findSet($("set-b").value)) }, { edit: true }));
+$("reset-a").addEventListener("click", () => setState({ a: clone(S.aOrig) }));
 $("swap-ab").addEventListener("click", () => {
   if (!S.b) return;
-  const a = S.a;
-  S.a = clone(S.b);
-  S.aOrig = clone(S.b);
-  S.b = a;
-  fillSetPickers();
-  refreshSets();
-  requestDrive();
-  sceneSoon();
+  setState({ a: clone(S.b), aOrig: clone(S.b), b: S.a });
 });
 $("save-a").addEventListener("click", async () => {
   const name = $("save-name").value.trim() || `${S.a.name} (copy)`;
   try {
     const saved = await api.post("api/parameter-sets", { ...paramSetJson(S.a), name });
-    await loadSets();
-    S.a = clone(findSet(saved.id) ?? normaliseSet(saved));
-    S.aOrig = clone(S.a);
-    fillSetPickers();
-    refreshSets();
+    const sets = await fetchSets();
+    const a = clone(sets.find((s) => String(s.id) === String(saved.id)) ?? normaliseSet(saved));
+    setState({ sets, a, aOrig: clone(a) });
     setMessage("ok", `Saved set A as “${saved.name}”.`);
     $("save-name").value = "";
   } catch (e) {
@@ -248,118 +181,66 @@ $("save-a").addEventListener("click", async () => {
 
 async function onOptimized(job, slot) {
   const r = job.result ?? {};
-  await loadSets();
-  const set = r.parameter_set_id !== undefined && r.parameter_set_id !== null ? findSet(r.parameter_set_id) : null;
-  if (!set) { setMessage("error", "The job finished but its parameter set is not in the store."); return; }
-  S.atBounds[String(set.id)] = [...(r.at_bounds ?? [])];
-  if (slot === "A") {
-    S.b = clone(S.a);
-    S.a = clone(set);
-    S.aOrig = clone(set);
-  } else {
-    S.b = clone(set);
-  }
-  fillSetPickers();
-  refreshSets();
-  setMessage("ok", `Optimised set “${set.name}” saved and loaded as set ${slot}.`);
-  markEdit();
-  requestDrive();
-  sceneSoon();
+  const sets = await fetchSets();
+  const found = r.parameter_set_id !== undefined && r.parameter_set_id !== null
+    ? sets.find((s) => String(s.id) === String(r.parameter_set_id)) : null;
+  if (!found) { setState({ sets }); setMessage("error", "The job finished but its parameter set is not in the store."); return; }
+  const patch = { sets, atBounds: { ...S.atBounds, [String(found.id)]: [...(r.at_bounds ?? [])] } };
+  if (slot === "A") Object.assign(patch, { b: clone(S.a), a: clone(found), aOrig: clone(found) });
+  else patch.b = clone(found);
+  setState(patch, { edit: true });
+  setMessage("ok", `Optimised set “${found.name}” saved and loaded as set ${slot}.`);
 }
 
 // --------------------------------------------------------------------------------- drive
 
-let inFlight = null;   // {seq, ctrl} of the one request in flight
-let pending = false;
-let seq = 0;
-let editSeq = null;
-let drawnSeq = 0;
-let compareCache = null;   // {key, compare} — set B's result is reused while B and its context are unchanged
+const driveClient = new DriveClient({
+  onResult: (d, info) => {
+    d.simulatorId = info.body.simulator;
+    driveInfo = info;
+    setState({ drive: d }, { driveKey: info.key });
+  },
+  onError: (e) => {
+    MT.errors.push(String(e.detail ?? e.message));
+    status(`drive failed: ${e.detail ?? e.message}`, true);
+  },
+});
+MT.drive = driveClient;
+let driveInfo = null;   // {key, requestMs, ...} of the answer in S.drive
+let drawnKey = null;    // key of the state the overlays show
+let drawSeq = 0;
+let edit = null;        // the edit being timed: {key, eventTime}
+let panelsStale = false; // the overlays show a newer answer than the other panels
+let lastTimes = { request: 0, overlays: 0, path: null };
 
-/** Performance mark for the drag/edit-to-redraw latency (bench/bench_browser.py). */
-function markEdit() {
-  performance.clearMarks("mt-edit");
-  performance.mark("mt-edit");
-  editSeq = seq + 1;
-  // a request still computing the previous state is superseded: drop it and send the new one now
-  if (inFlight) { inFlight.ctrl.abort(); }
-}
-
-function compareKey() {
-  if (!S.b) return null;
-  return JSON.stringify([S.traj.id, S.sim, S.weights, S.margin, MAX_POINTS, paramsRef(S.b)]);
-}
-
-function driveBody(reuseCompare) {
+function driveBody() {
   return {
     trajectory: S.traj.id,
     params: paramsRef(S.a),
-    compare: S.b && !reuseCompare ? paramsRef(S.b) : null,
+    compare: S.b ? paramsRef(S.b) : null,
     simulator: S.sim,
     weights: S.weights,
     margin: S.margin,
-    max_points: MAX_POINTS,
+    // the overlays need no more points per curve than a subplot is wide (min/max pairs keep every peak)
+    max_points: Math.min(4000, Math.max(100, overlays.pixelWidth())),
   };
 }
 
-async function requestDrive() {
-  if (!S.traj || !S.a) return;
-  if (inFlight) { pending = true; return; }
-  pending = false;
-  const mySeq = ++seq;
-  const ctrl = new AbortController();
-  inFlight = { seq: mySeq, ctrl };
-  const ckey = compareKey();
-  const reuse = ckey !== null && compareCache?.key === ckey;
-  const t0 = performance.now();
-  const sentSim = S.sim;
-  let d;
-  try {
-    d = await api.request("api/drive", { method: "POST", json: driveBody(reuse), signal: ctrl.signal });
-  } catch (e) {
-    if (e.name === "AbortError") pending = true;
-    else {
-      MT.errors.push(String(e.detail ?? e.message));
-      status(`drive failed: ${e.detail ?? e.message}`, true);
-    }
-    d = null;
-  }
-  // the network slot is free again: a newer state goes out while this answer is drawn
-  if (inFlight?.seq === mySeq) inFlight = null;
-  if (pending) requestDrive();
-  if (!d) return;
-  if (reuse) d.compare = compareCache.compare;
-  else compareCache = ckey !== null && d.compare ? { key: ckey, compare: d.compare } : null;
-  if (!S.b) d.compare = null;
-  if (mySeq < drawnSeq) return;            // an answer to a newer state was drawn already
-  drawnSeq = mySeq;
-  const t1 = performance.now();
-  d.simulatorId = sentSim;
-  S.drive = d;
-  table.update(S.a, S.b, classes(S.a), { a: boundsOf(S.a), b: boundsOf(S.b) }, S.units);
-  await overlays.render(d, S.units);
-  await nextFrame();
-  const t2 = performance.now();
-  if (editSeq !== null && mySeq >= editSeq) {
-    performance.mark("mt-redraw");
-    const m = performance.measure("mt-drag-to-redraw", "mt-edit", "mt-redraw");
-    MT.latencies.push({ total: m.duration, request: t1 - t0, render: t2 - t1 });
-    editSeq = null;
-  }
-  // metrics and travel follow the overlays; skipped while a newer answer is on its way
-  if ((inFlight && mySeq < seq) || mySeq < drawnSeq) return;
-  await renderPanels();
-  updateLive(S.t);
-  const t3 = performance.now();
-  MT.drives += 1;
-  $("drive-time").textContent =
-    `drive ${(t1 - t0).toFixed(0)} ms · overlays ${(t2 - t1).toFixed(0)} ms · all panels ${(t3 - t1).toFixed(0)} ms`;
-  status(`${S.traj.name} · ${S.sim} · A ${S.a.name}${S.a.modified ? " (edited)" : ""}${S.b ? ` · B ${S.b.name}` : ""}`);
-  if (!MT.ready) {
-    MT.ready = true;
-    performance.mark("mt-ready");
-    document.body.dataset.ready = "1";
-  }
+/** Performance marks for the edit-to-redraw latency (bench/bench_browser.py): mt-edit when the
+ *  pointer-up / commit is handled, mt-redraw when the overlays show that state. */
+function startEdit(key, eventTime) {
+  performance.clearMarks("mt-edit");
+  performance.mark("mt-edit");
+  edit = { key, eventTime: eventTime ?? null };
+}
+
+function finishEdit({ request = 0, render = 0, shown = false, path = null } = {}) {
+  performance.mark("mt-redraw");
+  const m = performance.measure("mt-drag-to-redraw", "mt-edit", "mt-redraw");
+  const now = performance.now();
+  MT.latencies.push({ total: m.duration, request, render, shown, path,
+                      from_event: edit.eventTime !== null ? now - edit.eventTime : null });
+  edit = null;
 }
 
 const nextFrame = () => new Promise((r) => requestAnimationFrame(() => r()));
@@ -374,24 +255,51 @@ function renderPanels() {
   return Promise.all([metrics.render(d, S.units, names(), S.margin), travel.render(d, S.units, S.margin)]);
 }
 
-function renderDrive() {
-  if (!S.drive) return Promise.resolve();
-  return Promise.all([overlays.render(S.drive, S.units), renderPanels()]);
+/** The overlays first (the interactive path), then, unless a newer answer is on its way, the
+ *  metrics, the travel plots and the live bars. */
+async function drawDrive() {
+  const d = S.drive, info = driveInfo;
+  if (!d) return;
+  const job = ++drawSeq;
+  const t1 = performance.now();
+  await overlays.render(d, S.units);
+  await nextFrame();
+  const t2 = performance.now();
+  drawnKey = info?.key ?? null;
+  MT.overlayDraws += 1;
+  if (edit && info && (info.key === edit.key || info.key === driveClient.wantedKey)) {
+    finishEdit({ request: info.requestMs, render: t2 - t1, path: overlays.lastPath });
+  }
+  panelsStale = true;
+  lastTimes = { request: info?.requestMs ?? 0, overlays: t2 - t1, path: overlays.lastPath };
+  await drawPanels();
+}
+
+/** Metrics, travel plots and live bars for S.drive, unless a newer answer is on its way or a
+ *  point is still held (they follow the release; the overlays alone follow the drag). */
+async function drawPanels() {
+  if (!panelsStale || driveClient.busy || fidelity.dragging) return;
+  panelsStale = false;
+  const job = drawSeq;
+  const t0 = performance.now();
+  await renderPanels();
+  if (job !== drawSeq) return;
+  updateLive(S.t);
+  MT.drives += 1;
+  $("drive-time").textContent = `drive ${lastTimes.request.toFixed(0)} ms · overlays ${lastTimes.overlays.toFixed(0)} ms` +
+    ` (${lastTimes.path}) · other panels ${(performance.now() - t0).toFixed(0)} ms`;
+  status(`${S.traj.name} · ${S.sim} · A ${S.a.name}${S.a.modified ? " (edited)" : ""}${S.b ? ` · B ${S.b.name}` : ""}`);
+  if (!MT.ready) {
+    MT.ready = true;
+    performance.mark("mt-ready");
+    document.body.dataset.ready = "1";
+  }
 }
 
 // ----------------------------------------------------------------------- time and viewer
 
-function onTime(t) {
-  S.t = t;
-  overlays.setCursor(t);
-  travel.setCursor(t);
-  updateLive(t);
-}
-
 // The 3D view shows one set (S.view: "a" | "b"); the caption names it, and a small bar per axis
 // shows |position(t)| / limit of that set from the drawn drive, red within 5 % of the limit.
-S.view = "a";
-
 function viewedSet() {
   return S.view === "b" && S.b ? S.b : S.a;
 }
@@ -413,32 +321,130 @@ function indexAt(time, t) {
   return lo;
 }
 
+/** innerHTML, written only when it changes (a drag updates the caption's inputs on every move). */
+const written = new WeakMap();
+function setHtml(el, html) {
+  if (written.get(el) !== html) { el.innerHTML = html; written.set(el, html); }
+}
+
 function updateLive(t) {
   const box = $("live-bars");
   const d = S.drive;
-  $("viewer-caption").innerHTML = captionHtml();
-  if (!d) { box.innerHTML = ""; return; }
+  setHtml($("viewer-caption"), captionHtml());
+  if (!d) { setHtml(box, ""); return; }
   const src = viewedSet() === S.a ? d : d.compare;
-  if (!src?.position) { box.innerHTML = ""; return; }
+  if (!src?.position) { setHtml(box, ""); return; }
   const i = indexAt(d.time, t);
-  box.innerHTML = AXES.map((axis) => {
+  setHtml(box, AXES.map((axis) => {
     const lim = d.limits?.[axis];
     const v = i >= 0 && lim ? Math.abs(src.position[axis][i] ?? 0) / lim : 0;
     const near = v >= 0.95;
     const cls = `${viewedSet() === S.a ? "" : "b"}${near ? " near" : ""}`;
     return `<span>${axis}</span><div class="lb-track" data-axis="${axis}"><div class="lb-fill ${cls}" ` +
       `style="width:${Math.min(v, 1) * 100}%"></div></div><span class="lb-pct${near ? " near" : ""}">${(v * 100).toFixed(0)}%</span>`;
-  }).join("");
+  }).join(""));
 }
 MT.updateLive = updateLive;
 
+let sceneTimer = null;
+function sceneSoon(t = null) {
+  clearTimeout(sceneTimer);
+  sceneTimer = setTimeout(() => {
+    if (!S.traj || !S.a) return;
+    if (t !== null) viewer.seek(t, false);
+    viewer.loadScene(S.traj.id, paramsRef(viewedSet()), S.sim, Number(S.traj.duration_s) || 0);
+  }, 250);
+}
+
+// ---------------------------------------------------------------------------------- effects
+//
+// In run order.  The drive goes first so that a request is on the network while the charts
+// redraw.  meta: {phase: "move" | "end", axis, edit, eventTime} from the handlers.
+
+subscribe(["traj", "a", "b", "sim", "weights", "margin"], function drive(_s, _changed, meta) {
+  if (!S.traj || !S.a) return;
+  const body = driveBody();
+  const key = DriveClient.key(body);
+  if (meta.edit) startEdit(key, meta.eventTime);
+  driveClient.request(body, { urgent: meta.phase !== "move" });
+  if (drawnKey === key) {
+    // nothing new to draw: the overlays show this state already (a release where the drag's
+    // last answer is in); the panels held back during the drag follow now
+    if (edit?.key === key) nextFrame().then(() => { if (edit?.key === key) finishEdit({ shown: true }); });
+    drawPanels();
+  }
+});
+
+subscribe(["sets", "a", "b"], function pickers(_s, changed) {
+  if (changed.has("sets")) {
+    const opts = S.sets.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name)}</option>`).join("");
+    $("set-a").innerHTML = opts;
+    $("set-b").innerHTML = `<option value="">(none)</option>` + opts;
+  }
+  const va = S.a?.id !== undefined && S.a?.id !== null ? String(S.a.id) : "";
+  if ($("set-a").value !== va) $("set-a").value = va;
+  const vb = S.b?.id !== undefined && S.b?.id !== null ? String(S.b.id) : "";
+  if ($("set-b").value !== vb) $("set-b").value = vb;
+  // the selected set A reads "(edited)" once it is
+  for (const opt of $("set-a").options) {
+    const base = findSet(opt.value)?.name ?? opt.textContent;
+    const text = S.a?.modified && opt.value === va ? `${base} (edited)` : base;
+    if (opt.textContent !== text) opt.textContent = text;
+  }
+});
+
+subscribe(["a", "b", "atBounds", "units", "drive", "regions"], function paramsTable() {
+  const bounds = { a: boundsOf(S.a), b: boundsOf(S.b) };
+  table.update(S.a, S.b, classes(S.a), bounds, S.units);
+  $("bounds-hint").hidden = !(bounds.a.length || bounds.b.length);
+});
+
+subscribe(["a", "b", "regions"], function fidelityCharts(_s, changed, meta) {
+  if (!S.regions || !S.a) return;
+  if (changed.size === 1 && changed.has("a") && meta.axis) fidelity.moveA(S.a, meta.axis);
+  else fidelity.render(S.a, S.b);
+});
+
+subscribe(["drive", "units"], function drawn() { drawDrive(); });
+
+subscribe(["t"], function cursor() {
+  overlays.setCursor(S.t);
+  travel.setCursor(S.t);
+});
+
+subscribe(["drive", "t", "view", "units", "a", "b", "traj", "sim"], function live(_s, changed) {
+  // while the drive answer is redrawn the bars follow in drawDrive()
+  if (changed.has("drive")) return;
+  updateLive(S.t);
+});
+
+subscribe(["traj", "a", "b", "sim", "view"], function scene(_s, changed, meta) {
+  if (meta.phase === "move") return;                       // the cab follows the release
+  if (changed.size === 1 && changed.has("b") && S.view !== "b") return;
+  sceneSoon(changed.has("traj") ? 0 : null);
+});
+
+subscribe(["units"], function unitButtons() {
+  for (const o of document.querySelectorAll(".seg button[data-unit]")) {
+    o.classList.toggle("on", S.units[o.dataset.unit] === o.dataset.value);
+  }
+});
+
+subscribe(["view"], function viewButtons() {
+  for (const o of document.querySelectorAll("#viewer-set button")) o.classList.toggle("on", o.dataset.set === S.view);
+});
+
+// tests: redraw the tables and charts after changing sets in place (e.g. atBounds, set B)
+MT.refreshSets = () => store.run(["pickers", "paramsTable", "fidelityCharts"]);
+
+// ------------------------------------------------------------------------ top-bar controls
+
+for (const b of document.querySelectorAll(".seg button[data-unit]")) {
+  b.addEventListener("click", () => setState({ units: { ...S.units, [b.dataset.unit]: b.dataset.value } }));
+}
+
 for (const b of document.querySelectorAll("#viewer-set button")) {
-  b.addEventListener("click", () => {
-    S.view = b.dataset.set;
-    for (const o of document.querySelectorAll("#viewer-set button")) o.classList.toggle("on", o === b);
-    updateLive(S.t);
-    sceneSoon();
-  });
+  b.addEventListener("click", () => setState({ view: b.dataset.set }));
 }
 
 $("viewer-expand").addEventListener("click", () => {
@@ -452,37 +458,12 @@ document.addEventListener("keydown", (e) => {
   if (e.key === "Escape" && $("viewer-card").classList.contains("expanded")) $("viewer-expand").click();
 });
 
-let sceneTimer = null;
-function sceneSoon(t = null) {
-  clearTimeout(sceneTimer);
-  sceneTimer = setTimeout(() => {
-    if (!S.traj || !S.a) return;
-    if (t !== null) viewer.seek(t, false);
-    viewer.loadScene(S.traj.id, paramsRef(viewedSet()), S.sim, Number(S.traj.duration_s) || 0);
-  }, 250);
-}
-
-// ------------------------------------------------------------------------ top-bar controls
-
-for (const b of document.querySelectorAll(".seg button")) {
-  b.addEventListener("click", () => {
-    S.units[b.dataset.unit] = b.dataset.value;
-    for (const o of document.querySelectorAll(`.seg button[data-unit="${b.dataset.unit}"]`)) {
-      o.classList.toggle("on", o === b);
-    }
-    refreshSets();
-    renderDrive();
-    updateLive(S.t);
-  });
-}
-
 $("sim-select").addEventListener("change", async () => {
-  S.sim = $("sim-select").value;
-  try { await loadRegions(); } catch (e) { status(`fidelity regions: ${e.detail ?? e.message}`, true); }
-  refreshSets();
-  markEdit();
-  requestDrive();
-  sceneSoon();
+  const sim = $("sim-select").value;
+  let regions = S.regions;
+  try { regions = await loadRegions(sim); } catch (e) { status(`fidelity regions: ${e.detail ?? e.message}`, true); }
+  fidelity.setRegions(regions);
+  setState({ sim, regions }, { edit: true });
 });
 
 $("export-json").addEventListener("click", () => {
@@ -511,19 +492,16 @@ $("export-report").addEventListener("click", async () => {
 
 async function main() {
   try {
-    const [sims] = await Promise.all([api.get("api/simulators"), loadSets(), trajPanel.load()]);
-    S.simulators = sims;
+    const [sims, sets] = await Promise.all([api.get("api/simulators"), fetchSets(), trajPanel.load()]);
     $("sim-select").innerHTML = sims.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name ?? s.id)}</option>`).join("");
-    S.sim = sims.find((s) => s.id === "vms")?.id ?? sims[0]?.id ?? "vms";
-    $("sim-select").value = S.sim;
-    await loadRegions();
-    chooseDefaults();
-    fillSetPickers();
-    refreshSets();
-    S.traj = trajPanel.current;
+    const sim = sims.find((s) => s.id === "vms")?.id ?? sims[0]?.id ?? "vms";
+    $("sim-select").value = sim;
+    const regions = await loadRegions(sim);
+    fidelity.setRegions(regions);
     viewer.init().then(() => sceneSoon(0));
-    if (!S.traj) { status("no trajectories stored yet: drop a CSV to begin"); return; }
-    await requestDrive();
+    const traj = trajPanel.current;
+    if (!traj) status("no trajectories stored yet: drop a CSV to begin");
+    setState({ simulators: sims, sets, sim, regions, ...defaults(sets), traj });
   } catch (e) {
     status(`could not load: ${e.detail ?? e.message}`, true);
     MT.errors.push(String(e.detail ?? e.message));

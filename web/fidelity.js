@@ -253,8 +253,13 @@ class FidelityChart {
     };
   }
 
+  _axesOf(set) {
+    return Object.fromEntries(this.axes.map((a) => [a, { gain: set.axes[a].gain, washout: set.axes[a].washout }]));
+  }
+
   render() {
     if (!this.regions || !this.a) return Promise.resolve();
+    this.shownA = this._axesOf(this.a);
     const data = [...this._regionTraces()];
     if (this.b) data.push(this._pointsTrace(this.b, "b"));
     data.push(this._pointsTrace(this.a, "a"));
@@ -269,8 +274,14 @@ class FidelityChart {
 
   /** Move set A's points (and their labels) without a full redraw. */
   moveA(set) {
+    const shown = this.shownA;
     this.a = set;
     if (!this.ready) return this.render();
+    // a release where the drag's last move is drawn already: nothing to redraw
+    if (shown && this.axes.every((a) => shown[a].gain === set.axes[a].gain && shown[a].washout === set.axes[a].washout)) {
+      return Promise.resolve();
+    }
+    this.shownA = this._axesOf(set);
     const tr = this._pointsTrace(set, "a");
     return Plotly.update(this.el, { x: [tr.x], y: [tr.y], "marker.symbol": [tr.marker.symbol], customdata: [tr.customdata] },
                          { annotations: this._layout().annotations }, [this.aIndex]);
@@ -343,7 +354,7 @@ class FidelityChart {
     e.preventDefault();
     e.stopPropagation();
     const v = this._value(e);
-    this.onDrag(this.drag.axis, v.gain, v.omega, "move");
+    this.onDrag(this.drag.axis, v.gain, v.omega, "move", e.timeStamp);
   }
 
   _up(e) {
@@ -354,12 +365,13 @@ class FidelityChart {
     const axis = this.drag.axis;
     this.drag = null;
     this.el.classList.remove("dragging");
-    this.onDrag(axis, v.gain, v.omega, "end");
+    this.onDrag(axis, v.gain, v.omega, "end", e.timeStamp);
   }
 }
 
 export class FidelityCharts {
-  /** onDrag(axis, gain, omega, phase) with phase "move" during the drag and "end" on release. */
+  /** onDrag(axis, gain, omega, phase, eventTime) with phase "move" during the drag and "end" on
+   *  release; eventTime is the pointer event's timeStamp (performance.now() clock). */
   constructor(elTranslation, elRotation, onDrag) {
     this.charts = [new FidelityChart(elTranslation, "translation", onDrag),
                    new FidelityChart(elRotation, "rotation", onDrag)];
@@ -372,16 +384,35 @@ export class FidelityCharts {
   }
 
   render(setA, setB) {
-    return Promise.all(this.charts.map((c) => { c.a = setA; c.b = setB; return c.render(); }));
+    this.wantA = setA;
+    return Promise.all(this.charts.map((c) => { c.a = setA; c.b = setB; c.wantMove = false; return c.render(); }));
   }
 
-  /** Move set A's points; with `axis`, only on the chart that shows it. */
+  /** Move set A's points; with `axis`, only on the chart that shows it.  Moves are drawn once
+   *  per animation frame, the latest set winning (a drag's pointer moves come faster than a
+   *  chart redraws); the promise resolves when the chart shows `setA`. */
   moveA(setA, axis = null) {
-    return Promise.all(this.charts.map((c) => {
-      if (axis && !c.axes.includes(axis)) { c.a = setA; return null; }
-      return c.moveA(setA);
-    }));
+    for (const c of this.charts) {
+      if (!axis || c.axes.includes(axis)) c.wantMove = true;
+      else c.a = setA;
+    }
+    this.wantA = setA;
+    if (!this.frame) {
+      this.frame = new Promise((resolve) => requestAnimationFrame(() => {
+        this.frame = null;
+        const set = this.wantA;
+        resolve(Promise.all(this.charts.map((c) => {
+          if (!c.wantMove) { c.a = set; return null; }
+          c.wantMove = false;
+          return c.moveA(set);
+        })));
+      }));
+    }
+    return this.frame;
   }
+
+  /** A set-A point is being dragged. */
+  get dragging() { return this.charts.some((c) => c.drag !== null); }
 
   classify(axis, gain, omega) {
     return classify(this.regions, kindOf(axis), gain, omega);

@@ -1,0 +1,108 @@
+"""The interactive drive path in a real Chromium against a real server: the overlays follow a
+point while it is held (not only on release), at most one /api/drive is in flight (the latest
+position wins), and a late answer for an older position never overwrites a newer one."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from mt_browser import open_dashboard, overlay_series, point_position, shot
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
+
+AXES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+HELD = "#fid-translation.dragging"
+
+
+def test_overlays_follow_while_the_point_is_held(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    start = page.evaluate("window.__mt.state.a.axes.surge")
+    before = overlay_series(page, "surge", "set A")
+    draws0 = page.evaluate("window.__mt.overlayDraws")
+    p = point_position(page, "fid-translation", "surge")
+    page.mouse.move(p["x"], p["y"])
+    page.mouse.down()
+    for k in range(1, 7):
+        page.mouse.move(p["x"] - 14 * k, p["y"] + 7 * k)
+        page.wait_for_timeout(60)
+    # still held: the overlays were redrawn from a drive of a moved position
+    page.wait_for_function(
+        "(w) => document.querySelector('#fid-translation.dragging') && window.__mt.state.drive"
+        " && window.__mt.state.drive.params.axes.surge.washout !== w", arg=start["washout"], timeout=20_000)
+    assert page.locator(HELD).count() == 1, "the point must still be held"
+    held_curve = overlay_series(page, "surge", "set A")
+    assert held_curve != before
+    assert page.evaluate("window.__mt.overlayDraws") > draws0
+    drawn = page.evaluate("window.__mt.state.drive.params.axes.surge")
+    assert drawn["washout"] < start["washout"] and drawn["gain"] < start["gain"], (start, drawn)
+    shot(page, "drag-held")
+    n = page.evaluate("window.__mt.latencies.length")
+    page.mouse.up()
+    page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n)
+    a = page.evaluate("window.__mt.state.a.axes.surge")
+    page.wait_for_function("(w) => window.__mt.state.drive.params.axes.surge.washout === w", arg=a["washout"])
+    assert page.mt_log.problems() == []
+
+
+def test_stale_drive_answer_never_overwrites_a_newer_state(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    """Hold every /api/drive at the network, drag through three positions and release, then let
+    the answers through newest first: the page ends on the released position, in every overlay."""
+    open_dashboard(page, mt_server)
+    page.wait_for_timeout(300)
+    held: list = []
+    mode = {"hold": True}
+
+    def on_drive(route, request) -> None:  # type: ignore[no-untyped-def]
+        if mode["hold"]:
+            held.append(route)
+        else:
+            route.continue_()
+
+    page.route("**/api/drive", on_drive)
+
+    def wait_held(n: int, timeout: float = 10.0) -> None:
+        deadline = time.monotonic() + timeout
+        while len(held) < n and time.monotonic() < deadline:
+            page.wait_for_timeout(20)
+
+    p = point_position(page, "fid-translation", "sway")
+    page.mouse.move(p["x"], p["y"])
+    page.mouse.down()
+    page.mouse.move(p["x"] - 20, p["y"] + 10)                 # P1: sent, held at the network
+    wait_held(1)
+    assert len(held) == 1
+    for k in (2, 3):                                          # P2, P3 while P1 is in flight
+        page.mouse.move(p["x"] - 20 * k, p["y"] + 10 * k)
+        page.wait_for_timeout(80)
+    assert len(held) == 1, "at most one drive request in flight during a drag"
+    page.mouse.up()                                           # release at P3
+    wait_held(2, timeout=3.0)
+    released = page.evaluate("window.__mt.state.a.axes.sway")
+    # newest first, then the older one(s) late
+    for route in reversed(list(held)):
+        try:
+            route.continue_()
+        except Exception:  # noqa: BLE001 - the page aborted this request already
+            pass
+        page.wait_for_timeout(400)
+    mode["hold"] = False
+    page.wait_for_function("(w) => window.__mt.state.drive.params.axes.sway.washout === w", arg=released["washout"],
+                           timeout=20_000)
+    page.wait_for_timeout(800)                                # any late answer had its chance
+    drawn = page.evaluate("window.__mt.state.drive.params.axes.sway")
+    assert drawn == pytest.approx(released), (released, drawn)
+
+    # every overlay shows the released position's drive, asked for independently
+    page.unroute("**/api/drive")
+    expected = page.evaluate("""async () => {
+        const body = JSON.parse(window.__mt.drive.wantedKey);
+        const r = await fetch('api/drive', {method: 'POST', headers: {'Content-Type': 'application/json'},
+                                            credentials: 'same-origin', body: JSON.stringify(body)});
+        return (await r.json()).produced; }""")
+    rot = {"roll", "pitch", "yaw"}
+    for axis in AXES:
+        f = (180 / 3.141592653589793) if axis in rot else 1 / 0.3048
+        got = overlay_series(page, axis, "set A")
+        assert got == pytest.approx([v * f for v in expected[axis]], rel=1e-9, abs=1e-9), axis
+    assert page.mt_log.problems() == []
