@@ -9,7 +9,9 @@ B = shuttle-optimised), then:
 - drag-to-redraw: a fidelity point is dragged with the mouse; the page marks ``mt-edit`` on
   pointer-up and ``mt-redraw`` once the six overlays have been redrawn from the drive answer
   for the released position (``performance.measure("mt-drag-to-redraw")``);
-- table edit: the same measure from a committed table cell.
+- release while moving: the same, with the last move straight into the release (the answer for
+  the released position is not in yet);
+- table edit: the same measure from a committed table cell (always a new drive).
 
 Also recorded per drag: the same latency from the pointer-up event's own timestamp (includes any
 main-thread backlog before the handler ran), how many times the overlays were redrawn while the
@@ -137,6 +139,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--drags", type=int, default=20)
     ap.add_argument("--edits", type=int, default=10)
+    ap.add_argument("--flicks", type=int, default=20)
     ap.add_argument("--loads", type=int, default=3)
     ap.add_argument("--repo", type=Path, default=REPO, help="checkout whose server and web/ are measured")
     ap.add_argument("--out", type=Path, default=OUT, help="result JSON (default bench/results/browser.json)")
@@ -193,6 +196,22 @@ def main() -> None:
                     lat = wait_latency(page, n)
                     lat["redraws_while_held"] = None if before is None else held - before
                     drags.append(lat)
+                # release while moving: a last move straight into the release, so the answer for the
+                # released position is not in yet (the case the overlays have not caught up with)
+                flicks = []
+                for k in range(args.flicks):
+                    cid, axis = plan[k % len(plan)]
+                    n = page.evaluate("window.__mt.latencies.length")
+                    pt = page.evaluate(POINT_JS, [cid, axis])
+                    sign = 1 if (k // len(plan)) % 2 == 0 else -1
+                    page.mouse.move(pt["x"], pt["y"])
+                    page.mouse.down()
+                    for i in range(1, 4):
+                        page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
+                        page.wait_for_timeout(16)
+                    page.mouse.move(pt["x"] - sign * 30, pt["y"] + sign * 15)
+                    page.mouse.up()
+                    flicks.append(wait_latency(page, n))
                 edits = []
                 for k in range(args.edits):
                     n = page.evaluate("window.__mt.latencies.length")
@@ -227,10 +246,15 @@ def main() -> None:
         "drags_already_shown_at_release": sum(1 for d in drags if d.get("shown")),
         "overlay_redraws_while_held": summary([float(d["redraws_while_held"]) for d in drags
                                                if d.get("redraws_while_held") is not None]),
+        "release_while_moving_ms": summary([d["total"] for d in flicks]),
+        "release_while_moving_already_shown": sum(1 for d in flicks if d.get("shown")),
         "table_edit_to_redraw_ms": summary([d["total"] for d in edits]),
+        "table_edit_request_ms": summary([d["request"] for d in edits]),
+        "table_edit_overlay_render_ms": summary([d["render"] for d in edits]),
         "page_load_ready_ms": {"cold": round(cold["ready"], 1), **summary([x["ready"] for x in warm])},
         "page_load_event_ms": summary([x["load"] for x in warm]),
         "meets_target": bool(drags) and dmed is not None and dmed <= TARGET_MEDIAN_MS and dsum["p90"] <= TARGET_P90_MS,
+        "samples": {"drag": drags, "release_while_moving": flicks, "table_edit": edits},
         "blocked_requests": blocked,
         "environment": {"chromium": version, "cpus": os.cpu_count(), "loadavg_1m_start": load_start,
                         "loadavg_1m": round(os.getloadavg()[0], 2),
@@ -252,8 +276,12 @@ def main() -> None:
     rw = res["overlay_redraws_while_held"]
     if rw:
         print(f"  overlay redraws while the point was held (5 moves in ~0.1 s): median {rw['median']}  max {rw['max']}")
+    f = res["release_while_moving_ms"]
+    print(f"release while moving: min {f['min']} ms  median {f['median']} ms  p90 {f['p90']} ms  "
+          f"(already shown {res['release_while_moving_already_shown']} of {f['n']})")
     e = res["table_edit_to_redraw_ms"]
-    print(f"table-edit-to-redraw median {e['median']} ms  p90 {e['p90']} ms")
+    print(f"table-edit-to-redraw min {e['min']} ms  median {e['median']} ms  p90 {e['p90']} ms  (request median "
+          f"{res['table_edit_request_ms']['median']} ms, overlays {res['table_edit_overlay_render_ms']['median']} ms)")
     pl = res["page_load_ready_ms"]
     print(f"page load to first full draw: cold {pl['cold']} ms, warm median {pl.get('median')} ms; "
           f"load event median {res['page_load_event_ms'].get('median')} ms")

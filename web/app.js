@@ -244,6 +244,7 @@ function finishEdit({ request = 0, render = 0, shown = false, path = null } = {}
 }
 
 const nextFrame = () => new Promise((r) => requestAnimationFrame(() => r()));
+const afterPaint = () => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
 
 function names() {
   return { a: S.a.name + (S.a.modified ? " (edited)" : ""), b: S.b?.name ?? "–" };
@@ -272,6 +273,7 @@ async function drawDrive() {
   }
   panelsStale = true;
   lastTimes = { request: info?.requestMs ?? 0, overlays: t2 - t1, path: overlays.lastPath };
+  await afterPaint();   // the overlays reach the screen before the other panels take the main thread
   await drawPanels();
 }
 
@@ -368,10 +370,11 @@ subscribe(["traj", "a", "b", "sim", "weights", "margin"], function drive(_s, _ch
   if (meta.edit) startEdit(key, meta.eventTime);
   driveClient.request(body, { urgent: meta.phase !== "move" });
   if (drawnKey === key) {
-    // nothing new to draw: the overlays show this state already (a release where the drag's
-    // last answer is in); the panels held back during the drag follow now
-    if (edit?.key === key) nextFrame().then(() => { if (edit?.key === key) finishEdit({ shown: true }); });
-    drawPanels();
+    // nothing new to draw: the overlays show this state already (painted: drawnKey is set a
+    // frame after they were drawn), e.g. a release whose last move's answer is in; the panels
+    // held back during the drag follow after the next paint
+    if (edit?.key === key) finishEdit({ shown: true });
+    afterPaint().then(drawPanels);
   }
 });
 

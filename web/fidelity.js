@@ -216,10 +216,14 @@ class FidelityChart {
     return items.map((it, i) => {
       const l = lay[i];
       const isA = it.which === "a";
+      // a label next to its point is a shifted text (no arrow to lay out: cheaper to redraw
+      // during a drag); one set away gets a leader line from the point
+      const place = l.leader
+        ? { showarrow: true, arrowhead: 0, arrowwidth: 1, arrowcolor: isA ? "#5d7fb5" : "#c07a74",
+            ax: l.dx, ay: l.dy, standoff: MARKER_R - 1 }
+        : { showarrow: false, xshift: l.dx, yshift: -l.dy };
       return {
-        x: it.x, y: it.y, xref: "x", yref: "y", text: it.text, showarrow: true, arrowhead: 0,
-        arrowwidth: 1, arrowcolor: l.leader ? (isA ? "#5d7fb5" : "#c07a74") : "rgba(0,0,0,0)",
-        ax: l.dx, ay: l.dy, standoff: MARKER_R - 1, xanchor: "center", yanchor: "middle",
+        x: it.x, y: it.y, xref: "x", yref: "y", text: it.text, ...place, xanchor: "center", yanchor: "middle",
         font: { size: LABEL_FONT, color: isA ? "#173f7d" : "#9c3b34" },
         bgcolor: "rgba(255,255,255,0.72)", borderpad: 1, captureevents: false,
         name: `label-${it.which}-${it.axis}`,

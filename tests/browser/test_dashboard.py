@@ -217,6 +217,7 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
     page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
     page.fill("#seed", "3")
+    b_before = page.evaluate("window.__mt.state.b && window.__mt.state.b.id")
     page.click("#opt-start")
     seen: list[float] = []
     deadline = time.monotonic() + 240
@@ -229,7 +230,9 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert status.startswith("done"), status
     assert any(0 < v < 100 for v in seen), f"progress never moved between 0 and 100: {sorted(set(seen))}"
     assert seen[-1] == 100 or float(page.get_attribute("#opt-progress", "aria-valuenow")) == 100
-    # the result is a stored set, now set B, and the comparison is drawn
+    # the result is a stored set, now set B, and the comparison is drawn ("done" shows before the
+    # page has fetched the new set: wait for set B to change, the first screen's B is optimised too)
+    page.wait_for_function("(id) => window.__mt.state.b && window.__mt.state.b.id !== id", arg=b_before)
     b_name = page.locator("#set-b option:checked").inner_text()
     assert "optim" in b_name.lower(), b_name
     page.wait_for_function("(n) => window.__mt.state.drive.compare && window.__mt.state.b.name === n", arg=b_name)
