@@ -135,6 +135,29 @@ def wait_latency(page, n: int) -> dict[str, float]:  # type: ignore[no-untyped-d
     return page.evaluate("window.__mt.latencies.at(-1)")
 
 
+def one_drag(page, plan: list[tuple[str, str]], k: int, moves: int,  # type: ignore[no-untyped-def]
+             last: tuple[int, int] | None = None) -> dict[str, object]:
+    """Press on a set-A point, ``moves`` moves of (6, 3) px 16 ms apart, optionally one more move
+    by ``last`` px straight into the release; the latency record of that release."""
+    cid, axis = plan[k % len(plan)]
+    n = page.evaluate("window.__mt.latencies.length")
+    pt = page.evaluate(POINT_JS, [cid, axis])
+    sign = 1 if (k // len(plan)) % 2 == 0 else -1
+    page.mouse.move(pt["x"], pt["y"])
+    page.mouse.down()
+    before = page.evaluate("window.__mt.overlayDraws ?? null")
+    for i in range(1, moves + 1):
+        page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
+        page.wait_for_timeout(16)
+    held = page.evaluate("window.__mt.overlayDraws ?? null")
+    if last is not None:
+        page.mouse.move(pt["x"] - sign * last[0], pt["y"] + sign * last[1])
+    page.mouse.up()
+    lat = wait_latency(page, n)
+    lat["redraws_while_held"] = None if before is None else held - before
+    return lat
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--drags", type=int, default=20)
@@ -177,41 +200,12 @@ def main() -> None:
                 wait_js(page, "window.__mt && window.__mt.ready", timeout=120_000)
                 page.wait_for_timeout(1500)
                 traj = page.evaluate("window.__mt.state.traj.name")
-                drags = []
                 plan = [("fid-translation", "surge"), ("fid-translation", "heave"), ("fid-rotation", "pitch"),
                         ("fid-rotation", "roll")]
-                for k in range(args.drags):
-                    cid, axis = plan[k % len(plan)]
-                    n = page.evaluate("window.__mt.latencies.length")
-                    pt = page.evaluate(POINT_JS, [cid, axis])
-                    sign = 1 if (k // len(plan)) % 2 == 0 else -1
-                    page.mouse.move(pt["x"], pt["y"])
-                    page.mouse.down()
-                    before = page.evaluate("window.__mt.overlayDraws ?? null")
-                    for i in range(1, 6):
-                        page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
-                        page.wait_for_timeout(16)
-                    held = page.evaluate("window.__mt.overlayDraws ?? null")
-                    page.mouse.up()
-                    lat = wait_latency(page, n)
-                    lat["redraws_while_held"] = None if before is None else held - before
-                    drags.append(lat)
+                drags = [one_drag(page, plan, k, moves=5) for k in range(args.drags)]
                 # release while moving: a last move straight into the release, so the answer for the
                 # released position is not in yet (the case the overlays have not caught up with)
-                flicks = []
-                for k in range(args.flicks):
-                    cid, axis = plan[k % len(plan)]
-                    n = page.evaluate("window.__mt.latencies.length")
-                    pt = page.evaluate(POINT_JS, [cid, axis])
-                    sign = 1 if (k // len(plan)) % 2 == 0 else -1
-                    page.mouse.move(pt["x"], pt["y"])
-                    page.mouse.down()
-                    for i in range(1, 4):
-                        page.mouse.move(pt["x"] - sign * 6 * i, pt["y"] + sign * 3 * i)
-                        page.wait_for_timeout(16)
-                    page.mouse.move(pt["x"] - sign * 30, pt["y"] + sign * 15)
-                    page.mouse.up()
-                    flicks.append(wait_latency(page, n))
+                flicks = [one_drag(page, plan, k, moves=3, last=(30, 15)) for k in range(args.flicks)]
                 edits = []
                 for k in range(args.edits):
                     n = page.evaluate("window.__mt.latencies.length")

@@ -148,6 +148,19 @@ def point_position(page, chart_id: str, axis: str) -> dict[str, float]:  # type:
            }""", [chart_id, axis])
 
 
+def press_and_move(page, chart_id: str, axis: str, steps: int, dx: float, dy: float,  # type: ignore[no-untyped-def]
+                   wait_ms: int) -> dict[str, float]:
+    """Press on set A's ``axis`` point and move by (dx, dy) px per step, ``wait_ms`` apart; the
+    button stays down.  Returns where the press was."""
+    p = point_position(page, chart_id, axis)
+    page.mouse.move(p["x"], p["y"])
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(p["x"] + dx * k, p["y"] + dy * k)
+        page.wait_for_timeout(wait_ms)
+    return p
+
+
 def overlay_series(page, axis: str, name: str = "set A") -> list[float]:  # type: ignore[no-untyped-def]
     """The y data currently plotted for one overlay trace (display units)."""
     return page.evaluate(

@@ -12,7 +12,16 @@ import time
 from pathlib import Path
 
 import pytest
-from mt_browser import ARTIFACTS, BLOCKED, Server, open_dashboard, overlay_series, point_position, shot
+from mt_browser import (
+    ARTIFACTS,
+    BLOCKED,
+    Server,
+    open_dashboard,
+    overlay_series,
+    point_position,
+    press_and_move,
+    shot,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
@@ -152,12 +161,7 @@ def test_drag_fidelity_point_updates_table_and_overlay(page, mt_server) -> None:
     before_gain = page.input_value("#ptable input[data-axis=surge][data-field=gain]")
     before_curve = overlay_series(page, "surge", "set A")
     n0 = page.evaluate("window.__mt.latencies.length")
-    p = point_position(page, "fid-translation", "surge")
-    page.mouse.move(p["x"], p["y"])
-    page.mouse.down()
-    for k in range(1, 9):
-        page.mouse.move(p["x"] - 12 * k, p["y"] + 6 * k)
-        page.wait_for_timeout(25)
+    press_and_move(page, "fid-translation", "surge", steps=8, dx=-12, dy=6, wait_ms=25)
     page.mouse.up()
     page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n0)
     after_cell = page.input_value("#ptable input[data-axis=surge][data-field=washout]")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 
 import pytest
-from mt_browser import open_dashboard, overlay_series, point_position, shot
+from mt_browser import open_dashboard, overlay_series, point_position, press_and_move, shot
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
@@ -20,12 +20,7 @@ def test_overlays_follow_while_the_point_is_held(page, mt_server) -> None:  # ty
     start = page.evaluate("window.__mt.state.a.axes.surge")
     before = overlay_series(page, "surge", "set A")
     draws0 = page.evaluate("window.__mt.overlayDraws")
-    p = point_position(page, "fid-translation", "surge")
-    page.mouse.move(p["x"], p["y"])
-    page.mouse.down()
-    for k in range(1, 7):
-        page.mouse.move(p["x"] - 14 * k, p["y"] + 7 * k)
-        page.wait_for_timeout(60)
+    press_and_move(page, "fid-translation", "surge", steps=6, dx=-14, dy=7, wait_ms=60)
     # still held: the overlays were redrawn from a drive of a moved position
     page.wait_for_function(
         "(w) => document.querySelector('#fid-translation.dragging') && window.__mt.state.drive"
