@@ -12,7 +12,16 @@ import time
 from pathlib import Path
 
 import pytest
-from mt_browser import ARTIFACTS, BLOCKED, Server, open_dashboard, overlay_series, point_position, shot
+from mt_browser import (
+    ARTIFACTS,
+    BLOCKED,
+    Server,
+    open_dashboard,
+    overlay_series,
+    point_position,
+    press_and_move,
+    shot,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
@@ -152,12 +161,7 @@ def test_drag_fidelity_point_updates_table_and_overlay(page, mt_server) -> None:
     before_gain = page.input_value("#ptable input[data-axis=surge][data-field=gain]")
     before_curve = overlay_series(page, "surge", "set A")
     n0 = page.evaluate("window.__mt.latencies.length")
-    p = point_position(page, "fid-translation", "surge")
-    page.mouse.move(p["x"], p["y"])
-    page.mouse.down()
-    for k in range(1, 9):
-        page.mouse.move(p["x"] - 12 * k, p["y"] + 6 * k)
-        page.wait_for_timeout(25)
+    press_and_move(page, "fid-translation", "surge", steps=8, dx=-12, dy=6, wait_ms=25)
     page.mouse.up()
     page.wait_for_function("(n) => window.__mt.latencies.length > n", arg=n0)
     after_cell = page.input_value("#ptable input[data-axis=surge][data-field=washout]")
@@ -217,6 +221,7 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
     page.wait_for_function("window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 5")
     page.fill("#seed", "3")
+    b_before = page.evaluate("window.__mt.state.b && window.__mt.state.b.id")
     page.click("#opt-start")
     seen: list[float] = []
     deadline = time.monotonic() + 240
@@ -229,7 +234,9 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert status.startswith("done"), status
     assert any(0 < v < 100 for v in seen), f"progress never moved between 0 and 100: {sorted(set(seen))}"
     assert seen[-1] == 100 or float(page.get_attribute("#opt-progress", "aria-valuenow")) == 100
-    # the result is a stored set, now set B, and the comparison is drawn
+    # the result is a stored set, now set B, and the comparison is drawn ("done" shows before the
+    # page has fetched the new set: wait for set B to change, the first screen's B is optimised too)
+    page.wait_for_function("(id) => window.__mt.state.b && window.__mt.state.b.id !== id", arg=b_before)
     b_name = page.locator("#set-b option:checked").inner_text()
     assert "optim" in b_name.lower(), b_name
     page.wait_for_function("(n) => window.__mt.state.drive.compare && window.__mt.state.b.name === n", arg=b_name)
