@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,7 @@ import numpy.typing as npt
 from .drive import FLAG_POSITION, BatchSums, DriveResult
 from .hexapod import stroke_use
 from .params import Simulator, parse_weights
+from .perception import DEFAULT_PERCEPTION, Perceived, PerceptionConfig, perceived_error
 from .units import AXES, DEG, FT, G0, ROTATIONAL
 
 __all__ = ["Metrics", "evaluate", "denominators", "metrics_from_sums", "emc_of", "constraints_of",
@@ -96,6 +97,10 @@ def metrics_units() -> dict[str, object]:
         "settling_tail_s": "s",
         "legs": "hexapod only: stroke = fraction of the stroke on that side of the neutral length (also "
                 "travel.leg1..leg6), velocity / acceleration = fraction of the leg limit; binding.time_s in s",
+        "perceived": {"error": "1 (E_MC's form on the sensed signals, motioncore.perception)",
+                      "rms": {a: ("rad/s" if a in ROTATIONAL else "m/s^2") for a in AXES},
+                      "time_above_s": "s (time the sensed false cue exceeds the channel's threshold)",
+                      "thresholds": {a: ("rad/s" if a in ROTATIONAL else "m/s^2") for a in AXES}},
     }
 
 
@@ -131,9 +136,11 @@ class Metrics:
     settling_tail_s: float = 0.0
     violations: tuple[str, ...] = ()
     legs: dict[str, Any] | None = None
+    perceived: Perceived | None = None
 
     def to_dict(self) -> dict[str, object]:
         extra: dict[str, object] = {} if self.legs is None else {"legs": self.legs}
+        extra["perceived"] = None if self.perceived is None else self.perceived.to_dict()
         return {"schema_version": SCHEMA_VERSION, "emc": self.emc, "rms": dict(self.rms),
                 "normalized": dict(self.normalized), "travel": dict(self.travel),
                 "travel_tail": dict(self.travel_tail), "final_offset": dict(self.final_offset),
@@ -328,7 +335,8 @@ def _leg_times(result: DriveResult) -> dict[str, tuple[float, ...]] | None:
 
 
 def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArray | None = None,
-             margin: float = 1.0, floors: tuple[float, ...] = DEFAULT_FLOORS) -> Metrics:
+             margin: float = 1.0, floors: tuple[float, ...] = DEFAULT_FLOORS,
+             perception: PerceptionConfig | None = DEFAULT_PERCEPTION) -> Metrics:
     """Metrics of a drive result.
 
     Parameters
@@ -339,12 +347,17 @@ def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArra
         (1.0 as in the paper, 0.85 in practice), and the cab back within the simulator's
         ``neutral_tolerance`` at the end of the tail; in ``operational`` limiter mode it also
         requires that position limiting never acted
+    perception : the vestibular models and thresholds of the perceived-motion error reported beside
+        E_MC (:mod:`motioncore.perception`); None: not computed
     """
     if not (0 < margin <= 1.0):
         raise ValueError(f"margin must be in (0, 1], got {margin}")
     w = np.asarray(weights, dtype=np.float64) if isinstance(weights, np.ndarray) else parse_weights(weights)
     sim = result.simulator
-    return metrics_from_sums(sums_of(result), result.time.size, denominators(result.desired, floors), w,
-                             sim.position_limits(), margin, sim.limiter_mode == "operational",
-                             neutral_tolerance_of(sim), sim.settling_tail_s, legs=leg_limits_of(sim),
-                             when=_leg_times(result))
+    m = metrics_from_sums(sums_of(result), result.time.size, denominators(result.desired, floors), w,
+                          sim.position_limits(), margin, sim.limiter_mode == "operational",
+                          neutral_tolerance_of(sim), sim.settling_tail_s, legs=leg_limits_of(sim),
+                          when=_leg_times(result))
+    if perception is None or result.time.size < 2:
+        return m
+    return replace(m, perceived=perceived_error(result.desired, result.produced, 1.0 / sim.rate_hz, w, perception))

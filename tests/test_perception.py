@@ -163,3 +163,20 @@ def test_perfect_cueing_scores_zero_and_the_config_round_trips() -> None:
 def test_bad_perception_configs_name_the_field(bad: dict, msg: str) -> None:
     with pytest.raises(ValueError, match=msg):
         PerceptionConfig.from_dict(bad)
+
+
+def test_metrics_report_the_perceived_error_beside_emc() -> None:
+    import motioncore as mc
+    from motioncore.signals import double_pulse_trajectory
+
+    tr = double_pulse_trajectory("surge", duration_s=12.0)
+    sim = mc.load_simulator("vms")
+    res = mc.drive(tr, mc.ParameterSet.uniform(0.5, 0.5), sim)
+    m = mc.evaluate(res)
+    assert m.perceived is not None
+    direct = perceived_error(res.desired, res.produced, 1.0 / sim.rate_hz, mc.parse_weights(None))
+    assert m.perceived.error == pytest.approx(direct.error, rel=1e-12) and m.perceived.error > 0
+    d = m.to_dict()
+    assert d["perceived"]["error"] == m.perceived.error and set(d["perceived"]["time_above_s"]) == set(mc.AXES)
+    assert "perceived" in d["units"]
+    assert mc.evaluate(res, perception=None).perceived is None
