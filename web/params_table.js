@@ -106,8 +106,11 @@ export class ParamsTable {
         const inp = this.inputs[axis][field];
         const v = setA ? setA.axes[axis][field] : null;
         const text = v === null ? "" : String(Math.round(v * 1000) / 1000);
-        // a field showing a validation message keeps it (and the typed text while focused)
-        const invalid = hasError(inp) && this.current === this._lastSet;
+        // a field showing a validation message keeps it (and the typed text while focused) while the
+        // value in use is still the one the message says was kept (a refresh with an equal set A,
+        // e.g. after the sets are re-fetched, must not wipe it)
+        const invalid = hasError(inp) && (inp.dataset.kept !== undefined ? inp.dataset.kept === text
+                                                                         : this.current === this._lastSet);
         // never overwrite what the user is typing (a focused cell whose text is not what we last wrote)
         const typing = document.activeElement === inp && inp.value !== (inp.dataset.shown ?? inp.value);
         if (!invalid && !typing && inp.value !== text && !(document.activeElement === inp && Number(inp.value) === v)) {

@@ -46,6 +46,7 @@ export function showError(input, message, kept = null) {
   const m = msgEl(input);
   m.textContent = message;
   if (kept !== null && kept !== undefined) {
+    input.dataset.kept = String(kept);   // what stays in use: a refresh that keeps it keeps the message
     const k = document.createElement("span");
     k.className = "old";
     k.textContent = ` · kept ${kept}`;
@@ -57,6 +58,7 @@ export function showError(input, message, kept = null) {
 export function clearError(input) {
   input.classList.remove("invalid");
   input.removeAttribute("aria-invalid");
+  delete input.dataset.kept;
   input.parentElement?.querySelector(".field-msg")?.remove();
   input.title = "";
 }

@@ -216,6 +216,10 @@ def test_invalid_typed_value_shows_message_and_keeps_old(page, mt_server) -> Non
     text = msg.inner_text()
     assert "between 0.001 and 1" in text and f"kept {old:g}" in text, text
     assert page.evaluate("window.__mt.state.a.axes.surge.gain") == old
+    # a refresh with an equal set A (as when the sets are re-fetched, or a late drive lands) keeps it
+    page.evaluate("() => { const mt = window.__mt; mt.store.setState({ a: JSON.parse(JSON.stringify(mt.state.a)) }); }")
+    page.wait_for_timeout(300)
+    assert msg.is_visible(), "the message vanished on a refresh that kept the value"
     # leaving the field shows the kept value again; the message stays until a valid entry
     page.locator('#ptable input[data-axis="sway"][data-field="gain"]').focus()
     assert float(inp.input_value()) == old
