@@ -52,6 +52,7 @@ from .metrics import (
     neutral_tolerance_of,
 )
 from .params import ParameterSet, Simulator, parse_weights
+from .perception import DEFAULT_PERCEPTION, PerceptionConfig, perceived_denominators, perceived_error
 from .trajectory import Trajectory
 from .units import AXES, ROTATIONAL, TRANSLATIONAL
 
@@ -64,6 +65,7 @@ Status = Literal["converged", "max_iterations", "cancelled", "infeasible"]
 METHODS = ("global", "local")
 FIDELITY_LEVELS = ("high", "medium", "low")
 _LOCAL_MAXITER = 100
+OBJECTIVES = ("emc", "perceived")
 AT_BOUND_FRACTION = 0.01
 """A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
 
@@ -240,7 +242,12 @@ class Problem:
 
     def __init__(self, traj: Trajectory, sim: Simulator, weights: FloatArray, margin: float, bounds: Bounds,
                  tune_tilt: bool, tune_initial: bool, cancel: CancelFn | None,
-                 floors: tuple[float, ...] = DEFAULT_FLOORS):
+                 floors: tuple[float, ...] = DEFAULT_FLOORS, objective: str = "emc",
+                 perception: PerceptionConfig = DEFAULT_PERCEPTION):
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        self.objective = objective
+        self.perception = perception
         self.traj = traj.resampled(sim.rate_hz)
         self.u = np.ascontiguousarray(self.traj.accel)
         self.n = self.u.shape[0]
@@ -337,7 +344,7 @@ class Problem:
     def evaluate(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
         z = np.atleast_2d(z)
         s = self.sums(z)
-        f = emc_of(s, self.denom, self.weights)
+        f = emc_of(s, self.denom, self.weights) if self.objective == "emc" else self._perceived(z)
         cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)]
         if self._rms_cap is not None:
             keep = np.isfinite(self._rms_cap)
@@ -348,6 +355,18 @@ class Problem:
             for i, kind, lev in self._fid:
                 cons.append(_fidelity_violation(y[:, i], y[:, 6 + i], kind, lev, self.sim.damping)[:, None])
         return f, np.concatenate(cons, axis=1)
+
+    def _perceived(self, z: FloatArray) -> FloatArray:
+        """(M,) perceived-motion error: each candidate driven with its histories (the batch kernel
+        keeps sums only), then the vestibular models on its error (motioncore.perception)."""
+        if not hasattr(self, "_pdenom"):
+            self._pdenom = perceived_denominators(self.u, 1.0 / self.sim.rate_hz, self.perception)
+        out = np.empty(z.shape[0])
+        for i in range(z.shape[0]):
+            res = drive(self.traj, self.params_of(z[i:i + 1], "candidate", ""), self.sim)
+            out[i] = perceived_error(res.desired, res.produced, 1.0 / self.sim.rate_hz, self.weights,
+                                     self.perception, denom=self._pdenom).error
+        return out
 
     def params_of(self, z: FloatArray, name: str, notes: str) -> ParameterSet:
         y = self.to_physical(z)[0]
@@ -408,6 +427,7 @@ def optimize(
     method: str = "global",
     command: str = "motioncore.optimize",
     reference: ParameterSet | None = None,
+    objective: str = "emc",
 ) -> OptimizationResult:
     """Find the parameter set minimising E_MC under the constraints (module docstring).
 
@@ -436,6 +456,9 @@ def optimize(
     reference : the set the per-axis rule compares with (and whose feasibility at ``margin``
         decides its default); default ``start``.  A warm start from another optimum (the margin
         sweep of :mod:`motioncore.tradeoff`) keeps the user's set as the reference.
+    objective : "emc" (the paper's E_MC, default) or "perceived" (the same form on the signals the
+        vestibular models sense, :mod:`motioncore.perception`); the constraints are the same.  The
+        perceived objective drives each candidate with its histories: about 3x the cost per candidate.
     """
     t0 = time.perf_counter()
     if not (0 < margin <= 1.0):
@@ -482,10 +505,12 @@ def optimize(
                      "reason": reason},
         "min_fidelity": levels, "margin": margin, "settling_tail_s": sim.settling_tail_s,
         "neutral_tolerance": sim.neutral_tolerance, "tune_tilt": tune_tilt,
-        "tune_initial_position": tune_initial_position,
+        "tune_initial_position": tune_initial_position, "objective": objective,
     }
 
-    prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel)
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel, objective=objective)
     if rule_axes:
         prob.add_no_worse(ref_metrics.rms, rule_axes, no_worse_tolerance)
     if levels:
@@ -562,7 +587,7 @@ def optimize(
     report(final=True)
     provenance = {"command": command, "seed": seed, "version": _package_version(),
                   "trajectory": traj.name, "trajectory_hash": trajectory_hash(traj), "simulator": sim.name,
-                  "method": method, "start": start.name, "margin": margin}
+                  "method": method, "start": start.name, "margin": margin, "objective": objective}
     if reference is not None:
         provenance["reference"] = reference.name
     params = replace(params, provenance=provenance)

@@ -299,8 +299,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         last[0] = now
         frac = float(p.get("fraction", 0.0))
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        label = "E_MC" if args.objective == "emc" else "perceived"
         sys.stderr.write(f"\r[{bar}] it {p['iteration']:4d}  evals {p['evaluations']:6d}  "
-                         f"best E_MC {p['best_emc']:.5g}  worst constraint {p['worst_constraint']:+.3g}")
+                         f"best {label} {p['best_emc']:.5g}  worst constraint {p['worst_constraint']:+.3g}")
         sys.stderr.flush()
 
     try:
@@ -308,7 +309,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                           progress=progress, tune_tilt=args.tune_tilt,
                           tune_initial_position=args.tune_initial_position,
                           no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
-                          min_fidelity=min_fidelity, method=args.method, command=args.command_line)
+                          min_fidelity=min_fidelity, method=args.method, command=args.command_line,
+                          objective=args.objective)
     except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
         sys.stderr.write("\n")
         raise UsageError(f"optimize: {e}") from None
@@ -346,6 +348,62 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                     "metrics": "see metrics.units"}
     print(_json_line(out))
     return 0 if res.feasible else 1
+
+
+def cmd_tradeoff(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import motioncore as mc
+    from motioncore.tradeoff import parse_margins, tradeoff
+
+    from .param_meta import load_parameter_set
+
+    try:
+        margins = parse_margins(args.margins)
+        weights = mc.parse_weights(args.weights)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    traj, sim = _load_inputs(args)
+    try:
+        start = load_parameter_set(args.start)
+    except ValueError as e:
+        raise UsageError(f"start: {e}") from None
+    last = [0.0]
+
+    def progress(p: dict[str, Any]) -> None:
+        now = time.monotonic()
+        if now - last[0] < 0.2 and not p.get("final"):
+            return
+        last[0] = now
+        frac = float(p.get("fraction", 0.0))
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        m = p.get("margin")
+        sys.stderr.write(f"\r[{bar}] point {min(int(p.get('point', 0)) + 1, len(margins))}/{len(margins)}"
+                         + (f"  margin {m:g}" if m is not None else "") + f"  evals {int(p.get('evaluations', 0)):6d}")
+        sys.stderr.flush()
+
+    try:
+        res = tradeoff(traj, sim, start, margins, weights=weights, seed=args.seed, progress=progress,
+                       per_axis=args.per_axis, objective=args.objective, command=args.command_line)
+    except ValueError as e:
+        sys.stderr.write("\n")
+        raise UsageError(f"tradeoff: {e}") from None
+    sys.stderr.write("\n")
+    if res.rule_switch is not None:
+        sys.stderr.write(f"note: the per-axis rule turns on at margin {res.rule_switch:g}, where the start set first "
+                         f"fits; E_MC may step up there (--per-axis off gives the pure margin cost)\n")
+    if args.out:
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "tradeoff.csv").write_text(res.csv(), encoding="utf-8")
+            for p in res.points:
+                (out / f"params_{p.margin:g}.json").write_text(json.dumps(p.params.to_dict(), indent=2) + "\n",
+                                                              encoding="utf-8")
+        except OSError as e:
+            raise UsageError(f"cannot write to {out}: {e.strerror}") from None
+    print(_json_line(res.to_dict()))
+    return 0 if all(p.feasible for p in res.points) else 1
 
 
 def cmd_fidelity(args: argparse.Namespace) -> int:
@@ -448,8 +506,31 @@ def build_parser() -> argparse.ArgumentParser:
                            help="also tune the cab's initial position per translational axis")
             d.add_argument("--extended", action="store_true",
                            help="tune the residual tilt too (the default now; kept for old scripts)")
+            d.add_argument("--objective", choices=("emc", "perceived"), default="emc",
+                           help="what is minimised: emc (the paper's acceleration error, default) or perceived (the "
+                                "same form on what the otolith and canal models sense; about 3x slower)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
+
+    t = sub.add_parser("tradeoff", help="the fidelity-margin curve: the optimum at a sweep of travel margins")
+    t.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+    t.add_argument("--start", required=True, help="the user's parameter set JSON (start and per-axis reference)")
+    t.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON "
+                                                     "(default vms)")
+    t.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json")
+    t.add_argument("--margins", default="0.6:1.0:0.05",
+                   help="start:stop:step (stop included) or a comma list of fractions of the travel limits "
+                        "(default 0.6:1.0:0.05)")
+    t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--weights", default=None, help="E_MC weights, e.g. surge=10,sway=1 (default the paper's)")
+    t.add_argument("--objective", choices=("emc", "perceived"), default="emc",
+                   help="what each optimum minimises (default emc); both are reported")
+    t.add_argument("--per-axis", choices=("optimizer", "off"), default="optimizer",
+                   help="optimizer: the per-axis rule where the start set fits the margin, as `optimize` (default); "
+                        "off: the pure cost of the margin")
+    t.add_argument("--out", default=None, metavar="DIR",
+                   help="also write DIR/tradeoff.csv (one row per margin) and DIR/params_<margin>.json")
+    t.set_defaults(func=cmd_tradeoff)
 
     o = sub.add_parser("omct", help="Objective Motion Cueing Test: the ten frequency responses of a parameter set")
     o.add_argument("--params", required=True, help="parameter set JSON (product section 4)")

@@ -110,3 +110,46 @@ def test_the_envelope_adopts_a_smaller_margins_set_only_when_it_meets_the_larger
     raw[0.8] = result("a", 5.0, 0.8, True)
     pts = monotone_envelope(raw, start, lambda ps, m: metrics(5.0, 0.8, rms=20.0))  # type: ignore[arg-type]
     assert pts[1].metrics.emc == 6.0  # its RMS is worse than the start's: the rule refuses it
+
+
+def test_cli_tradeoff_prints_the_curve_and_writes_csv_and_sets(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "tr"
+    r = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", "sample_trajectories/double_pulse_surge.csv",
+                        "--start", "sample_trajectories/shuttle_standard.json", "--margins", "0.7,1",
+                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert [p["margin"] for p in d["points"]] == [0.7, 1.0]
+    assert all(p["perceived"] is not None and p["emc"] > 0 for p in d["points"])
+    assert d["points"][0]["emc"] >= d["points"][1]["emc"] - 1e-9 or d["rule_switch"] is not None
+    rows = (out / "tradeoff.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[1].startswith("0.7,")
+    ps = mc.load_parameter_set(out / "params_0.7.json")
+    again = mc.evaluate(mc.drive(mc.read_trajectory("sample_trajectories/double_pulse_surge.csv"), ps, VMS), None, 0.7)
+    assert again.feasible and again.emc == pytest.approx(d["points"][0]["emc"], rel=1e-9)
+    bad = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", "sample_trajectories/double_pulse_surge.csv",
+                          "--start", "sample_trajectories/shuttle_standard.json", "--margins", "0.5:1.5:0.1"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "margins must be in (0, 1]" in bad.stderr
+
+
+def test_the_perceived_objective_minimises_what_is_sensed() -> None:
+    tr = _traj()
+    start = mc.ParameterSet.uniform(0.3, 1.0, name="soft")
+    pe = mc.optimize(tr, VMS, start, method="local", objective="perceived")
+    em = mc.optimize(tr, VMS, start, method="local", objective="emc")
+    assert pe.rules["objective"] == "perceived" and pe.provenance["objective"] == "perceived"
+    assert pe.feasible and em.feasible
+    start_m = mc.evaluate(mc.drive(tr, start, VMS))
+    assert pe.metrics.perceived is not None and start_m.perceived is not None and em.metrics.perceived is not None
+    assert pe.metrics.perceived.error < start_m.perceived.error
+    # each objective does better than the other on its own measure (here: the perceived optimum tilts
+    # faster, below the canal threshold, which E_MC charges as pitch error against a ~zero demand)
+    assert pe.metrics.perceived.error < em.metrics.perceived.error * 0.97
+    assert em.metrics.emc < pe.metrics.emc * 0.97
+    with pytest.raises(ValueError, match="objective"):
+        mc.optimize(tr, VMS, start, objective="vibes")
