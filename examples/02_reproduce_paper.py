@@ -195,11 +195,67 @@ def main() -> None:
             sens["tilt_accel"].append({"deg_s2": acc, "standard": m3.to_dict(), "optimised": r3.metrics.to_dict()})
         data["sensitivity"] = sens
         out.append("")
+    out += perception_and_margin(traj, sim, std, a.seed, data)
     body = "\n".join(out) + "\n"
     Path(a.out).write_text(body, encoding="utf-8")
     Path("bench/results").mkdir(parents=True, exist_ok=True)
     Path("bench/results/reproduction.json").write_text(json.dumps(data, indent=2) + "\n")
     print(body)
+
+
+def perception_and_margin(traj: mc.Trajectory, sim: mc.Simulator, std: mc.ParameterSet, seed: int,
+                          data: dict[str, Any]) -> list[str]:
+    """Two more tables: the Shuttle optimised for each objective and evaluated on both; the optimum
+    at a sweep of margins against the paper's "~85 % of travel" remark."""
+    from motioncore.tradeoff import parse_margins, tradeoff
+
+    out = ["## What the pilot senses: E_MC or the perceived-motion error as the objective", "",
+           "Both optimised from the standard set (defaults configuration, margin 1); `perceived` is E_MC's form on "
+           "what the otolith and canal models sense (`docs/perception.md`); *time above* is how long the sensed "
+           "false cue exceeds the channel's threshold.", "",
+           "| objective | E_MC | perceived | time above threshold: surge / heave / pitch (s) | max travel |",
+           "|---|---|---|---|---|"]
+    ms = mc.evaluate(mc.drive(traj, std, sim))
+    rows = [("standard set (start)", ms)]
+    objs: dict[str, Any] = {}
+    for obj in ("emc", "perceived"):
+        r = mc.optimize(traj, sim, std, seed=seed, objective=obj,
+                        command=f"examples/02_reproduce_paper.py (objective {obj})")
+        rows.append((f"optimised for {obj}", r.metrics))
+        objs[obj] = r.to_dict()
+    for name, m in rows:
+        p = m.perceived
+        assert p is not None
+        ta = p.time_above
+        out.append(f"| {name} | {m.emc:.2f} | {p.error:.2f} | {ta['surge']:.1f} / {ta['heave']:.1f} / "
+                   f"{ta['pitch']:.1f} | {max(v for k, v in m.travel.items() if k in mc.AXES):.3f} |")
+    data["objectives"] = objs
+    res = tradeoff(traj, sim, std, parse_margins("0.6:1.0:0.05"), seed=seed,
+                   command="examples/02_reproduce_paper.py (tradeoff)")
+    e = {p.margin: p.metrics.emc for p in res.points}
+    out += ["", "## What a travel margin costs (the fidelity–margin curve)", "",
+            "The optimum at each margin (`motiontune tradeoff sample_trajectories/shuttle_approach_landing.csv "
+            "--start sample_trajectories/shuttle_standard.json --margins 0.6:1.0:0.05`; global search at 1.0 and "
+            "wherever the per-axis rule switches, local warm starts between).  The paper: tune for \"~85 % of "
+            "travel ... and the improvement in motion fidelity would be correspondingly less\".", "",
+            "| margin | E_MC | vs the standard set | perceived | max travel | per-axis rule | note |",
+            "|---|---|---|---|---|---|---|"]
+    for p in res.points:
+        perc = p.metrics.perceived.error if p.metrics.perceived is not None else float("nan")
+        note = f"set of margin {p.adopted_from:g} (better, fits)" if p.adopted_from is not None else ""
+        out.append(f"| {p.margin:.2f} | {p.metrics.emc:.2f} | {100 * (p.metrics.emc / ms.emc - 1):+.0f} % | {perc:.2f} | "
+                   f"{max(v for k, v in p.metrics.travel.items() if k in mc.AXES):.3f} | "
+                   f"{'on' if p.rule_active else 'off'} | {note} |")
+    if 0.85 in e and 1.0 in e:
+        out += ["", f"At 85 % of travel the optimum's E_MC is {100 * (e[0.85] / e[1.0] - 1):+.1f} % above the "
+                f"optimum at full travel ({e[0.85]:.2f} against {e[1.0]:.2f}); the standard set scores {ms.emc:.2f}."]
+    if res.rule_switch is not None:
+        out += ["", f"The per-axis rule (no axis worse than the standard set) is on from margin {res.rule_switch:g}, "
+                "where the standard set first fits; below it the rule is off, so E_MC can step *up* at that margin: "
+                "the curve is monotone within each regime of the rule."]
+    out += ["", f"Sweep: {res.evaluations} drives, {res.wall_s:.1f} s on this machine.", ""]
+    data["tradeoff"] = res.to_dict()
+    return out
 
 
 HEAD = """
