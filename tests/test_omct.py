@@ -407,3 +407,30 @@ def test_to_dict_shape() -> None:
     assert {x.number for x in TESTS} == set(range(1, 11))
     json.dumps(d, allow_nan=False)
     assert "motioncore.omct" in sys.modules
+
+
+def test_hexapod_omct_output_is_the_pose_its_legs_give() -> None:
+    """On a hexapod the OMCT's output is the drive's pose; the forward kinematics of the kernel's leg
+    lengths gives the same pose, so the same gain and phase (domain §5, issue: OMCT with hexapods)."""
+    from motioncore.hexapod import forward_kinematics
+    from motioncore.omct import _Run, input_history
+
+    sim = replace(STANDARD.apply(HEX), settling_tail_s=0.0)
+    k = KP_INDEX
+    om = FREQUENCIES_RAD_S[k]
+    per = 2 * math.pi / om
+    r = omct(STANDARD, HEX)
+    amp = r.test(1).amplitude[k]
+    w0 = math.ceil((2 + 60 / per) * per / 0.01)  # 60 s of settling: well past the slowest pole
+    w1 = w0 + round(4 * per / 0.01)
+    u = input_history(_Run("pitch", k, amp, w1, w0, w1), om, 0.01, 2 * per, "trim")
+    res = mc.drive(Trajectory(np.arange(w1) * 0.01, u, "omct"), STANDARD, sim)
+    assert sim.hexapod is not None and res.leg_length is not None
+    fk = forward_kinematics(sim.hexapod, res.leg_length[w0:w1], guess=res.position[w0])
+    assert np.max(np.abs(fk - res.position[w0:w1])) < 1e-9
+    t = np.arange(w0, w1) * 0.01
+    basis = np.column_stack([np.ones_like(t), np.sin(om * t), np.cos(om * t)])
+    (_, a, b), *_ = np.linalg.lstsq(basis, fk[:, 4], rcond=None)
+    h = complex(a, b) / amp
+    assert r.test(1).gain[k] == pytest.approx(abs(h), rel=1e-6)
+    assert r.test(1).phase_deg[k] == pytest.approx(math.degrees(math.atan2(h.imag, h.real)), abs=1e-4)
