@@ -115,13 +115,15 @@ class TrajectoryCache:
         with self._lock:
             return sum(self._nbytes(t) for t in self._items.values())
 
-    def get(self, tid: str) -> mc.Trajectory:
+    def get(self, tid: str, keep: bool = True) -> mc.Trajectory:
+        """The parsed trajectory; ``keep=False`` (a one-off read, e.g. a full-resolution series)
+        uses the cache but does not fill it."""
         with self._lock:
             if tid in self._items:
                 self._items.move_to_end(tid)
                 return self._items[tid]
         traj = self._store.load_trajectory(tid)  # NotFound: 404 "trajectory 'x' not found"
-        if self._nbytes(traj) > self._max_bytes:
+        if not keep or self._nbytes(traj) > self._max_bytes:
             return traj
         with self._lock:
             self._items[tid] = traj
@@ -196,7 +198,7 @@ class Services:
     def trajectory_series_arrays(self, tid: str, max_points: int) -> dict[str, Any]:
         """Metadata plus the desired channels as numpy arrays, min/max-decimated (for a streamed answer)."""
         meta = self.store.trajectory_meta(tid)
-        traj = self.trajectories.get(tid)
+        traj = self.trajectories.get(tid, keep=False)  # a read is not the drag path: it does not pin memory
         t, s = decimate_minmax(traj.time, _axis_series(traj.accel, heave_plus_g=False), max_points)
         series: dict[str, Any] = {"time": t}
         for a in mc.AXES:

@@ -64,3 +64,13 @@ def test_allocator_controls_apply_on_glibc() -> None:
         pytest.skip("malloc_trim/mallopt are glibc's")
     assert configure_allocator() is True
     release_memory()  # must not raise
+
+
+def test_a_one_off_read_uses_the_cache_but_does_not_fill_it() -> None:
+    store = _Store({"t": 1000})
+    cache = TrajectoryCache(store)  # type: ignore[arg-type]
+    cache.get("t", keep=False)
+    assert cache.nbytes == 0 and store.loads == 1
+    cache.get("t")
+    cache.get("t", keep=False)
+    assert store.loads == 2 and cache.nbytes > 0
