@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 import motioncore as mc
 from motioncore import fidelity
+from motioncore.metrics import LEGS
 
 from .apierror import ApiInvalid, ApiNotFound
 from .param_meta import parameter_set_from_dict
@@ -236,6 +237,12 @@ class Services:
         series["tilt.pitch"] = res.tilt_pitch
         series["tilt.roll"] = res.tilt_roll
         tail: dict[str, FloatArray] = {f"position.{a}": res.tail_position[:, i] for i, a in enumerate(mc.AXES)}
+        geo = res.simulator.hexapod
+        if geo is not None:  # the six leg lengths, on the same time base and decimation as the pose
+            for k, leg in enumerate(LEGS):
+                series[f"leg.{leg}"] = res.leg_length[:, k]
+                if res.tail_leg_length.shape[0] == res.tail_position.shape[0]:
+                    tail[f"leg.{leg}"] = res.tail_leg_length[:, k]
         compare: dict[str, Any] | None = None
         cres = None
         if req.get("compare") is not None:
@@ -248,6 +255,11 @@ class Services:
                 series[f"cposition.{a}"] = cres.position[:, i]
                 if cres.tail_position.shape[0] == res.tail_position.shape[0]:
                     tail[f"cposition.{a}"] = cres.tail_position[:, i]
+            if geo is not None:
+                for k, leg in enumerate(LEGS):
+                    series[f"cleg.{leg}"] = cres.leg_length[:, k]
+                    if cres.tail_leg_length.shape[0] == res.tail_position.shape[0]:
+                        tail[f"cleg.{leg}"] = cres.tail_leg_length[:, k]
             compare = {"params": cparams.to_dict(), "metrics": metrics_dict(cmetrics),
                        "fidelity": fidelity_classes(cparams, res.simulator)}
         t, dec = decimate_minmax(res.time, series, max_points)
@@ -258,6 +270,11 @@ class Services:
 
         def group(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, FloatArray]:
             return {a: _series(d[f"{prefix}.{a}"]) for a in mc.AXES}
+
+        def legs(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, FloatArray] | None:
+            if f"{prefix}.{LEGS[0]}" not in d:
+                return None
+            return {leg: _series(d[f"{prefix}.{leg}"]) for leg in LEGS}
 
         t_end = float(res.time[-1]) if n else 0.0
         out: dict[str, Any] = {
@@ -277,8 +294,17 @@ class Services:
             "n": n,
             "units": {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2", "position": "m | rad",
                       "heave": "A_heave + g (0 at rest)", "tail.start_s": "s", "tail.duration_s": "s"},
+            "legs": None,
             "compare": None,
         }
+        if geo is not None:
+            lo, hi = geo.leg_length_limits_m
+            out["legs"] = {"length": legs("leg"), "tail": legs("leg", tdec),
+                           "limits": {"min": float(lo), "max": float(hi),
+                                      "neutral": [float(v) for v in geo.neutral_lengths],
+                                      "velocity_m_s": float(geo.leg_velocity_m_s),
+                                      "acceleration_m_s2": float(geo.leg_acceleration_m_s2)},
+                           "units": {"length": "m", "limits": "m, m/s, m/s^2"}}
         if compare is not None:
             compare["produced"] = group("cproduced")
             compare["position"] = group("cposition")
@@ -287,6 +313,7 @@ class Services:
                 ctail = {"position": group("cposition", tdec),
                          "final_position": {a: float(v) for a, v in zip(mc.AXES, cres.final_position, strict=True)}}
             compare["tail"] = ctail
+            compare["legs"] = None if geo is None else {"length": legs("cleg"), "tail": legs("cleg", tdec)}
             out["compare"] = compare
         return out
 

@@ -291,6 +291,48 @@ def test_drive_on_a_simulator_without_settling_tail(client: httpx.Client, traj_i
     assert d["metrics"]["neutral_tolerance"] is None and d["metrics"]["settling_tail_s"] == 0
 
 
+def _stroke_use(lengths: np.ndarray, l0: float, lo: float, hi: float) -> float:
+    """Largest fraction of the stroke on either side of the neutral length (independent of the core)."""
+    return float(max((lengths.max() - l0) / (hi - l0), (l0 - lengths.min()) / (l0 - lo)))
+
+
+def test_drive_on_a_hexapod_carries_the_leg_histories(client: httpx.Client, traj_id: str) -> None:
+    geo = client.get("/api/simulators/hexapod").json()["body"]["hexapod"]
+    req = {"trajectory": traj_id, "params": "paper-illustrative", "compare": "shuttle-standard", "simulator": "hexapod"}
+    full = client.post("/api/drive", json=dict(req, max_points=200_000)).json()
+    legs = full["legs"]
+    assert legs is not None and sorted(legs["length"]) == [f"leg{i}" for i in range(1, 7)]
+    lim = legs["limits"]
+    assert [lim["min"], lim["max"]] == geo["leg_length_limits_m"]
+    assert lim["neutral"] == pytest.approx(geo["neutral_leg_lengths_m"], abs=1e-12)
+    assert lim["velocity_m_s"] == geo["leg_velocity_m_s"] and lim["acceleration_m_s2"] == geo["leg_acceleration_m_s2"]
+    n, nt = len(full["time"]), len(full["tail"]["time"])
+    assert n == full["n"] and nt == full["tail"]["n"] > 0
+    for who, ls, m in (("A", legs, full["metrics"]), ("B", full["compare"]["legs"], full["compare"]["metrics"])):
+        for k in range(6):
+            leg = f"leg{k + 1}"
+            run, tail = np.array(ls["length"][leg]), np.array(ls["tail"][leg])
+            assert run.shape == (n,) and tail.shape == (nt,), (who, leg)
+            # the histories are the ones the metric judged: stroke use from them, by hand
+            l0 = lim["neutral"][k]
+            assert _stroke_use(run, l0, lim["min"], lim["max"]) == pytest.approx(m["legs"]["stroke"][leg], abs=1e-5), (who, leg)
+            assert _stroke_use(tail, l0, lim["min"], lim["max"]) == pytest.approx(m["legs"]["stroke_tail"][leg], abs=1e-5)
+    # A and B differ (different sets), so B's legs are not a copy of A's
+    assert not np.allclose(full["legs"]["length"]["leg1"], full["compare"]["legs"]["length"]["leg1"])
+    # decimated like the other series: same time base, every peak kept
+    dec = client.post("/api/drive", json=dict(req, max_points=200)).json()
+    nd = len(dec["time"])
+    assert nd <= 200 and nd < n
+    for ls, fl in ((dec["legs"], legs), (dec["compare"]["legs"], full["compare"]["legs"])):
+        for leg, v in ls["length"].items():
+            assert len(v) == nd and len(ls["tail"][leg]) == len(dec["tail"]["time"])
+            assert max(v) == pytest.approx(max(fl["length"][leg]), abs=1e-6)
+            assert min(v) == pytest.approx(min(fl["length"][leg]), abs=1e-6)
+    # a per-axis simulator: no legs anywhere
+    v = client.post("/api/drive", json=dict(req, simulator="vms", max_points=200)).json()
+    assert v["legs"] is None and v["compare"]["legs"] is None
+
+
 def test_drive_errors(client: httpx.Client, traj_id: str) -> None:
     r = client.post("/api/drive", json={"trajectory": "nope", "params": "paper-illustrative"})
     assert r.status_code == 404 and "nope" in r.json()["detail"]
