@@ -239,10 +239,10 @@ class Services:
         tail: dict[str, FloatArray] = {f"position.{a}": res.tail_position[:, i] for i, a in enumerate(mc.AXES)}
         geo = res.simulator.hexapod
         if geo is not None:  # the six leg lengths, on the same time base and decimation as the pose
-            for k, leg in enumerate(LEGS):
-                series[f"leg.{leg}"] = res.leg_length[:, k]
+            for j, leg in enumerate(LEGS):
+                series[f"leg.{leg}"] = res.leg_length[:, j]
                 if res.tail_leg_length.shape[0] == res.tail_position.shape[0]:
-                    tail[f"leg.{leg}"] = res.tail_leg_length[:, k]
+                    tail[f"leg.{leg}"] = res.tail_leg_length[:, j]
         compare: dict[str, Any] | None = None
         cres = None
         if req.get("compare") is not None:
@@ -256,10 +256,10 @@ class Services:
                 if cres.tail_position.shape[0] == res.tail_position.shape[0]:
                     tail[f"cposition.{a}"] = cres.tail_position[:, i]
             if geo is not None:
-                for k, leg in enumerate(LEGS):
-                    series[f"cleg.{leg}"] = cres.leg_length[:, k]
+                for j, leg in enumerate(LEGS):
+                    series[f"cleg.{leg}"] = cres.leg_length[:, j]
                     if cres.tail_leg_length.shape[0] == res.tail_position.shape[0]:
-                        tail[f"cleg.{leg}"] = cres.tail_leg_length[:, k]
+                        tail[f"cleg.{leg}"] = cres.tail_leg_length[:, j]
             compare = {"params": cparams.to_dict(), "metrics": metrics_dict(cmetrics),
                        "fidelity": fidelity_classes(cparams, res.simulator)}
         t, dec = decimate_minmax(res.time, series, max_points)
