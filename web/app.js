@@ -16,6 +16,7 @@ import { ParamsTable } from "./params_table.js";
 import { Overlays } from "./overlays.js";
 import { MetricsPanel } from "./metrics.js";
 import { TravelPlots } from "./travel.js";
+import { LegPlots } from "./legs.js";
 import { TrajectoryPanel } from "./trajectory.js";
 import { OptimizePanel, DEFAULT_WEIGHTS } from "./optimize.js";
 import { Viewer } from "./viewer.js";
@@ -56,9 +57,10 @@ const fidelity = new FidelityCharts($("fid-translation"), $("fid-rotation"), onD
 const table = new ParamsTable($("ptable").querySelector("tbody"), onCellEdit);
 const overlays = new Overlays($("overlays"), (t) => viewer.seek(t, true));
 const travel = new TravelPlots($("travel"), (t) => viewer.seek(t, true));
+const legPlots = new LegPlots($("legs"), $("legs-card"), (t) => viewer.seek(t, true));
 table.attachExtras($("pextras").querySelector("tbody"));
 const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"), emc: $("emc"), bars: $("travel-bars"),
-                                   tail: $("tail-table"), violations: $("violations") });
+                                   tail: $("tail-table"), violations: $("violations"), legs: $("leg-table") });
 const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
   fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
@@ -288,6 +290,7 @@ async function drawPanels() {
   await renderPanels();
   if (job !== drawSeq) return;
   updateLive(S.t);
+  if (legsStale) store.run(["legs"]);
   MT.drives += 1;
   $("drive-time").textContent = `drive ${lastTimes.request.toFixed(0)} ms · overlays ${lastTimes.overlays.toFixed(0)} ms` +
     ` (${lastTimes.path}) · other panels ${(performance.now() - t0).toFixed(0)} ms`;
@@ -417,9 +420,22 @@ subscribe(["a", "b", "regions"], function fidelityCharts(_s, changed, meta) {
 
 subscribe(["drive", "units"], function drawn() { drawDrive(); });
 
+// The leg-stroke panel (hexapod simulators; hidden otherwise).  Like the travel plots it follows
+// the release: while a point is held or a newer answer is on its way it waits, and drawPanels()
+// re-runs it.  A drive for another simulator than the one chosen hides it until that one's answer.
+let legsStale = false;
+subscribe(["drive", "units", "sim"], function legs() {
+  const d = S.drive;
+  if (!d || d.simulatorId !== S.sim) { legsStale = false; legPlots.render(null, S.units); return; }
+  if (fidelity.dragging || driveClient.busy) { legsStale = true; return; }
+  legsStale = false;
+  legPlots.render(d, S.units, S.margin).then(() => { MT.legDraws = (MT.legDraws ?? 0) + 1; });
+});
+
 subscribe(["t"], function cursor() {
   overlays.setCursor(S.t);
   travel.setCursor(S.t);
+  legPlots.setCursor(S.t);
 });
 
 subscribe(["drive", "t", "view", "units", "a", "b", "traj", "sim"], function live(_s, changed) {

@@ -43,8 +43,48 @@ export function rmsRows(drive, units) {
   });
 }
 
+const LEGS = ["leg1", "leg2", "leg3", "leg4", "leg5", "leg6"];
+const QTY = { stroke: "stroke", velocity: "rate", acceleration: "accel" };
+
+/** A hexapod's leg use in one metrics object: the binding leg, and the largest stroke (run or
+ *  tail), rate and acceleration use over the six legs, each with its leg and whether it is over
+ *  its bound (stroke: the margin; rate, acceleration: the leg limit).  null for a per-axis simulator. */
+export function legUse(m, margin) {
+  const L = m?.legs;
+  if (!L) return null;
+  const worst = (pick) => LEGS.reduce((best, leg) => {
+    const v = pick(leg);
+    return v !== null && v !== undefined && (best === null || v > best.use) ? { leg, use: v } : best;
+  }, null);
+  const stroke = worst((leg) => Math.max(L.stroke[leg] ?? -Infinity, L.stroke_tail?.[leg] ?? -Infinity));
+  const rate = worst((leg) => L.velocity?.[leg]);
+  const accel = worst((leg) => L.acceleration?.[leg]);
+  const over = (q, v) => v !== null && v.use > (q === "stroke" ? margin : 1) + 1e-12;
+  return { binding: L.binding, stroke, rate, accel,
+           over: { stroke: over("stroke", stroke), rate: over("rate", rate), accel: over("accel", accel) } };
+}
+
+/** The KPI line of a hexapod set: feasible or not in leg space, the binding leg and the leg use. */
+function legLine(m, lu, margin) {
+  const b = lu.binding;
+  const part = (q, x) => (x === null ? "" : `<span class="leg-use-${q}${lu.over[q] ? " worse" : ""}" ` +
+    `data-over="${lu.over[q] ? 1 : 0}">${q} ${pct0(x.use)} (${x.leg})</span>`);
+  const verdict = m.feasible
+    ? `<span class="better">feasible: every leg within stroke × ${margin} and its rate / acceleration limits</span>`
+    : `<span class="worse infeasible" title="${esc((m.violations ?? []).join("\n"))}">infeasible in leg space</span>`;
+  let bind = "";
+  if (b) {
+    const q = QTY[b.quantity] ?? b.quantity;
+    const at = b.time_s !== null && b.time_s !== undefined ? ` at ${fmt(b.time_s, 3)} s` : "";
+    bind = `<span class="leg-binding${lu.over[q] ? " worse" : ""}">binding ${esc(b.leg)} ${esc(q)} ${pct0(b.use)}${at}</span><br>`;
+  }
+  return `${verdict}<div class="leg-use">${bind}${part("stroke", lu.stroke)} · ${part("rate", lu.rate)} · ` +
+    `${part("accel", lu.accel)}</div>`;
+}
+
 export class MetricsPanel {
-  constructor({ chart, table, emc, bars, tail, violations }) {
+  constructor({ chart, table, emc, bars, tail, violations, legs = null }) {
+    this.legsEl = legs;
     this.chart = chart;
     this.table = table;
     this.emc = emc;
@@ -60,6 +100,7 @@ export class MetricsPanel {
     this._violations(drive, names);
     this._bars(drive, margin, names);
     this._tail(drive, margin, names);
+    this._legs(drive, margin, names);
     return this._chart(rows, units, names, !!drive.compare);
   }
 
@@ -118,6 +159,8 @@ export class MetricsPanel {
     const a = drive.metrics, b = drive.compare?.metrics;
     const feas = (m) => {
       const v = m.violations ?? [];
+      const lu = legUse(m, margin);
+      if (lu) return legLine(m, lu, margin);
       if (m.feasible) return `<span class="better">feasible: travel and tail within margin ${margin}</span>`;
       const over = overTravel(m, margin);
       const named = over.slice(0, 2).map((o) => `${o.axis} ${o.where} ${pct0(o.travel)}`).join(", ");
@@ -135,6 +178,36 @@ export class MetricsPanel {
       `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div></div>` +
       `<div class="kpi vs" id="b-vs-a" data-verdict="${verdict}"><div class="k">E<sub>MC</sub> B vs A</div>` +
       `<div class="v ${verdict}">${pctText(p)}</div><div class="s">${note}</div></div>`;
+  }
+
+  /** Hexapod: per leg, the stroke use over the run and the tail, the rate and acceleration use
+   *  (fractions of the limits, in %), red when over; the binding leg marked.  Empty otherwise. */
+  _legs(drive, margin, names) {
+    if (!this.legsEl) return;
+    const ma = drive.metrics, mb = drive.compare?.metrics;
+    if (!ma.legs) { this.legsEl.innerHTML = ""; this.legsEl.hidden = true; return; }
+    this.legsEl.hidden = false;
+    const pct = (v) => (v === null || v === undefined ? "–" : `${(v * 100).toFixed(0)} %`);
+    const cell = (v, lim, k) => `<td class="${v > lim + 1e-12 ? "worse" : ""}" data-k="${k}">${pct(v)}</td>`;
+    const sets = [["A", ma, COLORS.a, names.a], ...(mb?.legs ? [["B", mb, COLORS.b, names.b]] : [])];
+    const head = `<thead><tr><th>leg use</th>` + sets.map(([w, , c, n]) =>
+      `<th style="color:${c}" title="${esc(n)}">stroke ${w}</th><th style="color:${c}">tail ${w}</th>` +
+      `<th style="color:${c}">rate ${w}</th><th style="color:${c}">accel ${w}</th>`).join("") + `</tr></thead>`;
+    const body = LEGS.map((leg) => `<tr data-leg="${leg}"><td>${leg}</td>` + sets.map(([w, m]) => {
+      const L = m.legs, bind = L.binding?.leg === leg ? " binding" : "";
+      return cell(L.stroke[leg], margin, `stroke-${w}${bind}`) + cell(L.stroke_tail?.[leg], margin, `tail-${w}`) +
+        cell(L.velocity?.[leg], 1, `rate-${w}`) + cell(L.acceleration?.[leg], 1, `accel-${w}`);
+    }).join("") + `</tr>`).join("");
+    const lim = ma.legs.limits ?? {};
+    const cap = `<caption>Leg use (hexapod: the legs are the constraints). Stroke = fraction of the stroke on that side ` +
+      `of the neutral length, ≤ margin ${margin}; rate ≤ ${fmt(lim.velocity_m_s, 3)} m/s, acceleration ≤ ` +
+      `${fmt(lim.acceleration_m_s2, 3)} m/s². ◆ binding leg.</caption>`;
+    this.legsEl.innerHTML = cap + head + `<tbody>${body}</tbody>`;
+    for (const [w, m] of sets) {
+      const b = m.legs.binding?.leg;
+      const td = b ? this.legsEl.querySelector(`tr[data-leg="${b}"] td[data-k^="stroke-${w}"]`) : null;
+      if (td) td.insertAdjacentText("afterbegin", "◆ ");
+    }
   }
 
   _violations(drive, names) {

@@ -1,0 +1,103 @@
+// Leg-stroke panel (hexapod simulators only): the six actuator lengths over the run and the
+// settling tail, one subplot per leg (leg1 | leg2 / leg3 | leg4 / leg5 | leg6), set A solid and
+// set B dashed, with the stroke limits (dashed), the margin (dotted: margin x the stroke on each
+// side of that leg's neutral length) and the neutral length (thin grey).  The tail after the run
+// is shaded like the cab travel plot (travel.js).  For a per-axis simulator (drive.legs null)
+// the card is hidden.  Lengths come in m from the server (drive.legs, docs/api.md) and are shown
+// in the page's length unit.
+
+import { toDisplay } from "./units.js";
+import { COLORS, GRID_ORDER, TimeGrid, axisRefs, gridLayout, line } from "./plots.js";
+import { TAIL_FILL } from "./travel.js";
+
+export const LEGS = ["leg1", "leg2", "leg3", "leg4", "leg5", "leg6"];
+const NEUTRAL = "#b7c0cc";
+
+/** Subplot slot of each leg in the 3 x 2 grid (reusing the grid of the travel plots). */
+const slot = (k) => GRID_ORDER[k];
+
+const len = (v, units) => toDisplay(v, "surge", "position", units);
+
+export class LegPlots extends TimeGrid {
+  constructor(el, card, onTime) {
+    super(el, onTime);
+    this.card = card;
+    this.shown = false;
+  }
+
+  /** Draws drive.legs, or hides the card when the simulator has no hexapod geometry. */
+  render(drive, units, margin = 1) {
+    const legs = drive?.legs ?? null;
+    if (!legs || !legs.length) {
+      this.card.hidden = true;
+      if (this.shown) { Plotly.purge(this.el); this.bound = false; }
+      this.shown = false;
+      this.tail = null;
+      return Promise.resolve();
+    }
+    const wasHidden = this.card.hidden;
+    this.card.hidden = false;
+    this.shown = true;
+    const t = drive.time;
+    const tail = legs.tail && drive.tail?.time?.length ? drive.tail : null;
+    const tRun = t[t.length - 1];
+    const tEnd = tail ? tail.time[tail.time.length - 1] : tRun;
+    const tt = tail ? t.concat(tail.time) : t;
+    const lim = legs.limits;
+    const cl = drive.compare?.legs ?? null;
+    const unit = units.length;
+    const data = [];
+    LEGS.forEach((leg, k) => {
+      const refs = axisRefs(slot(k));
+      const l0 = lim.neutral[k];
+      for (const v of [lim.min, lim.max]) {
+        data.push(line([0, tEnd], len([v, v], units), COLORS.limit, { refs, dash: "dash", width: 1.2, hover: false,
+                                                                      name: "stroke limit" }));
+      }
+      if (margin < 1) {
+        for (const v of [l0 - margin * (l0 - lim.min), l0 + margin * (lim.max - l0)]) {
+          data.push(line([0, tEnd], len([v, v], units), COLORS.limit, { refs, dash: "dot", width: 1, hover: false,
+                                                                        name: "margin" }));
+        }
+      }
+      data.push(line([0, tEnd], len([l0, l0], units), NEUTRAL, { refs, width: 1, hover: false, name: "neutral" }));
+      const a = tail ? legs.length[leg].concat(legs.tail[leg]) : legs.length[leg];
+      data.push(line(tt, len(a, units), COLORS.a, { name: `set A ${leg}`, refs, width: 1.5 }));
+      if (cl?.length) {
+        const withTail = tail && cl.tail;
+        const b = withTail ? cl.length[leg].concat(cl.tail[leg]) : cl.length[leg];
+        data.push(line(withTail ? tt : t, len(b, units), COLORS.b, { name: `set B ${leg}`, refs, width: 1.5, dash: "dash" }));
+      }
+    });
+    const byAxis = Object.fromEntries(GRID_ORDER.map((a, k) => [a, LEGS[k]]));
+    const layout = gridLayout((axis) => `${byAxis[axis]} length  [${unit}]`, { tmax: tEnd, cursor: this.cursor });
+    // the same y range on every leg: the full stroke with a little room, or more if a leg goes past it
+    const all = [legs.length, legs.tail, cl?.length, cl?.tail].filter(Boolean).flatMap((g) => LEGS.map((leg) => g[leg]));
+    const lo = Math.min(lim.min, ...all.map((v) => Math.min(...v)));
+    const hi = Math.max(lim.max, ...all.map((v) => Math.max(...v)));
+    const pad = 0.06 * (hi - lo);
+    GRID_ORDER.forEach((axis) => { layout[axisRefs(axis).yl].range = len([lo - pad, hi + pad], units); });
+    if (tail) {
+      GRID_ORDER.forEach((axis, k) => {
+        const r = axisRefs(axis);
+        layout.shapes.push({ type: "rect", xref: r.x, yref: `${r.y} domain`, x0: tRun, x1: tEnd, y0: 0, y1: 1,
+                             fillcolor: TAIL_FILL, line: { width: 0 }, layer: "below", name: "settling tail" });
+        if (k < 2) {
+          layout.annotations.push({ text: `settling tail (rest, ${Math.round(tail.duration_s)} s)`, xref: r.x,
+                                    yref: `${r.y} domain`, x: tEnd, y: 1.02, xanchor: "right",
+                                    yanchor: "bottom", showarrow: false, font: { size: 10.5, color: "#4b5870" },
+                                    bgcolor: TAIL_FILL, borderpad: 1, name: "settling tail" });
+        }
+      });
+    }
+    this.tail = tail ? { start: tRun, end: tEnd } : null;
+    const p = this.draw(data, layout);
+    // the card was hidden while plotly measured it: let it size itself to the card now shown
+    return wasHidden ? p.then(() => Plotly.Plots.resize(this.el)) : p;
+  }
+
+  setCursor(t) {
+    this.cursor = t;
+    return this.shown ? super.setCursor(t) : Promise.resolve();
+  }
+}
