@@ -173,11 +173,23 @@ export class MetricsPanel {
     const verdict = !b || p === null ? "" : !b.feasible ? "worse" : p < 0 ? "better" : p > 0 ? "worse" : "";
     const note = !b ? "lower is better" : !b.feasible ? `<span class="worse">B is infeasible: not a usable gain</span>`
       : !a.feasible ? "lower is better · A is infeasible" : "lower is better · both feasible";
+    // what the pilot senses (motioncore.perception): the perceived error and how long a false cue is felt
+    const perceived = (m, id) => {
+      const q = m?.perceived;
+      if (!q) return "";
+      const felt = Object.entries(q.time_above_s ?? {}).filter(([, t]) => t > 0).sort((x, y) => y[1] - x[1]).slice(0, 2)
+        .map(([ax, t]) => `${esc(ax)} ${t.toFixed(0)} s`).join(", ");
+      return `<div class="s perceived" id="${id}" title="E_MC's form on what the otolith and canal models sense; ` +
+        `time the sensed false cue exceeds the threshold, per axis">perceived ${fmt(q.error, 4)} · false cue felt: ` +
+        `${felt || "never"}</div>`;
+    };
+    const pp = b?.perceived && a.perceived ? pctChange(a.perceived.error, b.perceived.error) : null;
     this.emc.innerHTML =
-      `<div class="kpi a"><div class="k">E<sub>MC</sub> set A · ${esc(names.a)}</div><div class="v" id="emc-a">${fmt(a.emc, 4)}</div><div class="s">${feas(a)}</div></div>` +
-      `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div></div>` +
+      `<div class="kpi a"><div class="k">E<sub>MC</sub> set A · ${esc(names.a)}</div><div class="v" id="emc-a">${fmt(a.emc, 4)}</div><div class="s">${feas(a)}</div>${perceived(a, "perceived-a")}</div>` +
+      `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div>${b ? perceived(b, "perceived-b") : ""}</div>` +
       `<div class="kpi vs" id="b-vs-a" data-verdict="${verdict}"><div class="k">E<sub>MC</sub> B vs A</div>` +
-      `<div class="v ${verdict}">${pctText(p)}</div><div class="s">${note}</div></div>`;
+      `<div class="v ${verdict}">${pctText(p)}</div><div class="s">${note}</div>` +
+      `${pp !== null ? `<div class="s perceived" id="perceived-vs">perceived ${pctText(pp)}</div>` : ""}</div>`;
   }
 
   /** Hexapod: per leg, the stroke use over the run and the tail, the rate and acceleration use

@@ -97,6 +97,19 @@ def test_first_screen_standard_vs_optimised_on_the_shuttle(page, mt_server) -> N
     shot(page, "issue10-first-screen")
 
 
+def test_metric_cards_show_what_the_pilot_senses(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    """The perceived-motion error and the time a false cue is felt, beside E_MC, for A and B."""
+    open_dashboard(page, mt_server)
+    wait_js(page, "!!window.__mt.state.drive && !!window.__mt.state.drive.compare")
+    d = page.evaluate("(() => { const m = window.__mt.state.drive; return [m.metrics.perceived, m.compare.metrics.perceived]; })()")
+    for (q, el) in zip(d, ("#perceived-a", "#perceived-b"), strict=True):
+        text = page.locator(el).inner_text()
+        assert text.startswith("perceived ") and f"{q['error']:.4g}"[:4] in text, (text, q["error"])
+        worst = max(q["time_above_s"].items(), key=lambda kv: kv[1])
+        assert (f"{worst[0]} {worst[1]:.0f} s" in text) if worst[1] > 0 else ("never" in text), text
+    assert "perceived" in page.locator("#perceived-vs").inner_text()
+
+
 def test_fidelity_labels_inside_and_apart_for_any_set(page, mt_server) -> None:  # type: ignore[no-untyped-def]
     open_dashboard(page, mt_server)
     assert_fidelity_geometry(page)   # the seeded optimised set as B
