@@ -179,7 +179,7 @@ export class MetricsPanel {
       if (!q) return "";
       const felt = Object.entries(q.time_above_s ?? {}).filter(([, t]) => t > 0).sort((x, y) => y[1] - x[1]).slice(0, 2)
         .map(([ax, t]) => `${esc(ax)} ${t.toFixed(0)} s`).join(", ");
-      return `<div class="s perceived" id="${id}" title="E_MC's form on what the otolith and canal models sense; ` +
+      return `<div class="perceived" id="${id}" title="E_MC's form on what the otolith and canal models sense; ` +
         `time the sensed false cue exceeds the threshold, per axis">perceived ${fmt(q.error, 4)} · false cue felt: ` +
         `${felt || "never"}</div>`;
     };
@@ -189,7 +189,7 @@ export class MetricsPanel {
       `<div class="kpi b"><div class="k">E<sub>MC</sub> set B · ${esc(names.b)}</div><div class="v" id="emc-b">${b ? fmt(b.emc, 4) : "–"}</div><div class="s">${b ? feas(b) : "no comparison set"}</div>${b ? perceived(b, "perceived-b") : ""}</div>` +
       `<div class="kpi vs" id="b-vs-a" data-verdict="${verdict}"><div class="k">E<sub>MC</sub> B vs A</div>` +
       `<div class="v ${verdict}">${pctText(p)}</div><div class="s">${note}</div>` +
-      `${pp !== null ? `<div class="s perceived" id="perceived-vs">perceived ${pctText(pp)}</div>` : ""}</div>`;
+      `${pp !== null ? `<div class="perceived" id="perceived-vs">perceived ${pctText(pp)}</div>` : ""}</div>`;
   }
 
   /** Hexapod: per leg, the stroke use over the run and the tail, the rate and acceleration use
