@@ -7,8 +7,7 @@
 // in the page's length unit.
 
 import { toDisplay } from "./units.js";
-import { COLORS, GRID_ORDER, TimeGrid, axisRefs, gridLayout, line } from "./plots.js";
-import { TAIL_FILL } from "./travel.js";
+import { COLORS, GRID_ORDER, TimeGrid, axisRefs, gridLayout, line, tailBands } from "./plots.js";
 
 export const LEGS = ["leg1", "leg2", "leg3", "leg4", "leg5", "leg6"];
 const NEUTRAL = "#b7c0cc";
@@ -77,19 +76,7 @@ export class LegPlots extends TimeGrid {
     const hi = Math.max(lim.max, ...all.map((v) => Math.max(...v)));
     const pad = 0.06 * (hi - lo);
     GRID_ORDER.forEach((axis) => { layout[axisRefs(axis).yl].range = len([lo - pad, hi + pad], units); });
-    if (tail) {
-      GRID_ORDER.forEach((axis, k) => {
-        const r = axisRefs(axis);
-        layout.shapes.push({ type: "rect", xref: r.x, yref: `${r.y} domain`, x0: tRun, x1: tEnd, y0: 0, y1: 1,
-                             fillcolor: TAIL_FILL, line: { width: 0 }, layer: "below", name: "settling tail" });
-        if (k < 2) {
-          layout.annotations.push({ text: `settling tail (rest, ${Math.round(tail.duration_s)} s)`, xref: r.x,
-                                    yref: `${r.y} domain`, x: tEnd, y: 1.02, xanchor: "right",
-                                    yanchor: "bottom", showarrow: false, font: { size: 10.5, color: "#4b5870" },
-                                    bgcolor: TAIL_FILL, borderpad: 1, name: "settling tail" });
-        }
-      });
-    }
+    if (tail) tailBands(layout, tRun, tEnd, tail.duration_s);
     this.tail = tail ? { start: tRun, end: tEnd } : null;
     const p = this.draw(data, layout);
     // the card was hidden while plotly measured it: let it size itself to the card now shown

@@ -51,6 +51,25 @@ export function gridLayout(titles, { tmax = 1, cursor = null, xtitle = "time [s]
 }
 
 /** Move the vertical time cursor on every subplot of a grid figure. */
+export const TAIL_FILL = "rgba(120, 134, 156, 0.13)";
+
+/** The settling tail after the run on a six-subplot time grid: one shaded band per subplot (after
+ *  the six cursor lines, shapes[0..5], which moveCursor moves) and a label in the top row's title
+ *  line, over the band (the plot area holds the limit lines). */
+export function tailBands(layout, tRun, tEnd, durationS) {
+  GRID_ORDER.forEach((axis, k) => {
+    const r = axisRefs(axis);
+    layout.shapes.push({ type: "rect", xref: r.x, yref: `${r.y} domain`, x0: tRun, x1: tEnd, y0: 0, y1: 1,
+                         fillcolor: TAIL_FILL, line: { width: 0 }, layer: "below", name: "settling tail" });
+    if (k < 2) {
+      layout.annotations.push({ text: `settling tail (rest, ${Math.round(durationS)} s)`, xref: r.x,
+                                yref: `${r.y} domain`, x: tEnd, y: 1.02, xanchor: "right",
+                                yanchor: "bottom", showarrow: false, font: { size: 10.5, color: "#4b5870" },
+                                bgcolor: TAIL_FILL, borderpad: 1, name: "settling tail" });
+    }
+  });
+}
+
 export function moveCursor(el, t) {
   if (!el._fullLayout) return Promise.resolve();
   const upd = {};

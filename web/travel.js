@@ -4,9 +4,7 @@
 // labelled "settling tail (rest)", because travel limits must hold there too.
 
 import { AXES, label, toDisplay } from "./units.js";
-import { COLORS, GRID_ORDER, TimeGrid, axisRefs, gridLayout, line } from "./plots.js";
-
-export const TAIL_FILL = "rgba(120, 134, 156, 0.13)";
+import { COLORS, TimeGrid, axisRefs, gridLayout, line, tailBands } from "./plots.js";
 
 /** The run's samples followed by the tail's (both SI), for one axis. */
 function joined(run, tail) {
@@ -43,21 +41,7 @@ export class TravelPlots extends TimeGrid {
       }
     }
     const layout = gridLayout((a) => `cab ${a}  [${label(a, "position", units)}]`, { tmax: tEnd, cursor: this.cursor });
-    if (tail) {
-      // after the six cursor lines (shapes[0..5], moved by moveCursor): one shaded band per subplot
-      GRID_ORDER.forEach((axis, k) => {
-        const r = axisRefs(axis);
-        layout.shapes.push({ type: "rect", xref: r.x, yref: `${r.y} domain`, x0: tRun, x1: tEnd, y0: 0, y1: 1,
-                             fillcolor: TAIL_FILL, line: { width: 0 }, layer: "below", name: "settling tail" });
-        if (k < 2) {
-          // in the title row, over the band (the plot area holds the limit lines)
-          layout.annotations.push({ text: `settling tail (rest, ${Math.round(tail.duration_s)} s)`, xref: r.x,
-                                    yref: `${r.y} domain`, x: tEnd, y: 1.02, xanchor: "right",
-                                    yanchor: "bottom", showarrow: false, font: { size: 10.5, color: "#4b5870" },
-                                    bgcolor: TAIL_FILL, borderpad: 1, name: "settling tail" });
-        }
-      });
-    }
+    if (tail) tailBands(layout, tRun, tEnd, tail.duration_s);
     this.tail = tail ? { start: tRun, end: tEnd } : null;
     return this.draw(data, layout);
   }
