@@ -207,8 +207,13 @@ const driveClient = new DriveClient({
     MT.errors.push(String(e.detail ?? e.message));
     status(`drive failed: ${e.detail ?? e.message}`, true);
   },
+  // a change undone while its drive was in flight: the screen shows the wanted state already;
+  // the panels held back meanwhile follow
+  onSettled: () => { afterPaint().then(drawPanels); },
 });
 MT.drive = driveClient;
+// tests: every panel shows the drive of the state asked for last, and nothing newer is coming
+MT.settled = () => !driveClient.busy && drawnKey !== null && drawnKey === driveClient.wantedKey && !panelsStale;
 let driveInfo = null;   // {key, requestMs, ...} of the answer in S.drive
 let drawnKey = null;    // key of the state the overlays show
 let drawSeq = 0;

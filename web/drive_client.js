@@ -14,15 +14,16 @@
 //   answer carries it again under `compare`.
 //
 // onResult(drive, info) gets every answer handed on, info = {key, seq, body, requestMs};
-// onError(error, info) every failure that is not an abort.
+// onError(error, info) every failure that is not an abort; onSettled(key) when the state asked
+// for last turns out to be the one already handed on (nothing new will come for it).
 
 import * as api from "./api.js";
 
 const postDrive = (body, signal) => api.request("api/drive", { method: "POST", json: body, signal });
 
 export class DriveClient {
-  constructor({ onResult, onError = () => {}, post = postDrive }) {
-    Object.assign(this, { onResult, onError, post });
+  constructor({ onResult, onError = () => {}, onSettled = () => {}, post = postDrive }) {
+    Object.assign(this, { onResult, onError, onSettled, post });
     this.seq = 0;
     this.inFlight = null;     // {seq, key, ctrl}
     this.pending = null;      // {body, key}
@@ -80,19 +81,24 @@ export class DriveClient {
       else this.cache = ckey !== null && d.compare ? { key: ckey, compare: d.compare } : null;
       if (!body.compare) d.compare = null;
     }
-    // the slot is free: the newest state goes out before this answer is drawn
+    // the slot is free: the newest state goes out before this answer is drawn, unless it is the
+    // state that will be on screen once this answer is handed on (or not)
+    const delivers = !err && !superseded && seq >= this.deliveredSeq;   // never an older answer after a newer one
+    const shown = delivers ? key : this.deliveredKey;
     this.inFlight = null;
     const next = this.pending;
     this.pending = null;
-    if (next && next.key !== this.deliveredKey && !(next.key === key && !err && !superseded)) {
-      this._send(next.body, next.key);
-    }
+    if (next && next.key !== shown) this._send(next.body, next.key);
     const info = { key, seq, body, requestMs };
-    if (superseded) return;
-    if (err) { this.onError(err, info); return; }
-    if (seq < this.deliveredSeq) return;   // never an older answer after a newer one
-    this.deliveredSeq = seq;
-    this.deliveredKey = key;
-    this.onResult(d, info);
+    if (delivers) {
+      this.deliveredSeq = seq;
+      this.deliveredKey = key;
+      this.onResult(d, info);
+    } else if (err && !superseded) {
+      this.onError(err, info);
+    }
+    // the state asked for last is the one on screen and nothing more is coming (e.g. a
+    // change made and undone while its drive was in flight, the request aborted)
+    if (!this.busy && this.wantedKey === this.deliveredKey && !delivers) this.onSettled(this.deliveredKey);
   }
 }

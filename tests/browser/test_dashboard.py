@@ -47,9 +47,11 @@ def select_trajectory(page, name: str) -> None:  # type: ignore[no-untyped-def]
     value = page.evaluate(
         "(n) => [...document.querySelectorAll('#traj-select option')].find((o) => o.textContent === n)?.value", name)
     assert value is not None, f"trajectory {name} not in the picker"
-    before = page.evaluate("window.__mt.drives")
     page.select_option("#traj-select", value)
-    page.wait_for_function("(n) => window.__mt.drives > n && window.__mt.state.drive", arg=before)
+    # every panel shows this trajectory's drive (a new answer, or the one already on screen when
+    # the selection came back to it while another drive was in flight) and nothing newer is coming
+    page.wait_for_function(
+        "(id) => window.__mt.settled() && JSON.parse(window.__mt.drive.deliveredKey).trajectory === id", arg=value)
 
 
 def test_page_loads_without_console_errors(page, mt_server) -> None:  # type: ignore[no-untyped-def]

@@ -101,3 +101,45 @@ def test_stale_drive_answer_never_overwrites_a_newer_state(page, mt_server) -> N
         got = overlay_series(page, axis, "set A")
         assert got == pytest.approx([v * f for v in expected[axis]], rel=1e-9, abs=1e-9), axis
     assert page.mt_log.problems() == []
+
+
+# The client's queue rules, in the page, with a scripted ``post`` whose answers the test releases.
+CLIENT_HARNESS = """async (script) => {
+    const { DriveClient } = await import('./drive_client.js');
+    const gates = [], log = [];
+    const post = (body, signal) => new Promise((resolve, reject) => {
+        gates.push(() => resolve({ state: body.params }));
+        signal.addEventListener('abort', () => { const e = new Error('aborted'); e.name = 'AbortError'; reject(e); });
+    });
+    const c = new DriveClient({ post, onResult: (d) => log.push('result ' + d.state),
+                                onSettled: (k) => log.push('settled ' + JSON.parse(k).params) });
+    const tick = () => new Promise((r) => setTimeout(r, 0));
+    for (const [op, arg, urgent] of script) {
+        if (op === 'ask') c.request({ params: arg, compare: null }, { urgent: !!urgent });
+        else if (gates[arg]) gates[arg](); else log.push('nothing to answer ' + arg);
+        await tick(); await tick();
+    }
+    return { log, sent: c.sent, busy: c.busy, shown: c.deliveredKey && JSON.parse(c.deliveredKey).params };
+}"""
+
+
+def run_client(page, script):  # type: ignore[no-untyped-def]
+    return page.evaluate(CLIENT_HARNESS, script)
+
+
+def test_drive_client_ends_on_the_state_asked_for_last(page, mt_server) -> None:  # type: ignore[no-untyped-def]
+    open_dashboard(page, mt_server)
+    # X shown; Y asked for (in flight); back to X while Y is in flight; Y's answer comes in: the
+    # client must ask for X again, not leave Y on screen (a drag out and back within one request)
+    r = run_client(page, [["ask", "X"], ["release", 0], ["ask", "Y"], ["ask", "X"], ["release", 1], ["release", 2]])
+    assert r["log"] == ["result X", "result Y", "result X"], r
+    assert r["shown"] == "X" and not r["busy"] and r["sent"] == 3, r
+    # the same, but the return to X is urgent (a select): Y is aborted and X, already on screen,
+    # is not fetched again; the app is told the screen is settled
+    r = run_client(page, [["ask", "X"], ["release", 0], ["ask", "Y", True], ["ask", "X", True]])
+    assert r["log"] == ["result X", "settled X"], r
+    assert r["shown"] == "X" and not r["busy"] and r["sent"] == 2, r
+    # a newer state replaces the queued one; an answer of an older state never follows a newer one
+    r = run_client(page, [["ask", "A"], ["ask", "B"], ["ask", "C"], ["release", 0], ["release", 1]])
+    assert r["log"] == ["result A", "result C"], r
+    assert r["shown"] == "C" and r["sent"] == 2, r
