@@ -11,7 +11,9 @@ pilot-offset false cues with optional compensation, and an ALARMS-like limiter.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -40,7 +42,7 @@ from .config import (
 )
 
 __all__ = ["DriveResult", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
-           "FLAG_VELOCITY"]
+           "FLAG_VELOCITY", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -224,3 +226,46 @@ def drive_batch_resampled(u: FloatArray, vectors: FloatArray, sim: Simulator,
         out = np.empty((p.shape[0], N_SUMS))
     _kernel.run_batch(u, p, cfgs, out)
     return BatchSums.from_array(out)
+
+
+SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]
+"""One batch kernel call: ``(u, vectors, configs)`` = the input at the drive rate (N, 6) float64
+C-contiguous, the parameter vectors (M, 12) float64 and their kernel records (M,) of ``CFG_DTYPE``."""
+
+
+def run_sums(u: FloatArray, vectors: FloatArray, configs: npt.NDArray[np.void]) -> FloatArray:
+    """The batch kernel on one task: a new (M, N_SUMS) float64 array of sums (layout: ``drive.config``).
+
+    A pure function of its inputs (no simulator object, nothing global), so that an executor can run
+    it anywhere, e.g. in another process; :class:`LocalExecutor` and the Dask executor both call it.
+    """
+    uu = np.ascontiguousarray(u, dtype=np.float64)
+    p = np.ascontiguousarray(np.atleast_2d(np.asarray(vectors, dtype=np.float64)))
+    if uu.ndim != 2 or uu.shape[1] != 6:
+        raise ValueError(f"u must be (N, 6), got {uu.shape}")
+    if p.shape[1] != 12:
+        raise ValueError(f"vectors must be (M, 12), got {p.shape}")
+    if configs.dtype != CFG_DTYPE or configs.shape != (p.shape[0],):
+        raise ValueError(f"configs must be ({p.shape[0]},) records of CFG_DTYPE, got {configs.shape} {configs.dtype}")
+    out = np.empty((p.shape[0], N_SUMS))
+    _kernel.run_batch(uu, p, np.ascontiguousarray(configs), out)
+    return out
+
+
+class SumsExecutor(Protocol):
+    """Runs batch-kernel tasks: ``map_sums(tasks)[k]`` is ``run_sums(*tasks[k])`` (same numbers), in order.
+
+    The robust optimiser sends one task per family member per batch (docs/robust.md); an executor
+    may run them in any place and order as long as the results come back in the tasks' order.
+    """
+
+    def map_sums(self, tasks: Sequence[SumsTask]) -> list[FloatArray]:
+        ...
+
+
+class LocalExecutor:
+    """The in-process executor: the tasks one after the other, each population in one parallel
+    numba call (the kernel's ``prange`` over parameter sets)."""
+
+    def map_sums(self, tasks: Sequence[SumsTask]) -> list[FloatArray]:
+        return [run_sums(u, v, c) for u, v, c in tasks]
