@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -101,6 +102,7 @@ def load_generator(name: str) -> ModuleType:
     spec = importlib.util.spec_from_file_location(f"_sample_generator_{name}", SAMPLES / "generate" / f"{name}.py")
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod   # a dataclass in the module (shuttle.Pilot) looks its module up here
     spec.loader.exec_module(mod)
     return mod
 
@@ -170,3 +172,42 @@ def test_shipped_optimised_set_is_current_feasible_and_no_worse_than_the_standar
     assert mo.feasible and mo.emc < ms.emc
     for a in mc.AXES:
         assert mo.rms[a] <= ms.rms[a] * (1 + 1e-9), a
+
+
+FAMILY = SAMPLES / "families" / "shuttle_approach"
+
+
+def test_shuttle_family_manifest_files_and_size() -> None:
+    """The committed family (issue 12): >= 8 tuning + >= 2 held-out members, canonical CSVs of the same
+    task (95 s at 100 Hz), < 10 MB; the nominal member is the committed sample itself."""
+    import json
+
+    man = json.loads((FAMILY / "family.json").read_text())
+    assert man["name"] == "shuttle_approach" and man["description"]
+    members = man["members"]
+    assert sum(not m["held_out"] for m in members) >= 8 and sum(m["held_out"] for m in members) >= 2
+    assert sorted(p.name for p in FAMILY.glob("*.csv")) == sorted(m["file"] for m in members)
+    assert sum(p.stat().st_size for p in FAMILY.iterdir()) < 10e6
+    assert (FAMILY / "m01_nominal.csv").read_bytes() == (SAMPLES / "shuttle_approach_landing.csv").read_bytes()
+    seen = set()
+    for m in members:
+        assert {"file", "name", "held_out", "seed", "varies", "pilot"} <= set(m)
+        tr = parse_trajectory((FAMILY / m["file"]).read_bytes(), name=m["file"])
+        assert tr.duration_s == pytest.approx(95.0) and tr.rate_hz == pytest.approx(100.0) and tr.warnings == ()
+        seen.add(tr.accel.tobytes())
+        assert m["name"] in (SAMPLES / "README.md").read_text()
+    assert len(seen) == len(members)   # no two members are the same flight
+
+
+def test_shuttle_family_generator_reproduces_a_member() -> None:
+    """Re-synthesise one varied member from its manifest entry: the same bytes as the committed file."""
+    import json
+
+    from motioncore.trajectory import trajectory_to_csv
+
+    gen = load_generator("shuttle")
+    man = json.loads((FAMILY / "family.json").read_text())
+    m = next(m for m in man["members"] if m["name"] == "m03_late_sharp_preflare")
+    traj, info = gen.synthesise(pilot=gen.Pilot(**m["pilot"]), name=m["name"])
+    assert trajectory_to_csv(traj) == (FAMILY / m["file"]).read_text()
+    assert info["t_preflare_s"] > 46.0   # the 1,700 ft preflare comes later than the nominal 45.4 s

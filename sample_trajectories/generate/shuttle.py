@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -93,6 +94,34 @@ HEADWIND_KT = 20.0
 PULL_S, PULL_QUICK, PULL_TIGHTEN_S = 13.0, 0.6, 6.0
 R_PILOT_FT = np.array([47.0, -1.5, -7.0])
 SEED = 20150946
+
+
+@dataclass(frozen=True)
+class Pilot:
+    """How one approach is flown: the pilot's (or autoland's) inputs and the air.  The defaults are the
+    committed sample (``shuttle_approach_landing.csv``); ``families.py`` varies them.
+
+    preflare_alt_ft : altitude at which the pull-up starts (fixes the preflare time on the glide)
+    pull_s, pull_quick, pull_tighten_s : the pull-up's length, the share of its quick 1.5 s onset and
+        the length of the tightening that follows (a larger quick share = a sharper preflare pitch spike)
+    flare_start_s, td_sink_ft_s : when the final flare starts and the sink rate at main-gear touchdown;
+        the gear transients (heave, sway, roll, pitch) scale with the sink rate over the nominal 2.5 ft/s
+    derotation_deg_s : the derotation rate to nose-gear touchdown
+    seed, turbulence : the turbulence noise seed and a factor on the light-turbulence RMS levels
+    """
+
+    preflare_alt_ft: float = H_PREFLARE
+    pull_s: float = PULL_S
+    pull_quick: float = PULL_QUICK
+    pull_tighten_s: float = PULL_TIGHTEN_S
+    flare_start_s: float = 69.5
+    td_sink_ft_s: float = 2.5
+    derotation_deg_s: float = 1.0
+    seed: int = SEED
+    turbulence: float = 1.0
+
+
+NOMINAL = Pilot()
 
 
 def smoothstep(x: np.ndarray) -> np.ndarray:
@@ -162,7 +191,7 @@ def headwind_ft_s(h_ft: np.ndarray) -> np.ndarray:
     return np.asarray(HEADWIND_KT * KT * (np.maximum(h_ft, 10.0) / H0) ** (1.0 / 7.0))
 
 
-def flight_path(t: np.ndarray, v: np.ndarray, t_pf: float, gamma_mid: float) -> np.ndarray:
+def flight_path(t: np.ndarray, v: np.ndarray, t_pf: float, gamma_mid: float, pilot: Pilot = NOMINAL) -> np.ndarray:
     """gamma(t), rad: the outer glide slope; from ``t_pf`` a pull-up of PULL_S seconds to ``gamma_mid``;
     blend to the -1.5 deg inner glide slope over 8 s; final flare to a 2.5 ft/s sink; the gear
     arrests the sink at 75 s.
@@ -171,15 +200,16 @@ def flight_path(t: np.ndarray, v: np.ndarray, t_pf: float, gamma_mid: float) -> 
     1.5 s ramp at ``t_pf``, which makes the preflare pitch spike) and a tightening (the rest, a
     PULL_TIGHTEN_S ramp starting 1.5 s later); it fades over the last 3 s."""
     g_ogs, g_igs = GAMMA_OGS_DEG * DEG, -1.5 * DEG
-    t_end = t_pf + PULL_S
-    s = (PULL_QUICK * ramp(t, t_pf, 1.5) + (1.0 - PULL_QUICK) * ramp(t, t_pf + 1.5, PULL_TIGHTEN_S)
+    t_end = t_pf + pilot.pull_s
+    s = (pilot.pull_quick * ramp(t, t_pf, 1.5)
+         + (1.0 - pilot.pull_quick) * ramp(t, t_pf + 1.5, pilot.pull_tighten_s)
          - ramp(t, t_end - 3.0, 3.0))
     shape = np.concatenate([[0.0], np.cumsum(s[1:] + s[:-1]) * 0.5 * DT])
     gamma = g_ogs + (gamma_mid - g_ogs) * shape / shape[-1]
     gamma = gamma + (g_igs - gamma_mid) * ramp(t, t_end, 8.0)
     v_td = float(np.interp(T_MGTD, t, v))
-    g_td = -np.arcsin(2.5 / v_td)
-    gamma = gamma + (g_td - g_igs) * ramp(t, 69.5, 5.5)
+    g_td = -np.arcsin(pilot.td_sink_ft_s / v_td)
+    gamma = gamma + (g_td - g_igs) * ramp(t, pilot.flare_start_s, T_MGTD - pilot.flare_start_s)
     gamma = gamma * (1.0 - ramp(t, T_MGTD, 0.5))
     return np.asarray(gamma)
 
@@ -189,23 +219,23 @@ def altitude(t: np.ndarray, v: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     return np.asarray(H0 + np.concatenate([[0.0], np.cumsum(0.5 * (hdot[1:] + hdot[:-1])) * DT]))
 
 
-def solve_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+def solve_profile(t: np.ndarray, pilot: Pilot = NOMINAL) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
     """V (groundspeed, ft/s), gamma (rad), h (ft) on the grid ``t``.
 
     Constant EAS on the -20 deg outer glide slope until it reaches 1,900 ft (which fixes the
     preflare time); then 195 kt and h = 0 at 75 s, solved by the deceleration level and the
     flight-path angle at the end of the pull-up.  The ground distance is an output."""
     v_ogs, h_ogs, eas = outer_glide(t)
-    t_pf = float(np.interp(-H_PREFLARE, -h_ogs, t))
+    t_pf = float(np.interp(-pilot.preflare_alt_ft, -h_ogs, t))
     k = optimize.brentq(lambda k: float(np.interp(T_MGTD, t, speed_profile(t, v_ogs, t_pf, k))) - 195.0 * KT,
                         0.0, 30.0)
     v = speed_profile(t, v_ogs, t_pf, k)
 
     def h_at_td(g_mid: float) -> float:
-        return float(np.interp(T_MGTD, t, altitude(t, v, flight_path(t, v, t_pf, g_mid))))
+        return float(np.interp(T_MGTD, t, altitude(t, v, flight_path(t, v, t_pf, g_mid, pilot))))
 
     g_mid = optimize.brentq(h_at_td, -19.9 * DEG, -1.5 * DEG)
-    gamma = flight_path(t, v, t_pf, g_mid)
+    gamma = flight_path(t, v, t_pf, g_mid, pilot)
     h = altitude(t, v, gamma)
     x = np.concatenate([[0.0], np.cumsum(v[1:] * np.cos(gamma[1:])) * DT])
     ogs = t <= 40.0
@@ -256,11 +286,13 @@ def damped(t: np.ndarray, t0: float, amp: float, f_hz: float, zeta: float, rise:
     return np.asarray(amp * ramp(t, t0, rise) * np.exp(-zeta * wn * tau) * np.sin(wn * np.sqrt(1 - zeta**2) * tau))
 
 
-def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
+def synthesise(turbulence: bool = True, pilot: Pilot = NOMINAL,
+               name: str = "shuttle_approach_landing") -> tuple[Trajectory, dict[str, float]]:
     """The trajectory and its solved numbers; ``turbulence=False`` zeroes the turbulence (same seed,
-    same smooth profile), for comparisons such as ``generate/shuttle_compare.py``."""
+    same smooth profile), for comparisons such as ``generate/shuttle_compare.py``; ``pilot`` how it
+    is flown (default: the committed sample)."""
     t = np.round(np.arange(0.0, T_END + DT / 2, DT), 10)
-    v, gamma, h, info = solve_profile(t)
+    v, gamma, h, info = solve_profile(t, pilot)
     vdot = np.gradient(v, DT)
     gdot = np.gradient(gamma, DT)
 
@@ -275,7 +307,7 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     i_td = int(round(T_MGTD / DT))
     theta_td = float(theta_air[i_td])
     # on the ground: hold, derotate at about 1 deg/s, nose gear down at 90 s
-    rate = 1.0 * DEG
+    rate = pilot.derotation_deg_s * DEG
     ramp_in, ramp_out = 0.6, 0.3
     t_derot = T_NGTD - theta_td / rate - 0.5 * (ramp_in + ramp_out) + ramp_out
     profile = ramp(t, t_derot, ramp_in) - ramp(t, T_NGTD - ramp_out, ramp_out)
@@ -286,7 +318,7 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     theta_smooth = (1 - blend) * theta_air + blend * theta_ground
 
     # turbulence (Dryden shaping at a representative V), fixed seed
-    rng = np.random.default_rng(SEED)
+    rng = np.random.default_rng(pilot.seed)
     vt, b, lw, lv = 500.0, 78.0, 875.0, 1750.0
     taper = 1.0 - 0.7 * ramp(t, T_MGTD, 1.0)
     p_dist = dryden_noise(rng, t, [1.0], [4 * b / (np.pi * vt), 1.0])
@@ -296,8 +328,8 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     v_turb = dryden_noise(rng, t, [np.sqrt(3) * lv / vt, 1.0], [(lv / vt) ** 2, 2 * lv / vt, 1.0])
     phi, p, pdot = regulated(t, p_dist * taper)
     dtheta, _, qdot_turb = regulated(t, q_dist * taper)
-    scale_p = 0.7 * DEG / float(np.sqrt(np.mean(pdot[: i_td] ** 2)))
-    scale_q = 0.25 * DEG / float(np.sqrt(np.mean(qdot_turb[: i_td] ** 2)))
+    scale_p = pilot.turbulence * 0.7 * DEG / float(np.sqrt(np.mean(pdot[: i_td] ** 2)))
+    scale_q = pilot.turbulence * 0.25 * DEG / float(np.sqrt(np.mean(qdot_turb[: i_td] ** 2)))
     if not turbulence:
         scale_p = scale_q = 0.0
         r_dist, w_turb, v_turb = 0.0 * r_dist, 0.0 * w_turb, 0.0 * v_turb
@@ -309,8 +341,8 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     # c.g. specific force, body axes (x fwd, z down), ft/s^2
     fx = f_along * np.cos(alpha_eff) + f_up * np.sin(alpha_eff)
     fz = -f_up * np.cos(alpha_eff) + f_along * np.sin(alpha_eff)
-    fz = fz + 0.03 * G_FT * w_turb * taper
-    fy = 0.002 * G_FT * v_turb * taper
+    fz = fz + pilot.turbulence * 0.03 * G_FT * w_turb * taper
+    fy = pilot.turbulence * 0.002 * G_FT * v_turb * taper
 
     # body rates: coordinated yaw from the small bank, theta-dot, roll from the wing leveller
     psidot = G_FT * np.tan(phi) / v
@@ -318,16 +350,17 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     pb = p - psidot * np.sin(theta)
     qb = thetadot * np.cos(phi) + psidot * np.cos(theta) * np.sin(phi)
     rb = -thetadot * np.sin(phi) + psidot * np.cos(theta) * np.cos(phi)
-    ydot_dist = 0.03 * DEG * r_dist * taper
+    ydot_dist = pilot.turbulence * 0.03 * DEG * r_dist * taper
     acc_rot = np.column_stack([np.gradient(pb, DT) + (pdot - np.gradient(p, DT)),
                                np.gradient(np.gradient(theta_smooth, DT), DT) + qdot_turb,
                                np.gradient(rb, DT) + ydot_dist])
-    # gear-contact transients (rad/s^2 and ft/s^2)
-    acc_rot[:, 0] += damped(t, T_MGTD, 3.0 * DEG, 1.2, 0.35) + damped(t, T_NGTD, 1.0 * DEG, 1.5, 0.4)
-    acc_rot[:, 1] += damped(t, T_MGTD, -1.5 * DEG, 1.0, 0.4)
-    acc_rot[:, 2] += damped(t, T_MGTD, 0.15 * DEG, 1.0, 0.4)
-    fz = fz - damped(t, T_MGTD, 0.08 * G_FT, 3.0, 0.3) - damped(t, T_NGTD, 0.10 * G_FT, 3.5, 0.3)
-    fy = fy + damped(t, T_MGTD, 0.045 * G_FT, 2.0, 0.3) + damped(t, T_NGTD, 0.03 * G_FT, 2.5, 0.3)
+    # gear-contact transients (rad/s^2 and ft/s^2); the main gear's scale with the sink rate
+    k = pilot.td_sink_ft_s / 2.5
+    acc_rot[:, 0] += damped(t, T_MGTD, k * 3.0 * DEG, 1.2, 0.35) + damped(t, T_NGTD, 1.0 * DEG, 1.5, 0.4)
+    acc_rot[:, 1] += damped(t, T_MGTD, k * -1.5 * DEG, 1.0, 0.4)
+    acc_rot[:, 2] += damped(t, T_MGTD, k * 0.15 * DEG, 1.0, 0.4)
+    fz = fz - damped(t, T_MGTD, k * 0.08 * G_FT, 3.0, 0.3) - damped(t, T_NGTD, 0.10 * G_FT, 3.5, 0.3)
+    fy = fy + damped(t, T_MGTD, k * 0.045 * G_FT, 2.0, 0.3) + damped(t, T_NGTD, 0.03 * G_FT, 2.5, 0.3)
 
     # pilot station: f_P = f_cg + alpha x r + omega x (omega x r)
     omega = np.column_stack([pb, qb, rb])
@@ -338,7 +371,7 @@ def synthesise(turbulence: bool = True) -> tuple[Trajectory, dict[str, float]]:
     accel = np.column_stack([f_p * FT, acc_rot])
     info.update({"theta_td_deg": theta_td / DEG, "derotation_start_s": t_derot,
                  "v_at_90s_kt": float(v[int(round(90 / DT))] / KT)})
-    return Trajectory(t, accel, "shuttle_approach_landing"), info
+    return Trajectory(t, accel, name), info
 
 
 def main() -> None:
