@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import fidelity
-from .drive import BatchSums, batch_configs, drive, drive_batch_resampled
+from .drive import BatchSums, LocalExecutor, SumsExecutor, batch_configs, drive, drive_batch_resampled
 from .drive.config import N_SUMS
 from .metrics import (
     DEFAULT_FLOORS,
@@ -56,7 +56,8 @@ from .perception import DEFAULT_PERCEPTION, PerceptionConfig, perceived_denomina
 from .trajectory import Trajectory
 from .units import AXES, ROTATIONAL, TRANSLATIONAL
 
-__all__ = ["OptimizationResult", "Bounds", "optimize", "Problem", "Status", "METHODS", "trajectory_hash"]
+__all__ = ["OptimizationResult", "Bounds", "optimize", "Problem", "Status", "METHODS", "trajectory_hash",
+           "ROBUST_MODES", "robust_objective", "combine_metrics"]
 
 FloatArray = npt.NDArray[np.float64]
 ProgressFn = Callable[[dict[str, Any]], None]
@@ -66,6 +67,8 @@ METHODS = ("global", "local")
 FIDELITY_LEVELS = ("high", "medium", "low")
 _LOCAL_MAXITER = 100
 OBJECTIVES = ("emc", "perceived")
+ROBUST_MODES = ("mean", "worst", "cvar")
+"""How a family's members' E_MC combine into one objective (:func:`robust_objective`)."""
 AT_BOUND_FRACTION = 0.01
 """A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
 
@@ -120,6 +123,12 @@ class OptimizationResult:
     history : one dict per iteration (iteration, evaluations, best_emc, worst_constraint)
     simulator : the simulator with the result's overrides applied (what the result was driven on)
     provenance : command, seed, version, trajectory hash, simulator name
+    members : for a family (``optimize`` on a sequence of trajectories), one dict per member: ``name``,
+        ``emc``, ``rms`` (SI), ``travel``, ``travel_tail``, ``final_offset`` (fractions of the limits),
+        ``feasible``, ``violations``, ``weight`` (normalised); ``[]`` for one trajectory
+    robust : for a family, ``{"mode", "cvar_level", "objective"}`` (the combined objective of the
+        result); None for one trajectory.  For a family ``metrics`` / ``start_metrics`` are the
+        members' envelope (:func:`combine_metrics`)
     """
 
     params: ParameterSet
@@ -139,6 +148,8 @@ class OptimizationResult:
     history: list[dict[str, Any]] = field(default_factory=list)
     simulator: Simulator | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
+    members: list[dict[str, Any]] = field(default_factory=list)
+    robust: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The one JSON form (CLI output, job result, stored with the parameter set)."""
@@ -149,6 +160,8 @@ class OptimizationResult:
             "at_bounds": list(self.at_bounds), "rules": dict(self.rules), "evaluations": self.evaluations,
             "iterations": self.iterations, "wall_s": self.wall_s, "seed": self.seed, "margin": self.margin,
             "history": list(self.history), "provenance": dict(self.provenance),
+            "members": [dict(m) for m in self.members],
+            "robust": None if self.robust is None else dict(self.robust),
             "units": {"wall_s": "s", "margin": "fraction of the position limit",
                       "metrics": "see metrics.units"},
         }
@@ -238,18 +251,37 @@ class Problem:
     (per-axis travel, or for a hexapod the legs' stroke, rate and acceleration),
     then the per-axis "no worse than start" and fidelity-class constraints in force.  It counts
     evaluations and polls ``cancel``.
+
+    A family (``traj`` a sequence of trajectories): every batch is one kernel task per member
+    through ``executor.map_sums`` (default :class:`~motioncore.drive.LocalExecutor`); the objective
+    is :func:`robust_objective` of the members' E_MC (``robust``, ``cvar_level``,
+    ``member_weights``); the feasibility constraints are the elementwise max over the members (same
+    names as for one trajectory); the per-axis rule caps the members' weighted mean RMS per axis.
+    ``evaluations`` counts drive runs (a population of M on K members is M x K).
     """
 
-    def __init__(self, traj: Trajectory, sim: Simulator, weights: FloatArray, margin: float, bounds: Bounds,
-                 tune_tilt: bool, tune_initial: bool, cancel: CancelFn | None,
+    def __init__(self, traj: Trajectory | Sequence[Trajectory], sim: Simulator, weights: FloatArray, margin: float,
+                 bounds: Bounds, tune_tilt: bool, tune_initial: bool, cancel: CancelFn | None,
                  floors: tuple[float, ...] = DEFAULT_FLOORS, objective: str = "emc",
-                 perception: PerceptionConfig = DEFAULT_PERCEPTION):
+                 perception: PerceptionConfig = DEFAULT_PERCEPTION, *, robust: str = "mean",
+                 cvar_level: float = 0.8, member_weights: Sequence[float] | None = None,
+                 executor: SumsExecutor | None = None):
         if objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        check_robust(robust, cvar_level)
         self.objective = objective
         self.perception = perception
-        self.traj = traj.resampled(sim.rate_hz)
-        self.u = np.ascontiguousarray(self.traj.accel)
+        self.family = not isinstance(traj, Trajectory)
+        members = _members_of(traj)
+        self.robust, self.cvar_level = robust, float(cvar_level)
+        self.member_weights = member_weights_of(member_weights, len(members))
+        self.executor = executor
+        self.member_trajs = [m.resampled(sim.rate_hz) for m in members]
+        self.member_u = [np.ascontiguousarray(m.accel) for m in self.member_trajs]
+        self.member_n = [u.shape[0] for u in self.member_u]
+        self.member_denom = [denominators(u, floors) for u in self.member_u]
+        self.traj = self.member_trajs[0]
+        self.u = self.member_u[0]
         self.n = self.u.shape[0]
         self.sim = sim
         self.weights = weights
@@ -264,7 +296,7 @@ class Problem:
         self.hi = np.array([math.log(dm.hi) if dm.log else dm.hi for dm in self.dims])
         self._lo_phys = np.array([dm.lo for dm in self.dims])
         self._hi_phys = np.array([dm.hi for dm in self.dims])
-        self.denom = denominators(self.u, floors)
+        self.denom = self.member_denom[0]
         self.limits = sim.position_limits()
         self.tolerance = neutral_tolerance_of(sim)
         self.operational = sim.limiter_mode == "operational"
@@ -275,6 +307,7 @@ class Problem:
         self._fid: list[tuple[int, str, str]] = []  # (axis index, kind, level)
         self._cfg_cache: dict[int, npt.NDArray[np.void]] = {}
         self._out_cache: dict[int, FloatArray] = {}
+        self._pdenoms: dict[int, FloatArray] = {}
 
     # constraints beyond feasibility --------------------------------------------------------
     def add_no_worse(self, start_rms: Mapping[str, float], axes: Sequence[str], tolerance: float) -> None:
@@ -341,8 +374,38 @@ class Problem:
         self.evaluations += m
         return s
 
+    def member_sums(self, z: FloatArray) -> list[BatchSums]:
+        """One batch on every member (one kernel task each, through the executor)."""
+        if self.cancel is not None and self.cancel():
+            raise _Cancelled
+        y = self.to_physical(z)
+        m = y.shape[0]
+        vec = np.ascontiguousarray(y[:, :12])
+        cfgs = self._configs(y)
+        if cfgs is None:
+            if m not in self._cfg_cache:
+                self._cfg_cache[m] = batch_configs(self.sim, m)
+            cfgs = self._cfg_cache[m]
+        ex = self.executor if self.executor is not None else LocalExecutor()
+        out = ex.map_sums([(u, vec, cfgs) for u in self.member_u])
+        if len(out) != len(self.member_u):
+            raise RuntimeError(f"the executor returned {len(out)} results for {len(self.member_u)} tasks")
+        for r in out:
+            if r.shape != (m, N_SUMS):
+                raise RuntimeError(f"the executor returned sums of shape {r.shape}, expected {(m, N_SUMS)}")
+        self.evaluations += m * len(self.member_u)
+        return [BatchSums.from_array(r) for r in out]
+
+    def member_objectives(self, z: FloatArray, sums: Sequence[BatchSums]) -> FloatArray:
+        """(M, K) each member's objective (E_MC, or the perceived error) for the batch ``z``."""
+        if self.objective == "emc":
+            return np.column_stack([emc_of(s, d, self.weights) for s, d in zip(sums, self.member_denom, strict=True)])
+        return np.column_stack([self._perceived(z, k) for k in range(len(self.member_u))])
+
     def evaluate(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
         z = np.atleast_2d(z)
+        if self.family or self.executor is not None:
+            return self._evaluate_members(z)
         s = self.sums(z)
         f = emc_of(s, self.denom, self.weights) if self.objective == "emc" else self._perceived(z)
         cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)]
@@ -356,16 +419,35 @@ class Problem:
                 cons.append(_fidelity_violation(y[:, i], y[:, 6 + i], kind, lev, self.sim.damping)[:, None])
         return f, np.concatenate(cons, axis=1)
 
-    def _perceived(self, z: FloatArray) -> FloatArray:
-        """(M,) perceived-motion error: each candidate driven with its histories (the batch kernel
-        keeps sums only), then the vestibular models on its error (motioncore.perception)."""
-        if not hasattr(self, "_pdenom"):
-            self._pdenom = perceived_denominators(self.u, 1.0 / self.sim.rate_hz, self.perception)
+    def _evaluate_members(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`evaluate` over the members (a family, or one trajectory through an executor)."""
+        sums = self.member_sums(z)
+        f = robust_objective(self.member_objectives(z, sums), self.member_weights, self.robust, self.cvar_level)
+        feas = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)
+                for s in sums]
+        cons = [np.maximum.reduce(feas)]
+        if self._rms_cap is not None:
+            keep = np.isfinite(self._rms_cap)
+            rms = sum(wk * np.sqrt(s.sq_error[:, keep] / max(n, 1))
+                      for wk, s, n in zip(self.member_weights, sums, self.member_n, strict=True))
+            cons.append(np.asarray(rms) / self._rms_cap[keep] - 1.0)
+        if self._fid:
+            y = self.to_physical(z)
+            for i, kind, lev in self._fid:
+                cons.append(_fidelity_violation(y[:, i], y[:, 6 + i], kind, lev, self.sim.damping)[:, None])
+        return f, np.concatenate(cons, axis=1)
+
+    def _perceived(self, z: FloatArray, k: int = 0) -> FloatArray:
+        """(M,) perceived-motion error on member ``k``: each candidate driven with its histories (the
+        batch kernel keeps sums only), then the vestibular models on its error (motioncore.perception).
+        For a family this loops over the members: K x the cost of one trajectory, in this process."""
+        if k not in self._pdenoms:
+            self._pdenoms[k] = perceived_denominators(self.member_u[k], 1.0 / self.sim.rate_hz, self.perception)
         out = np.empty(z.shape[0])
         for i in range(z.shape[0]):
-            res = drive(self.traj, self.params_of(z[i:i + 1], "candidate", ""), self.sim)
+            res = drive(self.member_trajs[k], self.params_of(z[i:i + 1], "candidate", ""), self.sim)
             out[i] = perceived_error(res.desired, res.produced, 1.0 / self.sim.rate_hz, self.weights,
-                                     self.perception, denom=self._pdenom).error
+                                     self.perception, denom=self._pdenoms[k]).error
         return out
 
     def params_of(self, z: FloatArray, name: str, notes: str) -> ParameterSet:
@@ -388,6 +470,21 @@ class Problem:
                      if v <= AT_BOUND_FRACTION or v >= 1.0 - AT_BOUND_FRACTION)
 
 
+def _members_of(traj: Trajectory | Sequence[Trajectory]) -> list[Trajectory]:
+    """The trajectory, or the family's members, as a list; clear errors for an empty or mixed sequence."""
+    if isinstance(traj, Trajectory):
+        return [traj]
+    if isinstance(traj, (str, bytes)) or not isinstance(traj, Sequence):
+        raise TypeError(f"traj must be a Trajectory or a sequence of Trajectory, got {type(traj).__name__}")
+    members = list(traj)
+    if not members:
+        raise ValueError("traj: an empty sequence of trajectories (a family needs at least one member)")
+    for i, m in enumerate(members):
+        if not isinstance(m, Trajectory):
+            raise TypeError(f"traj[{i}] must be a Trajectory, got {type(m).__name__}")
+    return members
+
+
 def _violation(c: FloatArray) -> FloatArray:
     return np.asarray(np.sum(np.maximum(c, 0.0), axis=-1), dtype=np.float64)
 
@@ -403,9 +500,97 @@ def _rank_key(f: FloatArray, v: FloatArray) -> FloatArray:
     return np.asarray(np.where(v <= 0, f, big * (1.0 + v) + big), dtype=np.float64)
 
 
+def member_weights_of(weights: Sequence[float] | None, k: int) -> FloatArray:
+    """(k,) normalised member weights (default equal); a clear error for a wrong length or value."""
+    if weights is None:
+        return np.full(k, 1.0 / k)
+    w = np.asarray(list(weights), dtype=np.float64)
+    if w.ndim != 1 or w.size != k:
+        raise ValueError(f"member_weights: {w.size} weights for {k} trajectories (one per trajectory)")
+    if not np.all(np.isfinite(w)) or np.any(w < 0) or not np.sum(w) > 0:
+        raise ValueError("member_weights must be finite, >= 0 and not all zero")
+    return np.asarray(w / np.sum(w), dtype=np.float64)
+
+
+def check_robust(mode: str, cvar_level: float) -> None:
+    """Clear errors for an unknown robust mode or a CVaR level outside (0, 1)."""
+    if mode not in ROBUST_MODES:
+        raise ValueError(f"robust must be one of {ROBUST_MODES}, got {mode!r}")
+    if not (isinstance(cvar_level, (int, float)) and math.isfinite(cvar_level) and 0 < cvar_level < 1):
+        raise ValueError(f"cvar_level must be in (0, 1) (e.g. 0.8: the mean of the worst 20 %), got {cvar_level!r}")
+
+
+def robust_objective(values: FloatArray, weights: FloatArray, mode: str = "mean",
+                     cvar_level: float = 0.8) -> FloatArray:
+    """Combine per-member objectives (M, K) (or (K,)) into (M,) (or a 0-d array), members weighted by
+    ``weights`` (K,) summing to 1.
+
+    * ``"mean"``: sum_k w_k f_k.
+    * ``"worst"``: max over the members of weight > 0.
+    * ``"cvar"``: the conditional value at risk at ``cvar_level`` = alpha: the weighted mean of the
+      worst (1 - alpha) share of the members' weight, the boundary member counted with the part of
+      its weight that falls inside the share (Rockafellar & Uryasev's discrete form).  With 10 equal
+      members and alpha = 0.8 it is the mean of the worst two; with 8 and 0.8, (worst + 0.6 x second) / 1.6.
+      mean <= cvar <= worst always; alpha -> 0 gives the mean, alpha -> 1 the worst.
+    """
+    check_robust(mode, cvar_level)
+    f = np.asarray(values, dtype=np.float64)
+    one = f.ndim == 1
+    f = np.atleast_2d(f)
+    w = np.asarray(weights, dtype=np.float64)
+    if f.shape[1] != w.size:
+        raise ValueError(f"robust_objective: {f.shape[1]} member values but {w.size} weights")
+    if f.shape[1] == 1:
+        out = f[:, 0]    # one member: its own value, whatever the mode (no rounding)
+    elif mode == "mean":
+        out = f @ w
+    elif mode == "worst":
+        out = np.max(np.where(w > 0, f, -np.inf), axis=1)
+    else:
+        beta = 1.0 - cvar_level
+        order = np.argsort(-f, axis=1, kind="stable")
+        fs = np.take_along_axis(f, order, axis=1)
+        ws = w[order]
+        before = np.cumsum(ws, axis=1) - ws
+        share = np.clip(beta - before, 0.0, ws)
+        out = np.sum(share * fs, axis=1) / beta
+    out = np.asarray(out, dtype=np.float64)
+    return np.asarray(out[0]) if one else out
+
+
+def combine_metrics(members: Sequence[Metrics], weights: FloatArray, objective: float,
+                    names: Sequence[str] | None = None) -> Metrics:
+    """The members' envelope as one :class:`Metrics`: ``emc`` = the robust ``objective``; ``rms`` and
+    ``normalized`` the weighted means per axis; ``travel``, ``travel_tail``, ``final_offset`` the max
+    over the members; feasible only if every member is (violations prefixed with the member's name,
+    or its number); ``legs`` those of the member whose binding leg is used most (plus its ``member``)."""
+    first = members[0]
+
+    def wmean(key: str) -> dict[str, float]:
+        return {a: float(sum(wk * getattr(m, key)[a] for wk, m in zip(weights, members, strict=True)))
+                for a in getattr(first, key)}
+
+    def envelope(key: str) -> dict[str, float]:
+        return {a: float(max(getattr(m, key)[a] for m in members)) for a in getattr(first, key)}
+
+    label = list(names) if names is not None else [f"member {i + 1}" for i in range(len(members))]
+    violations = tuple(f"{label[i]}: {v}" for i, m in enumerate(members) for v in m.violations)
+    legs = None
+    if first.legs is not None:
+        i = int(np.argmax([float((m.legs or {})["binding"]["use"]) for m in members]))
+        legs = {**(members[i].legs or {}), "member": i + 1}
+    return replace(first, emc=float(objective), rms=wmean("rms"), normalized=wmean("normalized"),
+                   travel=envelope("travel"), travel_tail=envelope("travel_tail"),
+                   final_offset=envelope("final_offset"), feasible=all(m.feasible for m in members),
+                   violations=violations,
+                   position_limited={a: any(m.position_limited.get(a, False) for m in members)
+                                     for a in first.position_limited},
+                   legs=legs, perceived=None)
+
+
 # ---------------------------------------------------------------------------------------------
 def optimize(
-    traj: Trajectory,
+    traj: Trajectory | Sequence[Trajectory],
     sim: Simulator,
     start: ParameterSet | None = None,
     weights: Mapping[str, float] | str | FloatArray | None = None,
@@ -428,6 +613,11 @@ def optimize(
     command: str = "motioncore.optimize",
     reference: ParameterSet | None = None,
     objective: str = "emc",
+    robust: str = "mean",
+    cvar_level: float = 0.8,
+    member_weights: Sequence[float] | None = None,
+    member_names: Sequence[str] | None = None,
+    executor: SumsExecutor | None = None,
 ) -> OptimizationResult:
     """Find the parameter set minimising E_MC under the constraints (module docstring).
 
@@ -459,10 +649,36 @@ def optimize(
     objective : "emc" (the paper's E_MC, default) or "perceived" (the same form on the signals the
         vestibular models sense, :mod:`motioncore.perception`); the constraints are the same.  The
         perceived objective drives each candidate with its histories: about 3x the cost per candidate.
+        For a family it loops over the members in this process (K x slower; not through ``executor``).
+
+    Robust tuning over a family (docs/robust.md): ``traj`` a sequence of trajectories (the same task
+    flown differently) tunes one set for all of them.
+
+    robust : "mean" (weighted mean of the members' E_MC, default), "worst" (the max) or "cvar" (the
+        weighted mean of the worst 1 - ``cvar_level`` share of the members, :func:`robust_objective`)
+    cvar_level : in (0, 1), default 0.8 (the worst 20 %)
+    member_weights : (K,) >= 0, not all zero, default equal; normalised.  They weight the objective
+        and the per-axis rule's mean RMS; feasibility is required on every member whatever its weight
+    member_names : (K,) names for the per-member report (default the trajectories' names)
+    executor : runs the batch kernel's tasks (one per member per batch), e.g. a Dask executor
+        (:class:`~motioncore.drive.SumsExecutor`); default in this process, member after member
+
+    The constraints (travel or leg space over each run and its settling tail, end offset) hold on
+    every member; the per-axis "no worse than start" rule compares the members' mean RMS per axis
+    with the start set's.  ``metrics`` / ``start_metrics`` are then the members' envelope
+    (:func:`combine_metrics`), ``members`` the per-member report and ``robust`` the mode and the
+    combined objective.  One trajectory gives exactly the result it always did (``members`` = []).
     """
     t0 = time.perf_counter()
     if not (0 < margin <= 1.0):
         raise ValueError(f"margin must be in (0, 1], got {margin}")
+    family = not isinstance(traj, Trajectory)
+    members = _members_of(traj)
+    check_robust(robust, cvar_level)
+    mw = member_weights_of(member_weights, len(members))
+    names = [m.name for m in members] if member_names is None else [str(n) for n in member_names]
+    if len(names) != len(members):
+        raise ValueError(f"member_names: {len(names)} names for {len(members)} trajectories")
     if population < 8:
         raise ValueError("population must be at least 8")
     if method not in METHODS:
@@ -481,8 +697,17 @@ def optimize(
         if lev not in FIDELITY_LEVELS:
             raise ValueError(f"min_fidelity.{a} must be one of {FIDELITY_LEVELS}, got {lev!r}")
 
-    start_metrics = evaluate(drive(traj, start, sim), w, margin)
-    ref_metrics = start_metrics if reference is None else evaluate(drive(traj, reference, sim), w, margin)
+    def metrics_on_members(ps: ParameterSet) -> tuple[Metrics, list[Metrics], Simulator]:
+        """Full-resolution metrics of ``ps``: one trajectory's own, or a family's envelope and members'."""
+        runs = [drive(m, ps, sim) for m in members]
+        each = [evaluate(r, w, margin) for r in runs]
+        if not family:
+            return each[0], each, runs[0].simulator
+        obj = float(robust_objective(np.array([m.emc for m in each]), mw, robust, cvar_level))
+        return combine_metrics(each, mw, obj, names), each, runs[0].simulator
+
+    start_metrics, start_each, _ = metrics_on_members(start)
+    ref_metrics = start_metrics if reference is None else metrics_on_members(reference)[0]
     # the per-axis rule ----------------------------------------------------------------------
     if no_worse is None:
         rule_axes: list[str] = list(AXES) if ref_metrics.feasible else []
@@ -507,10 +732,14 @@ def optimize(
         "neutral_tolerance": sim.neutral_tolerance, "tune_tilt": tune_tilt,
         "tune_initial_position": tune_initial_position, "objective": objective,
     }
+    if family:
+        rules["robust"] = {"mode": robust, "cvar_level": cvar_level, "members": len(members),
+                           "weights": [float(x) for x in mw]}
 
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel, objective=objective)
+    prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel, objective=objective,
+                   robust=robust, cvar_level=cvar_level, member_weights=member_weights, executor=executor)
     if rule_axes:
         prob.add_no_worse(ref_metrics.rms, rule_axes, no_worse_tolerance)
     if levels:
@@ -567,8 +796,7 @@ def optimize(
     params = prob.params_of(best_z, name="optimized",
                             notes=f"motiontune optimize ({method}): seed {seed}, margin {margin:g}, "
                                   f"{prob.evaluations} evaluations")
-    final_res = drive(traj, params, sim)
-    final = evaluate(final_res, w, margin)
+    final, final_each, final_sim = metrics_on_members(params)
     if status == "cancelled":
         message = ("cancelled" if state["best_v"] <= 0 else "cancelled before a feasible set was found")
     elif state["best_v"] > 0:
@@ -585,18 +813,35 @@ def optimize(
     if at_b:
         message += f"; at a search bound: {', '.join(at_b)}"
     report(final=True)
+    hashes = [trajectory_hash(m) for m in members]
     provenance = {"command": command, "seed": seed, "version": _package_version(),
-                  "trajectory": traj.name, "trajectory_hash": trajectory_hash(traj), "simulator": sim.name,
+                  "trajectory": members[0].name if not family else "family: " + ", ".join(names),
+                  "trajectory_hash": hashes[0] if not family else
+                  hashlib.sha256(",".join(hashes).encode()).hexdigest()[:16],
+                  "simulator": sim.name,
                   "method": method, "start": start.name, "margin": margin, "objective": objective}
     if reference is not None:
         provenance["reference"] = reference.name
+    member_report: list[dict[str, Any]] = []
+    robust_info: dict[str, Any] | None = None
+    if family:
+        provenance.update({"trajectories": names, "trajectory_hashes": hashes, "robust": robust,
+                           "cvar_level": cvar_level})
+        member_report = [{"name": nm, "emc": m.emc, "rms": dict(m.rms), "travel": dict(m.travel),
+                          "travel_tail": dict(m.travel_tail), "final_offset": dict(m.final_offset),
+                          "feasible": m.feasible, "violations": list(m.violations), "weight": float(wk),
+                          "start_emc": s0.emc, "start_feasible": s0.feasible}
+                         for nm, m, s0, wk in zip(names, final_each, start_each, mw, strict=True)]
+        robust_info = {"mode": robust, "cvar_level": cvar_level, "objective": final.emc,
+                       "start_objective": start_metrics.emc}
     params = replace(params, provenance=provenance)
     return OptimizationResult(params=params, metrics=final, start_metrics=start_metrics,
                               evaluations=prob.evaluations, iterations=iteration,
                               wall_s=time.perf_counter() - t0, seed=seed,
                               feasible=final.feasible and status != "infeasible", message=message, margin=margin,
                               status=status, method=method, at_bounds=at_b, rules=rules, history=history,
-                              simulator=final_res.simulator, provenance=provenance)
+                              simulator=final_sim, provenance=provenance, members=member_report,
+                              robust=robust_info)
 
 
 def _last_c(prob: Problem, z: FloatArray) -> FloatArray:
