@@ -278,7 +278,21 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise UsageError(f"--per-axis-tolerance must be >= 0 (a fraction: 0.05 allows 5 % more RMS), "
                          f"got {args.per_axis_tolerance}")
     min_fidelity = _parse_min_fidelity(args.min_fidelity)
-    traj, sim = _load_inputs(args)
+    if not (0 < args.cvar_level < 1):
+        raise UsageError(f"--cvar-level must be in (0, 1) (0.8: the mean of the worst 20 % of the members), "
+                         f"got {args.cvar_level}")
+    files = list(args.trajectory)
+    if len(files) > 1 and len(set(files)) != len(files):
+        raise UsageError("optimize: a trajectory is given twice (each member of a family once)")
+    trajs = []
+    for path in files:
+        args.trajectory = path
+        traj, sim = _load_inputs(args)
+        trajs.append(traj)
+    args.trajectory = files
+    family = len(trajs) > 1
+    if args.robust is not None and not family:
+        raise UsageError("--robust needs two or more trajectories (a family to tune one set on)")
     start = None
     if args.start:
         try:
@@ -305,12 +319,12 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     try:
-        res = mc.optimize(traj, sim, start=start, weights=weights, margin=args.margin, seed=args.seed,
-                          progress=progress, tune_tilt=args.tune_tilt,
+        res = mc.optimize(trajs if family else trajs[0], sim, start=start, weights=weights, margin=args.margin,
+                          seed=args.seed, progress=progress, tune_tilt=args.tune_tilt,
                           tune_initial_position=args.tune_initial_position,
                           no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
                           min_fidelity=min_fidelity, method=args.method, command=args.command_line,
-                          objective=args.objective)
+                          objective=args.objective, robust=args.robust or "mean", cvar_level=args.cvar_level)
     except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
         sys.stderr.write("\n")
         raise UsageError(f"optimize: {e}") from None
@@ -344,6 +358,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     out["metrics"] = metrics
     out["start_metrics"] = start_m
     out["start"] = start_m
+    # a family: each member's figures in the same units as the metrics (rms converted, travel fractions)
+    out["members"] = [{**m, "rms": _metrics_out({"rms": m["rms"]}, args.units)["rms"]} for m in d["members"]]
     out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
                     "metrics": "see metrics.units"}
     print(_json_line(out))
@@ -468,7 +484,12 @@ def build_parser() -> argparse.ArgumentParser:
     for name in ("drive", "optimize"):
         d = sub.add_parser(name, help=("drive a trajectory with a parameter set and print its metrics"
                                        if name == "drive" else "find the best parameter set under the travel limits"))
-        d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+        if name == "drive":
+            d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+        else:
+            d.add_argument("trajectory", nargs="+",
+                           help="trajectory CSV (product section 3), or a foreign log with --mapping; two or more: "
+                                "a family, one set tuned for all of them (--robust)")
         d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
         d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
                                                       "(default: the canonical CSV)")
@@ -509,6 +530,12 @@ def build_parser() -> argparse.ArgumentParser:
             d.add_argument("--objective", choices=("emc", "perceived"), default="emc",
                            help="what is minimised: emc (the paper's acceleration error, default) or perceived (the "
                                 "same form on what the otolith and canal models sense; about 3x slower)")
+            d.add_argument("--robust", choices=("mean", "worst", "cvar"), default=None,
+                           help="a family (two or more trajectories): minimise the mean of the members' E_MC "
+                                "(default), the worst, or the CVaR (mean of the worst 1 - --cvar-level share); "
+                                "the travel limits hold on every member (docs/robust.md)")
+            d.add_argument("--cvar-level", type=_finite, default=0.8, metavar="A",
+                           help="CVaR level in (0, 1) for --robust cvar (default 0.8: the worst 20 %%)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
 

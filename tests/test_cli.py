@@ -263,3 +263,47 @@ def test_optimize_initial_position_and_extended_alias(tmp_path: Path) -> None:
     assert set(best["initial_position_m"]) == {"surge", "sway", "heave"} and "tilt" in best
     d = json.loads(run("drive", PULSE, "--params", str(out)).stdout)
     assert d["emc"] == pytest.approx(m["emc"])
+
+
+def test_optimize_family_robust_worst_reports_members(tmp_path: Path) -> None:
+    """Two members (the surge double pulse and a 1.6x stronger one): one set feasible on both, the
+    per-member report in the CLI's units, reproduced member by member through `drive`."""
+    import motioncore as mc
+
+    tr = mc.read_trajectory(PULSE)
+    acc = tr.accel.copy()
+    acc[:, 0] *= 1.6
+    strong = tmp_path / "strong.csv"
+    mc.write_trajectory(mc.Trajectory(tr.time, acc, name="strong"), strong)
+    out = tmp_path / "robust.json"
+    p = run("optimize", PULSE, str(strong), "--robust", "worst", "--margin", "0.85", "--seed", "2", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout)
+    assert m["robust"]["mode"] == "worst" and m["feasible"] is True and len(m["members"]) == 2
+    assert m["emc"] == pytest.approx(max(x["emc"] for x in m["members"]))
+    assert m["provenance"]["trajectories"] == [x["name"] for x in m["members"]]
+    for x, path in zip(m["members"], (PULSE, str(strong)), strict=True):
+        assert x["feasible"] and max(x["travel"].values()) <= 0.85 + 1e-9 and x["weight"] == 0.5
+        d = json.loads(run("drive", path, "--params", str(out)).stdout)   # paper units, as the members'
+        assert d["emc"] == pytest.approx(x["emc"], rel=1e-9)
+        assert d["rms"] == pytest.approx(x["rms"], rel=1e-9)
+        assert d["travel"] == pytest.approx(x["travel"], rel=1e-9)
+    assert m["travel"]["surge"] == pytest.approx(max(x["travel"]["surge"] for x in m["members"]))
+
+
+SWAY = "sample_trajectories/double_pulse_sway.csv"
+
+
+@pytest.mark.parametrize(("files", "extra", "message"), [
+    ((PULSE,), ("--robust", "cvar"), "--robust needs two or more trajectories"),
+    ((PULSE, SWAY), ("--cvar-level", "1.5"), "--cvar-level must be in (0, 1)"),
+    ((PULSE, SWAY), ("--cvar-level", "0"), "--cvar-level must be in (0, 1)"),
+    ((PULSE, SWAY), ("--robust", "median"), "invalid choice"),
+    ((PULSE, PULSE), (), "a trajectory is given twice"),
+    ((SWAY, "nope.csv"), (), "trajectory nope.csv"),
+])
+def test_optimize_family_bad_input(files: tuple[str, ...], extra: tuple[str, ...], message: str,
+                                   tmp_path: Path) -> None:
+    p = run("optimize", *files, *extra, "--out", str(tmp_path / "x.json"))
+    assert p.returncode == 2 and message in p.stderr, p.stderr
+    assert not (tmp_path / "x.json").exists()
