@@ -206,13 +206,16 @@ def tradeoff(traj: Trajectory, sim: Simulator, start: ParameterSet, margins: Seq
     n_total = len(ms)
     evaluations = 0
 
+    def finished() -> list[dict[str, Any]]:
+        return [{"margin": mm, "emc": rr.metrics.emc, "feasible": rr.feasible} for mm, rr in raw.items()]
+
     def sub_progress(k: int) -> ProgressFn:
         def f(item: dict[str, Any]) -> None:
             if progress is not None:
                 progress({"point": k, "points": n_total, "margin": ms[k],
                           "fraction": (k + float(item.get("fraction", 0.0))) / n_total,
                           "best_emc": item.get("best_emc"), "evaluations": evaluations + int(item.get("evaluations", 0)),
-                          "final": False})
+                          "done": finished(), "final": False})
         return f
 
     prev: OptimizationResult | None = None
@@ -241,7 +244,8 @@ def tradeoff(traj: Trajectory, sim: Simulator, start: ParameterSet, margins: Seq
                   None)
     if progress is not None:
         progress({"point": len(points), "points": n_total, "fraction": 1.0, "final": True,
-                  "evaluations": evaluations})
+                  "evaluations": evaluations, "done": finished(),
+                  "best_emc": min((p.metrics.emc for p in points if p.feasible), default=None)})
     prov = {"command": command, "seed": seed, "simulator": sim.name, "trajectory": traj.name,
             "start": start.name, "margins": [p.margin for p in points]}
     return TradeoffResult(points=points, start=start, start_emc={p.margin: start_m[p.margin].emc for p in points},

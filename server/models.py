@@ -136,7 +136,8 @@ FidelityLevel = Literal["high", "medium", "low"]
 
 class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    kind: str = Field(default="optimize", description="'optimize'")
+    kind: str = Field(default="optimize", description="'optimize' (one optimisation) or 'tradeoff' (the optimum at "
+                                                       "a sweep of travel margins, motioncore.tradeoff)")
     trajectory: str | None = None
     start: Ref | None = None
     simulator: Ref | None = "vms"
@@ -157,6 +158,12 @@ class JobCreate(BaseModel):
     tune_initial_position: bool = Field(default=False, description="also tune the cab's initial position")
     extended: bool | None = Field(default=None, description="old name of tune_tilt; when given it wins")
     name: str | None = Field(default=None, max_length=200, description="name of the saved result parameter set")
+    objective: Literal["emc", "perceived"] = Field(
+        default="emc", description="what is minimised: emc (the paper's E_MC) or perceived (the same form on what the "
+                                   "otolith and canal models sense); the constraints are the same")
+    margins: list[float] | str | None = Field(
+        default=None, description="tradeoff jobs: the travel margins, a list of fractions or start:stop:step "
+                                  "(stop included), e.g. \"0.6:1.0:0.05\" (the default)")
     duration_s: float | None = Field(default=None, ge=0.0, le=600.0, description="test jobs only")
 
 

@@ -59,8 +59,26 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
         "tune_initial_position": bool(req.get("tune_initial_position", False)),
         "extended": None if req.get("extended") is None else bool(req["extended"]),
         "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
+        "objective": str(req.get("objective") or "emc"),
     }
+    if kind == "tradeoff":
+        payload.update(_tradeoff_payload(req))
     return request, payload
+
+
+def _tradeoff_payload(req: Mapping[str, Any]) -> dict[str, Any]:
+    """A tradeoff job's own fields: the margins (list or start:stop:step) and the per-axis rule
+    (true: where the start set fits each margin, as the optimiser; false: off)."""
+    from motioncore.tradeoff import parse_margins
+
+    spec = req.get("margins")
+    try:
+        margins = parse_margins("0.6:1.0:0.05" if spec is None else spec)
+    except (ValueError, TypeError) as e:
+        raise ApiInvalid(str(e) if str(e).startswith("margins") else f"margins: {e}") from None
+    if req.get("method") not in (None, "global"):
+        raise ApiInvalid("method: a tradeoff job sets the method per margin (global, then local warm starts)")
+    return {"margins": margins, "per_axis": "optimizer" if req.get("per_axis", True) else "off"}
 
 
 def submit_request(jobs: JobManager, services: Services, req: Mapping[str, Any], rerun_of: str | None = None) -> str:

@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 __all__ = ["run_job", "watch_parent", "jsonable", "warm_up", "job_status_of", "JOB_KINDS", "TEST_JOB_KINDS"]
 
-JOB_KINDS = ("optimize",)
+JOB_KINDS = ("optimize", "tradeoff")
 TEST_JOB_KINDS = ("sleep",)
 PROGRESS_INTERVAL_S = 0.2
 CANCEL_POLL_S = 0.05
@@ -97,6 +97,8 @@ def run_job(job_id: str, kind: str, payload: dict[str, Any], channel: Channel, c
     rep.put("started", {"pid": os.getpid()})
     if kind == "optimize":
         return _optimize(job_id, payload, rep)
+    if kind == "tradeoff":
+        return _tradeoff(job_id, payload, rep)
     if kind == "sleep":
         return _sleep(payload, rep)
     raise ValueError(f"unknown job kind {kind!r}")
@@ -158,8 +160,38 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
                    tune_initial_position=bool(payload.get("tune_initial_position", False)),
                    no_worse=payload.get("no_worse"), no_worse_tolerance=float(payload.get("no_worse_tolerance", 0.0)),
                    min_fidelity=payload.get("min_fidelity") or None, method=str(payload.get("method", "global")),
-                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip())
+                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip(),
+                   objective=str(payload.get("objective", "emc")))
     return {"status": job_status_of(res.status), "result": jsonable(res.to_dict()), "message": res.message}
+
+
+def _tradeoff(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
+    """The fidelity-margin curve (:func:`motioncore.tradeoff.tradeoff`); the result is the CLI's JSON
+    (``points`` ...).  Progress: margin k of n, that margin's best E_MC so far, and the best E_MC of
+    the finished margins.  Cancelled: the margins finished so far (and the interrupted one's best)."""
+    import numpy as np
+
+    import motioncore as mc
+    from motioncore.tradeoff import tradeoff
+
+    traj = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+    sim = mc.Simulator.from_dict(payload["simulator"])
+    start = (mc.ParameterSet.from_dict(payload["start"]) if payload.get("start")
+             else mc.ParameterSet.uniform(0.75, 0.3, name="paper-illustrative"))
+    extended = payload.get("extended")
+    tune_tilt = bool(payload.get("tune_tilt", True)) if extended is None else bool(extended)
+    res = tradeoff(traj, sim, start, payload["margins"], weights=mc.parse_weights(payload.get("weights")),
+                   seed=int(payload["seed"]), progress=rep.progress, cancel=rep.cancelled,
+                   no_worse_tolerance=float(payload.get("no_worse_tolerance", 0.0)),
+                   per_axis=str(payload.get("per_axis", "optimizer")), objective=str(payload.get("objective", "emc")),
+                   tune_tilt=tune_tilt, tune_initial_position=bool(payload.get("tune_initial_position", False)),
+                   min_fidelity=payload.get("min_fidelity") or None,
+                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip())
+    cancelled = rep.cancelled() or any(p.status == "cancelled" for p in res.points)
+    n = len(res.points)
+    message = (f"cancelled after {n} of {len(payload['margins'])} margins" if cancelled
+               else f"{n} margins, {sum(p.feasible for p in res.points)} feasible")
+    return {"status": "cancelled" if cancelled else "done", "result": jsonable(res.to_dict()), "message": message}
 
 
 def warm_up(barrier: Any = None, timeout_s: float = 30.0) -> dict[str, Any]:
