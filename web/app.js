@@ -19,6 +19,7 @@ import { TravelPlots } from "./travel.js";
 import { LegPlots } from "./legs.js";
 import { TrajectoryPanel } from "./trajectory.js";
 import { OptimizePanel, DEFAULT_WEIGHTS } from "./optimize.js";
+import { TradeoffPanel } from "./tradeoff.js";
 import { Viewer } from "./viewer.js";
 import { OmctTab } from "./omct.js";
 import { buildReport, download, paramSetJson, safeName } from "./export.js";
@@ -34,6 +35,7 @@ const MT = { ready: false, state: S, store, latencies: [], drives: 0, overlayDra
 window.__mt = MT;
 
 const clone = (set) => (set ? JSON.parse(JSON.stringify(set)) : null);
+const UNSAVED = "__unsaved_b";
 
 function status(text, isError = false) {
   const el = $("status");
@@ -72,13 +74,50 @@ const optimize = new OptimizePanel({
   weights: $("weights"), margin: $("margin"), seed: $("seed"), slot: $("result-slot"),
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
   result: $("opt-result"), method: $("opt-method"), perAxis: $("opt-per-axis"), perAxisTol: $("opt-per-axis-tol"),
-  minFid: $("opt-min-fid"), tuneTilt: $("opt-tune-tilt"), tuneInit: $("opt-tune-init"),
+  minFid: $("opt-min-fid"), tuneTilt: $("opt-tune-tilt"), tuneInit: $("opt-tune-init"), objective: $("opt-objective"),
 }, {
   getRequest: () => (S.traj && S.a ? { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim } : null),
   onDone: onOptimized,
   onMargin: (margin) => setState({ margin }),
   onWeights: (weights) => setState({ weights }),
 });
+
+// The trade-off sweep runs for set A with the optimise panel's weights, seed, objective and options
+// (the method is the sweep's own); a clicked point becomes set B (an unsaved set, sent in full).
+const tradeoffPanel = new TradeoffPanel({
+  margins: $("tradeoff-margins"), start: $("tradeoff-start"), cancel: $("tradeoff-cancel"),
+  progress: $("tradeoff-progress"), status: $("tradeoff-status"), card: $("tradeoff-card"),
+  plot: $("tradeoff-plot"), summary: $("tradeoff-summary"),
+}, {
+  getRequest: () => {
+    if (!S.traj || !S.a) return null;
+    const { method: _m, ...opts } = optimize.options();
+    return { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim, weights: optimize.weights(),
+             seed: optimize.lastSeed, ...opts };
+  },
+  onPick: (pt, result) => {
+    const pctm = Math.round(pt.margin * 1000) / 10;
+    const b = normaliseSet({ ...pt.params, name: `trade-off ${pctm} % (${result.start?.name ?? "set A"})`,
+                             origin: "tradeoff" });
+    b.notes = `optimum at travel margin ${pt.margin} from ${result.start?.name ?? "set A"} (trade-off sweep): ` +
+              `E_MC ${pt.emc} at that margin`;
+    b.tradeoffMargin = pt.margin;
+    setState({ b }, { edit: true });
+    setMessage("ok", `Set B is the trade-off optimum at ${pctm} % travel (not saved: “Swap A ⇄ B”, then “Save A” keeps it).`);
+  },
+});
+MT.tradeoff = tradeoffPanel;
+
+for (const btn of document.querySelectorAll("#rms-kind button")) {
+  btn.addEventListener("click", () => {
+    for (const o of document.querySelectorAll("#rms-kind button")) o.classList.toggle("on", o === btn);
+    const perceived = btn.dataset.kind === "perceived";
+    $("rms-title").innerHTML = perceived
+      ? `RMS perceived error <span class="sub">(sensed false cue: otolith force, canal rate)</span>`
+      : `RMS acceleration error <span class="sub">(Fig. 12)</span>`;
+    metrics.setKind(btn.dataset.kind);
+  });
+}
 
 // ------------------------------------------------------------------------- parameter sets
 
@@ -162,7 +201,10 @@ $("set-a").addEventListener("change", () => {
   const a = clone(findSet($("set-a").value));
   setState({ a, aOrig: clone(a) }, { edit: true });
 });
-$("set-b").addEventListener("change", () => setState({ b: clone(findSet($("set-b").value)) }, { edit: true }));
+$("set-b").addEventListener("change", () => {
+  if ($("set-b").value === UNSAVED) return;
+  setState({ b: clone(findSet($("set-b").value)) }, { edit: true });
+});
 $("reset-a").addEventListener("click", () => setState({ a: clone(S.aOrig) }));
 $("swap-ab").addEventListener("click", () => {
   if (!S.b) return;
@@ -401,8 +443,21 @@ subscribe(["sets", "a", "b"], function pickers(_s, changed) {
   }
   const va = S.a?.id !== undefined && S.a?.id !== null ? String(S.a.id) : "";
   if ($("set-a").value !== va) $("set-a").value = va;
-  const vb = S.b?.id !== undefined && S.b?.id !== null ? String(S.b.id) : "";
+  // an unsaved set B (a trade-off point) is named in the picker, not shown as "(none)"
+  const unsavedB = S.b && (S.b.id === undefined || S.b.id === null);
+  $("set-b").querySelector("option[data-unsaved]")?.remove();
+  if (unsavedB) {
+    const o = document.createElement("option");
+    o.value = UNSAVED;
+    o.dataset.unsaved = "1";
+    o.textContent = `${S.b.name} (unsaved)`;
+    $("set-b").append(o);
+  }
+  const vb = unsavedB ? UNSAVED : S.b?.id !== undefined && S.b?.id !== null ? String(S.b.id) : "";
   if ($("set-b").value !== vb) $("set-b").value = vb;
+  if (changed.has("b") && tradeoffPanel.picked !== null && S.b?.tradeoffMargin !== tradeoffPanel.picked) {
+    tradeoffPanel.setPicked(S.b?.tradeoffMargin ?? null);
+  }
   // the selected set A reads "(edited)" once it is
   for (const opt of $("set-a").options) {
     const base = findSet(opt.value)?.name ?? opt.textContent;
@@ -512,7 +567,9 @@ $("export-report").addEventListener("click", async () => {
       margin: S.margin, weights: S.weights,
       classify: (a, g, w) => fidelity.classify(a, g, w),
       omct: () => omct.reportFigures(),
-      els: { fidT: $("fid-translation"), fidR: $("fid-rotation"), overlays: $("overlays"), travel: $("travel") },
+      tradeoff: tradeoffPanel.result,
+      els: { fidT: $("fid-translation"), fidR: $("fid-rotation"), overlays: $("overlays"), travel: $("travel"),
+             tradeoff: $("tradeoff-card").hidden ? null : $("tradeoff-plot") },
     });
     download(`motiontune-report-${safeName(S.traj?.name)}.html`, html, "text/html");
   } finally {

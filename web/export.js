@@ -3,7 +3,7 @@
 // PNG data URLs via Plotly.toImage) that opens offline with no script at all.
 
 import { AXES, fmt, label, toDisplay } from "./units.js";
-import { pctChange, rmsRows } from "./metrics.js";
+import { pctChange, perceivedRows, rmsRows } from "./metrics.js";
 import { escapeHtml as esc } from "./html.js";
 
 
@@ -114,6 +114,8 @@ export async function buildReport(ctx) {
     overlays: await plotImage(els.overlays, 1150, 620),
     travel: await plotImage(els.travel, 1150, 520),
   };
+  const tr = ctx.tradeoff && Array.isArray(ctx.tradeoff.points) && ctx.tradeoff.points.length ? ctx.tradeoff : null;
+  imgs.tradeoff = tr ? await plotImage(els.tradeoff, 900, 380) : null;
   // the OMCT (web/omct.js), computed for the report if its tab was never opened
   const om = ctx.omct ? await ctx.omct() : null;
   imgs.omctBode = await figureImage(om?.bode, 1150, 800);
@@ -136,9 +138,30 @@ export async function buildReport(ctx) {
   }).join("");
   const violations = [["A", ma], ["B", hasB ? mb : null]].flatMap(([w, m]) => (m?.violations ?? []).map((v) => `<li>${w}: ${esc(v)}</li>`)).join("");
   const emcPct = hasB ? pctChange(ma.emc, mb.emc) : null;
+  const sgn = (p) => (p === null ? "–" : `${p > 0 ? "+" : ""}${p.toFixed(1)} %`);
+  // what the pilot senses (motioncore.perception): the perceived error, per-axis sensed RMS, time felt
+  const pa = ma.perceived, pb = hasB ? mb.perceived : null;
+  const percPct = pa && pb ? pctChange(pa.error, pb.error) : null;
+  const sec = (v) => (v === null || v === undefined ? "–" : `${v.toFixed(1)} s`);
+  const percTable = pa ? perceivedRows(drive, units).map((r) => `<tr><td>${r.axis}</td><td>${esc(r.unit)}</td><td>${fmt(r.a, 4)}</td>` +
+    (pb ? `<td>${fmt(r.b, 4)}</td><td>${sgn(r.pct)}</td>` : "") + `<td>${sec(r.aboveA)}</td>` + (pb ? `<td>${sec(r.aboveB)}</td>` : "") +
+    `</tr>`).join("") : "";
+  const percSection = !pa ? "" : `<h2>Perceived-motion error (vestibular models)</h2>
+<p class="kpi"><span class="a">A ${fmt(pa.error, 5)}</span>${pb ? ` &nbsp; <span class="b">B ${fmt(pb.error, 5)}</span> &nbsp; (${sgn(percPct)})` : ""}</p>
+<p class="muted">E<sub>MC</sub>'s form applied to what the otolith (specific force) and semicircular-canal (angular velocity) models sense${pa.dead_zone ? ", with a dead zone at the perception threshold" : ""};
+"felt" is the time the sensed false cue is above the threshold (otolith ${fmt(pa.thresholds?.surge, 3)} m/s² in x/y, ${fmt(pa.thresholds?.heave, 3)} m/s² in z; canals ${fmt((pa.thresholds?.roll ?? 0) * 180 / Math.PI, 3)}/${fmt((pa.thresholds?.pitch ?? 0) * 180 / Math.PI, 3)}/${fmt((pa.thresholds?.yaw ?? 0) * 180 / Math.PI, 3)} deg/s).</p>
+<table id="perceived-table"><tr><th>axis</th><th>unit</th><th>sensed RMS A</th>${pb ? "<th>sensed RMS B</th><th>B vs A</th>" : ""}<th>felt A</th>${pb ? "<th>felt B</th>" : ""}</tr>${percTable}</table>`;
+  const trRows = tr ? tr.points.map((p) => `<tr><td>${fmt(p.margin * 100, 3)} %</td><td>${fmt(p.emc, 5)}</td><td>${fmt(p.perceived, 5)}</td>` +
+    `<td>${p.feasible ? "yes" : "no"}</td><td>${p.per_axis_rule ? "on" : "off"}</td><td>${AXES.map((a) => `${a} ${pc(p.travel?.[a])}`).join(", ")}</td></tr>`).join("") : "";
+  const trSection = !tr ? "" : `<h2>Fidelity against travel margin (trade-off sweep)</h2>
+<p class="muted">The optimum of ${esc(tr.start?.name ?? "set A")} at each travel margin on ${esc(tr.provenance?.trajectory ?? "")}
+(${esc(tr.per_axis === "off" ? "per-axis rule off" : "per-axis rule where the start set fits the margin")}${tr.rule_switch !== null && tr.rule_switch !== undefined ? `; it turns on at ${fmt(tr.rule_switch * 100, 3)} %` : ""}). The paper operates at ~85 % of travel.</p>
+${img(imgs.tradeoff, "trade-off plot")}
+<table id="tradeoff-table"><tr><th>margin</th><th>E<sub>MC</sub></th><th>perceived</th><th>feasible</th><th>per-axis rule</th><th>travel used</th></tr>${trRows}</table>`;
   const data = { generated: new Date().toISOString(), trajectory, simulator, margin, weights,
                  setA: paramSetJson(setA), setB: setB ? paramSetJson(setB) : null,
-                 metricsA: ma, metricsB: mb ?? null, omct: om?.result ?? null };
+                 metricsA: ma, metricsB: mb ?? null, omct: om?.result ?? null,
+                 tradeoff: tr ? tr.points.map((p) => ({ margin: p.margin, emc: p.emc, perceived: p.perceived, feasible: p.feasible })) : null };
   const trajName = trajectory?.name ?? trajectory?.id ?? "";
   return `<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>motiontune report — ${esc(trajName)}</title>
@@ -165,6 +188,7 @@ ${violations ? `<ul>${violations}</ul>` : ""}
 <h2>RMS acceleration error per axis</h2>
 <div class="row"><div>${svgBars(rows, AXES.slice(0, 3), label("surge", "accel", units), hasB)}</div><div>${svgBars(rows, AXES.slice(3), label("roll", "accel", units), hasB)}</div>
 <table><tr><th>axis</th><th>unit</th><th>A</th>${hasB ? "<th>B</th><th>B vs A</th>" : ""}</tr>${rmsTable}</table></div>
+${percSection}
 <h2>Travel used (max |position| / limit)</h2>
 <div class="row">${svgTravel(ma.travel, hasB ? mb.travel : null, margin)}
 <table><tr><th>axis</th><th>limit</th><th>A run</th><th>A tail</th><th>A final offset</th>${hasB ? "<th>B run</th><th>B tail</th><th>B final offset</th>" : ""}</tr>${travelTable}</table></div>
@@ -173,6 +197,7 @@ ${violations ? `<ul>${violations}</ul>` : ""}
 ${img(imgs.overlays, "acceleration overlays")}
 <h2>Cab travel</h2>
 ${img(imgs.travel, "cab travel histories")}
+${trSection}
 <h2>Objective Motion Cueing Test (ten tests, 0.1–15.85 rad/s; A blue, B red; × non-linear point)</h2>
 ${om?.result?.criteria ? `<p class="muted">Criteria: ${esc(om.result.criteria.name)}${om.result.criteria.illustrative ? " — an invented illustration, not an ICAO or published boundary" : ""}.</p>` : ""}
 ${img(imgs.omctBode, "OMCT Bode plots")}

@@ -43,6 +43,21 @@ export function rmsRows(drive, units) {
   });
 }
 
+/** The same rows for the perceived-motion error (motioncore.perception): per axis the RMS of the
+ *  sensed false cue |V(A) − V(A*)| — otolith specific force (length/s²) for surge, sway, heave,
+ *  canal angular velocity (angle/s) for roll, pitch, yaw — and the time it is above threshold. */
+export function perceivedRows(drive, units) {
+  const pa = drive.metrics.perceived, pb = drive.compare?.metrics?.perceived;
+  return AXES.map((axis) => {
+    const conv = (v) => (v === null || v === undefined ? null : toDisplay(v, axis, "accel", units));
+    const a = conv(pa?.rms?.[axis]);
+    const b = pb ? conv(pb.rms?.[axis]) : null;
+    const unit = ROTATIONAL.includes(axis) ? `${units.angle}/s` : label(axis, "accel", units);
+    return { axis, unit, a, b, pct: pb ? pctChange(a, b) : null,
+             aboveA: pa?.time_above_s?.[axis] ?? null, aboveB: pb ? pb.time_above_s?.[axis] ?? null : null };
+  });
+}
+
 const LEGS = ["leg1", "leg2", "leg3", "leg4", "leg5", "leg6"];
 const QTY = { stroke: "stroke", velocity: "rate", acceleration: "accel" };
 
@@ -93,18 +108,28 @@ export class MetricsPanel {
     this.violationsEl = violations;
   }
 
+  /** What the RMS chart and table show: "accel" (the paper's Fig. 12) or "perceived". */
+  setKind(kind) {
+    this.kind = kind === "perceived" ? "perceived" : "accel";
+    if (this.last) return this.render(...this.last);
+    return Promise.resolve();
+  }
+
   render(drive, units, names, margin) {
-    const rows = rmsRows(drive, units);
-    this._table(rows, names);
+    this.last = [drive, units, names, margin];
+    const perceived = this.kind === "perceived" && !!drive.metrics.perceived;
+    const rows = perceived ? perceivedRows(drive, units) : rmsRows(drive, units);
+    this.chart.dataset.kind = perceived ? "perceived" : "accel";
+    this._table(rows, names, perceived);
     this._emc(drive, names, margin);
     this._violations(drive, names);
     this._bars(drive, margin, names);
     this._tail(drive, margin, names);
     this._legs(drive, margin, names);
-    return this._chart(rows, units, names, !!drive.compare);
+    return this._chart(rows, units, names, !!drive.compare, perceived);
   }
 
-  _chart(rows, units, names, hasB) {
+  _chart(rows, units, names, hasB, perceived = false) {
     const data = [];
     const groups = [[TRANSLATIONAL, "x", "y"], [ROTATIONAL, "x2", "y2"]];
     for (const [axes, xa, ya] of groups) {
@@ -133,25 +158,32 @@ export class MetricsPanel {
       legend: { orientation: "h", x: 0, y: 1.16, font: { size: 11 } },
       margin: { l: 52, r: 10, t: 34, b: 28 }, font: { size: 12, color: "#233042" },
       xaxis: { domain: [0, 0.45], anchor: "y" },
-      yaxis: { title: { text: `RMS error [${label("surge", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
-               range: [0, maxOf(TRANSLATIONAL) * 1.3] },
+      yaxis: { title: { text: perceived ? `sensed force error [${label("surge", "accel", units)}]`
+                                        : `RMS error [${label("surge", "accel", units)}]`, standoff: 4 },
+               gridcolor: "#eef1f5", range: [0, maxOf(TRANSLATIONAL) * 1.3] },
       xaxis2: { domain: [0.58, 1], anchor: "y2" },
-      yaxis2: { title: { text: `RMS error [${label("roll", "accel", units)}]`, standoff: 4 }, gridcolor: "#eef1f5",
+      yaxis2: { title: { text: perceived ? `sensed rate error [${units.angle}/s]` : `RMS error [${label("roll", "accel", units)}]`,
+                         standoff: 4 }, gridcolor: "#eef1f5",
                 anchor: "x2", range: [0, maxOf(ROTATIONAL) * 1.3] },
       paper_bgcolor: "#fff", plot_bgcolor: "#fff", annotations,
     };
     return Plotly.react(this.chart, data, layout, PLOT_CONFIG);
   }
 
-  _table(rows, names) {
+  _table(rows, names, perceived = false) {
+    const sec = (v) => (v === null || v === undefined ? "–" : `${v.toFixed(1)} s`);
     const head = `<thead><tr><th>axis</th><th>unit</th><th style="color:${COLORS.a}">A</th>` +
-      `<th style="color:${COLORS.b}">B</th><th>B vs A</th></tr></thead>`;
+      `<th style="color:${COLORS.b}">B</th><th>B vs A</th>` +
+      (perceived ? `<th title="time the sensed false cue is above the perception threshold">felt A</th><th>felt B</th>` : "") +
+      `</tr></thead>`;
     const body = rows.map((r) => {
       const cls = r.pct === null ? "" : r.pct < -0.05 ? "better" : r.pct > 0.05 ? "worse" : "";
       return `<tr data-axis="${r.axis}"><td>${r.axis}</td><td>${esc(r.unit)}</td><td>${fmt(r.a, 4)}</td>` +
-        `<td>${r.b === null ? "–" : fmt(r.b, 4)}</td><td class="${cls}">${pctText(r.pct)}</td></tr>`;
+        `<td>${r.b === null ? "–" : fmt(r.b, 4)}</td><td class="${cls}">${pctText(r.pct)}</td>` +
+        (perceived ? `<td data-k="felt-a">${sec(r.aboveA)}</td><td data-k="felt-b">${sec(r.aboveB)}</td>` : "") + `</tr>`;
     }).join("");
     this.table.innerHTML = head + `<tbody>${body}</tbody>`;
+    this.table.dataset.kind = perceived ? "perceived" : "accel";
     this.table.title = `A = ${names.a}; B = ${names.b}`;
   }
 

@@ -19,11 +19,11 @@ const STATUS_TEXT = { converged: "converged", max_iterations: "stopped at the it
 
 export class OptimizePanel {
   constructor({ weights, margin, seed, slot, start, cancel, progress, status, result, method, perAxis, perAxisTol,
-                minFid, tuneTilt, tuneInit }, { getRequest, onDone, onMargin, onWeights }) {
+                minFid, tuneTilt, tuneInit, objective = null }, { getRequest, onDone, onMargin, onWeights }) {
     Object.assign(this, { weightsEl: weights, marginEl: margin, seedEl: seed, slotEl: slot, startBtn: start,
                           cancelBtn: cancel, progressEl: progress, statusEl: status, resultEl: result,
                           methodEl: method, perAxisEl: perAxis, perAxisTolEl: perAxisTol, tuneTiltEl: tuneTilt,
-                          tuneInitEl: tuneInit, getRequest, onDone });
+                          tuneInitEl: tuneInit, objectiveEl: objective, getRequest, onDone });
     this.minFid = {};
     for (const axis of AXES) {
       const lab = document.createElement("label");
@@ -103,8 +103,12 @@ export class OptimizePanel {
       min_fidelity: Object.keys(minFidelity).length ? minFidelity : null,
       tune_tilt: this.tuneTiltEl.checked,
       tune_initial_position: this.tuneInitEl.checked,
+      objective: this.objective(),
     };
   }
+
+  /** What is minimised: "emc" (the paper's E_MC) or "perceived" (docs/perception.md). */
+  objective() { return this.objectiveEl?.value === "perceived" ? "perceived" : "emc"; }
 
   async start() {
     const req = this.getRequest();
@@ -209,6 +213,8 @@ export class OptimizePanel {
     el.innerHTML =
       `<div class="res-head"><span class="res-status ${esc(r.status)}" data-status="${esc(r.status)}">${esc(STATUS_TEXT[r.status] ?? r.status)}</span>` +
       ` · ${esc(r.method ?? "global")} · ${feas} · ${saved}</div>` +
+      (r.rules?.objective === "perceived" ? `<div class="res-objective">minimised: perceived error ${fmt(m.perceived?.error, 4)} ` +
+        `<span class="muted">(start ${fmt(s.perceived?.error, 4)})</span></div>` : "") +
       `<div>E<sub>MC</sub> ${fmt(m.emc, 4)} <span class="muted">(start ${fmt(s.emc, 4)})</span>` +
       ` · ${r.evaluations ?? "–"} evaluations · ${fmt(r.wall_s, 3)} s</div>` +
       (rule ? `<div class="res-rule" data-active="${rule.active ? "1" : "0"}">per-axis rule <b>${rule.active ? "on" : "off"}</b>` +
