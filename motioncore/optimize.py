@@ -65,6 +65,7 @@ Status = Literal["converged", "max_iterations", "cancelled", "infeasible"]
 METHODS = ("global", "local")
 FIDELITY_LEVELS = ("high", "medium", "low")
 _LOCAL_MAXITER = 100
+_LOCAL_OPTION_KEYS = ("maxiter", "initial_tr_radius", "initial_barrier_parameter", "barrier_tol")
 OBJECTIVES = ("emc", "perceived")
 AT_BOUND_FRACTION = 0.01
 """A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
@@ -428,6 +429,7 @@ def optimize(
     command: str = "motioncore.optimize",
     reference: ParameterSet | None = None,
     objective: str = "emc",
+    local_options: Mapping[str, float] | None = None,
 ) -> OptimizationResult:
     """Find the parameter set minimising E_MC under the constraints (module docstring).
 
@@ -459,6 +461,9 @@ def optimize(
     objective : "emc" (the paper's E_MC, default) or "perceived" (the same form on the signals the
         vestibular models sense, :mod:`motioncore.perception`); the constraints are the same.  The
         perceived objective drives each candidate with its histories: about 3x the cost per candidate.
+    local_options : the local method's trust-constr settings over its defaults (keys ``maxiter``,
+        ``initial_tr_radius``, ``initial_barrier_parameter``, ``barrier_tol``); a warm start near
+        an optimum (the margin sweep of :mod:`motioncore.tradeoff`) needs a smaller barrier.
     """
     t0 = time.perf_counter()
     if not (0 < margin <= 1.0):
@@ -471,6 +476,10 @@ def optimize(
         raise ValueError(f"no_worse_tolerance must be >= 0, got {no_worse_tolerance}")
     if extended is not None:
         tune_tilt = bool(extended)
+    local_opts = dict(local_options or {})
+    bad_opts = set(local_opts) - set(_LOCAL_OPTION_KEYS)
+    if bad_opts:
+        raise ValueError(f"local_options: unknown key(s) {sorted(bad_opts)}; allowed {list(_LOCAL_OPTION_KEYS)}")
     w = np.asarray(weights, dtype=np.float64) if isinstance(weights, np.ndarray) else parse_weights(weights)
     b = bounds or Bounds()
     start = start or ParameterSet.uniform(0.75, 0.3, name="paper-illustrative")
@@ -523,7 +532,8 @@ def optimize(
     z_start = prob.to_normalised(prob.physical_of(start))[0]
     best_z = z_start.copy()
     iteration = 0
-    total_iters = (generations + (17 if polish else 0)) if method == "global" else _LOCAL_MAXITER
+    total_iters = ((generations + (17 if polish else 0)) if method == "global"
+                   else int(local_opts.get("maxiter", _LOCAL_MAXITER)))
 
     def report(it: int | None = None, final: bool = False) -> None:
         nonlocal iteration
@@ -557,7 +567,7 @@ def optimize(
                 consider(z_new[None, :], np.array([f_new]), c_new[None, :])
                 report(iteration + rounds)
         else:
-            it, ok = _local(prob, z_start, consider, report)
+            it, ok = _local(prob, z_start, consider, report, options=local_opts)
             iteration = it
             if not ok:
                 status = "max_iterations"
@@ -729,14 +739,17 @@ def _polish(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float
 
 
 def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatArray, FloatArray], None],
-           report: Callable[[int], None], maxiter: int = 0) -> tuple[int, bool]:
+           report: Callable[[int], None], maxiter: int = 0,
+           options: Mapping[str, float] | None = None) -> tuple[int, bool]:
     """The paper's kind of method: trust-constr (interior point / trust region, like fmincon) from
     the start set, with batch finite-difference gradients.  Tolerances as the paper's fmincon run:
     first-order optimality 1e-3 and a relative step of 1e-2 (on the normalised scale)."""
     from scipy.optimize import Bounds as SBounds
     from scipy.optimize import NonlinearConstraint, minimize
 
-    maxiter = maxiter or _LOCAL_MAXITER
+    opts: dict[str, Any] = {"maxiter": maxiter or _LOCAL_MAXITER, "gtol": 1e-3, "xtol": 1e-2,
+                            "initial_tr_radius": 0.05, **(options or {})}
+    opts["maxiter"] = int(opts["maxiter"])
     d = prob.dim
     fg = _fd(prob)
     f0, c0, _, _ = fg(z0)
@@ -753,8 +766,7 @@ def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatA
     res = minimize(lambda z: fg(z)[0], z0, jac=lambda z: fg(z)[2], method="trust-constr",
                    bounds=SBounds(np.zeros(d), np.ones(d)),
                    constraints=[NonlinearConstraint(lambda z: fg(z)[1], -np.inf, 0.0, jac=lambda z: fg(z)[3])],
-                   callback=cb, options={"maxiter": maxiter, "gtol": 1e-3, "xtol": 1e-2,
-                                         "initial_tr_radius": 0.05})
+                   callback=cb, options=opts)
     zr = np.clip(res.x, 0.0, 1.0)
     f, c = prob.evaluate(zr[None, :])
     consider(zr[None, :], f, c)

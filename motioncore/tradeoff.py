@@ -6,11 +6,14 @@ trajectory:
 
 1. one global search (:func:`motioncore.optimize.optimize`, ``method="global"``) at the largest
    margin, from the user's start set;
-2. for each smaller margin in turn, a local run (``method="local"``) warm-started from the
-   neighbour's optimum, with the user's start set kept as the per-axis rule's reference (the rule
-   is on only where that set fits the margin, as in the optimiser);
-   when the local run ends infeasible, or where the per-axis rule switches on or off (below), a
-   global search from the start set;
+2. for each smaller margin in turn, a local run (``method="local"``, trust-constr) from a warm
+   start: the neighbour's optimum with the gains (and, for pitch and roll, the tilt limit) of the
+   axes over the new margin scaled down until it fits (:func:`warm_start`), and an interior-point
+   barrier suited to a start next to the optimum (:data:`WARM_LOCAL_OPTIONS`); the user's start
+   set stays the per-axis rule's reference (the rule is on only where that set fits the margin,
+   as in the optimiser).  Where the per-axis rule switches on or off (below), a shorter global
+   search (:data:`SWITCH_GENERATIONS`) seeded with the warm start; when a run ends infeasible, a
+   full global search from the start set;
 3. the monotone envelope: a set found at a smaller margin is also feasible at a larger one, so
    at each margin the best set found at it or at any smaller margin is kept, provided it meets
    every constraint in force at that margin (travel, tail, neutral, per-axis rule); a point so
@@ -28,7 +31,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -36,12 +39,13 @@ import numpy.typing as npt
 
 from .drive import drive
 from .metrics import Metrics, evaluate
-from .optimize import OptimizationResult, optimize
+from .optimize import Bounds, OptimizationResult, optimize
 from .params import ParameterSet, Simulator, parse_weights
 from .table import Trajectory
 from .units import AXES
 
-__all__ = ["TradeoffPoint", "TradeoffResult", "tradeoff", "parse_margins", "monotone_envelope"]
+__all__ = ["TradeoffPoint", "TradeoffResult", "tradeoff", "parse_margins", "monotone_envelope", "warm_start",
+           "WARM_LOCAL_OPTIONS", "SWITCH_GENERATIONS"]
 
 FloatArray = npt.NDArray[np.float64]
 ProgressFn = Callable[[dict[str, Any]], None]
@@ -172,6 +176,8 @@ def monotone_envelope(raw: Mapping[float, OptimizationResult], start_at: Mapping
         for cand in points[:i]:
             if cand.rule_active != rule_on:
                 continue  # another regime of the per-axis rule: not comparable (module doc)
+            if best_ok and cand.metrics.emc >= best_metrics.emc - 1e-12:
+                continue  # E_MC does not depend on the margin: it cannot win here, no need to re-drive it
             cm = evaluate_at(cand.params, m)
             if _meets(cm, ref, rule_on, no_worse_tolerance) and (not best_ok or cm.emc < best_metrics.emc - 1e-12):
                 best_params, best_metrics, src, best_ok = cand.params, cm, cand.adopted_from or cand.margin, True
@@ -182,14 +188,75 @@ def monotone_envelope(raw: Mapping[float, OptimizationResult], start_at: Mapping
     return points
 
 
+WARM_LOCAL_OPTIONS: dict[str, float] = {"maxiter": 60, "initial_barrier_parameter": 1e-2, "barrier_tol": 1e-4}
+"""trust-constr from a warm start: it starts next to the optimum, so the interior-point barrier
+starts at 0.01 (scipy's default 0.1 is for a start anywhere) and stops at 1e-4 (default 1e-8:
+dozens of iterations refining E_MC in the 5th digit), at most 60 iterations (optimiser 100)."""
+SWITCH_GENERATIONS = 20
+"""Generations of the global search where the per-axis rule switches (the first search: 60)."""
+_TILT_OF = {"pitch": "surge", "roll": "sway"}
+"""The residual-tilt channel whose tilt moves this rotational axis (surge tilt is cab pitch)."""
+
+
+def _tilt_of(ps: ParameterSet, sim: Simulator) -> dict[str, dict[str, float]]:
+    """The tunable residual-tilt settings of a set as driven on ``sim`` (its extras over the simulator's)."""
+    s = ps.apply(sim)
+    return {h: {"lowpass_omega_rad_s": float(getattr(s, f"tilt_{h}").lowpass_omega_rad_s),
+                "max_tilt_rad": float(getattr(s, f"tilt_{h}").max_tilt_rad)} for h in ("surge", "sway")}
+
+
+def warm_start(traj: Trajectory, sim: Simulator, prev: ParameterSet, margin: float, weights: FloatArray,
+               tune_tilt: bool = True, bounds: Bounds | None = None) -> tuple[ParameterSet, int]:
+    """A start for the optimum at ``margin`` from the neighbour's optimum ``prev`` (found at a
+    larger margin, so it uses too much travel here).  Returns (set, drives run).
+
+    With position limiting off (the optimiser's mode) the washout path is linear in G, so an axis
+    over the margin gets G x margin / use x 0.995, and, for pitch and roll, so does the tilt limit
+    of the residual-tilt channel that moves it (surge, sway: tilt is most of their travel);
+    repeated up to 4 times where the drive is not quite linear (heave, the tilt rate limit).
+    The per-axis rule is left to the local method: a smaller gain costs RMS on that axis, and
+    trust-constr from there (infeasible only by the rule) does better than from a set blended
+    towards the user's until it meets the rule (measured on the Shuttle at 0.85: E_MC 12.12
+    against 12.78)."""
+    b = bounds or Bounds()
+    ps = replace(prev, name="warm-start", provenance=None)
+    drives = 0
+    for k in range(5):
+        met = evaluate(drive(traj, ps, sim), weights, margin)
+        drives += 1
+        over = {a: u for a in AXES if (u := max(met.travel[a], met.travel_tail[a])) > margin}
+        if met.feasible or not over or k == 4:
+            break
+        gains = list(ps.gains)
+        tilt = {h: dict(v) for h, v in _tilt_of(ps, sim).items()} if (tune_tilt and ps.tilt) else None
+        for a, u in over.items():
+            r = margin / u * 0.995
+            i = AXES.index(a)
+            gains[i] = max(b.gain_min, gains[i] * r)
+            if tilt is not None and a in _TILT_OF:
+                h = _TILT_OF[a]
+                tilt[h]["max_tilt_rad"] = max(b.tilt_max_min, tilt[h]["max_tilt_rad"] * r)
+        ps = replace(ps, gains=tuple(gains), tilt=tilt if tilt is not None else ps.tilt)
+    return ps, drives
+
+
 def tradeoff(traj: Trajectory, sim: Simulator, start: ParameterSet, margins: Sequence[float],
              weights: Mapping[str, float] | str | FloatArray | None = None, seed: int = 0,
              progress: ProgressFn | None = None, cancel: CancelFn | None = None,
              no_worse_tolerance: float = 0.0, command: str = "motioncore.tradeoff",
-             per_axis: str = "optimizer", **options: Any) -> TradeoffResult:
+             per_axis: str = "optimizer", warm_local_options: Mapping[str, float] | None = None,
+             switch_generations: int = SWITCH_GENERATIONS, **options: Any) -> TradeoffResult:
     """The optimum at each margin (module doc).  ``options`` go to :func:`optimize` (tune_tilt,
     population, generations, objective, ...); ``per_axis``: "optimizer" (the optimiser's default
-    rule at each margin) or "off"."""
+    rule at each margin) or "off".  ``warm_local_options``: the warm-started local runs'
+    trust-constr settings (default :data:`WARM_LOCAL_OPTIONS`); ``switch_generations``: the
+    generations of the global search where the per-axis rule switches."""
+    if warm_local_options is None:
+        warm_local_options = WARM_LOCAL_OPTIONS
+    if "local_options" in options:
+        raise ValueError("tradeoff: local_options is set by the sweep (warm_local_options)")
+    if not (isinstance(switch_generations, int) and switch_generations >= 1):
+        raise ValueError(f"switch_generations must be a positive integer, got {switch_generations!r}")
     t0 = time.perf_counter()
     ms = sorted({float(m) for m in margins}, reverse=True)
     if not ms or not all(0 < m <= 1.0 for m in ms):
@@ -220,14 +287,26 @@ def tradeoff(traj: Trajectory, sim: Simulator, start: ParameterSet, margins: Seq
 
     prev: OptimizationResult | None = None
     prev_rule = False
+    tune_tilt = bool(options.get("tune_tilt", True)) if options.get("extended") is None else bool(options["extended"])
+    bounds = options.get("bounds") or Bounds()
     for k, m in enumerate(ms):
-        common = dict(weights=w, margin=m, seed=seed, cancel=cancel, progress=sub_progress(k),
-                      no_worse=rule, no_worse_tolerance=no_worse_tolerance, command=command, **options)
+        common: dict[str, Any] = dict(weights=w, margin=m, seed=seed, cancel=cancel, progress=sub_progress(k),
+                                      no_worse=rule, no_worse_tolerance=no_worse_tolerance, command=command,
+                                      **options)
         rule_here = rule is None and start_m[m].feasible
-        if prev is None or rule_here != prev_rule:  # first margin, or a new regime of the rule
+        if prev is None:  # the largest margin: one full global search from the user's set
             r = optimize(traj, sim, start, method="global", **common)
         else:
-            r = optimize(traj, sim, prev.params, method="local", reference=start, **common)
+            warm, drives = warm_start(traj, sim, prev.params, m, w, tune_tilt, bounds)
+            evaluations += drives
+            if rule_here != prev_rule:
+                # a new regime of the per-axis rule: a global search again, seeded with the warm start
+                # (it is in the first population) and shorter than the first one
+                gens = min(int(options.get("generations", 60)), switch_generations)
+                r = optimize(traj, sim, warm, method="global", reference=start, **{**common, "generations": gens})
+            else:
+                r = optimize(traj, sim, warm, method="local", reference=start, local_options=warm_local_options,
+                             **common)
             if not r.feasible and r.status != "cancelled":
                 evaluations += r.evaluations
                 r = optimize(traj, sim, start, method="global", **common)

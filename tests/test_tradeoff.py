@@ -7,7 +7,7 @@ import pytest
 
 import motioncore as mc
 from motioncore.signals import double_pulse_trajectory
-from motioncore.tradeoff import parse_margins, tradeoff
+from motioncore.tradeoff import parse_margins, tradeoff, warm_start
 
 VMS = mc.load_simulator("vms")
 FAST = {"population": 16, "generations": 10}
@@ -153,3 +153,53 @@ def test_the_perceived_objective_minimises_what_is_sensed() -> None:
     assert em.metrics.emc < pe.metrics.emc * 0.97
     with pytest.raises(ValueError, match="objective"):
         mc.optimize(tr, VMS, start, objective="vibes")
+
+
+def test_warm_start_brings_a_set_within_a_smaller_margin() -> None:
+    """A set using too much travel at a margin is brought within it (travel and tail) by scaling
+    only what was over: the gains of the axes over the margin, and the surge tilt limit when pitch
+    is over; washouts and the other gains are kept.  No gain goes below the search bound."""
+    tr = double_pulse_trajectory("surge", duration_s=12.0)
+    ps = mc.ParameterSet.from_dict({"name": "wide", "axes": {a: {"gain": 0.2 if a == "surge" else 0.8, "washout": 0.3}
+                                                             for a in mc.AXES},
+                                    "tilt": {"surge": {"lowpass_omega_rad_s": 1.0, "max_tilt_rad": 0.12},
+                                             "sway": {"lowpass_omega_rad_s": 1.0, "max_tilt_rad": 0.1}}})
+    used = mc.evaluate(mc.drive(tr, ps, VMS), None, 1.0)
+    use = {a: max(used.travel[a], used.travel_tail[a]) for a in mc.AXES}
+    m = round(0.6 * use["surge"], 3)
+    assert 0.2 < m < 1.0
+    over = [a for a in mc.AXES if use[a] > m]
+    assert "surge" in over
+    ws, drives = warm_start(tr, VMS, ps, m, mc.parse_weights(None))
+    got = mc.evaluate(mc.drive(tr, ws, VMS), None, m)
+    assert got.feasible, got.violations
+    assert 2 <= drives <= 5
+    assert ws.washouts == ps.washouts
+    for i, a in enumerate(mc.AXES):
+        if a in over:
+            assert ws.gains[i] <= ps.gains[i] * m / use[a] * 0.995 * (1 + 1e-12)
+        else:
+            assert ws.gains[i] == ps.gains[i]
+    if "pitch" in over:
+        assert ws.tilt["surge"]["max_tilt_rad"] < 0.12
+    else:
+        assert ws.tilt["surge"]["max_tilt_rad"] == 0.12
+    # already within the margin: one drive, the set unchanged
+    same, n = warm_start(tr, VMS, ps, 1.0, mc.parse_weights(None))
+    if used.feasible:
+        assert n == 1 and same.gains == ps.gains and same.tilt == ps.tilt
+    # a margin no gain above the bound can meet: the gains stop at the bound, the set is returned
+    tiny, _ = warm_start(tr, VMS, ps, 0.01, mc.parse_weights(None))
+    assert min(tiny.gains) >= 0.05
+
+
+def test_local_options_reach_trust_constr_and_are_checked() -> None:
+    tr = double_pulse_trajectory("surge", duration_s=6.0)
+    start = mc.ParameterSet.uniform(0.5, 0.5)
+    short = mc.optimize(tr, VMS, start=start, method="local", local_options={"maxiter": 3}, seed=0)
+    assert short.iterations <= 3
+    assert len([h for h in short.history if h["iteration"] > 0]) <= 4
+    with pytest.raises(ValueError, match="local_options"):
+        mc.optimize(tr, VMS, start=start, method="local", local_options={"gtol": 1.0})
+    with pytest.raises(ValueError, match="local_options"):
+        tradeoff(tr, VMS, start, [0.9, 1.0], local_options={"maxiter": 3})
