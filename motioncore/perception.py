@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 import scipy.signal
+from numba import njit
 
 from .units import AXES, DEG, G0
 
@@ -206,20 +207,55 @@ def _filters(cfg: PerceptionConfig, dt: float) -> list[tuple[FloatArray, FloatAr
     return out
 
 
-def _sense_rows(x: FloatArray, dt: float, cfg: PerceptionConfig) -> FloatArray:
-    """(6, N) sensed rows from (6, N) contiguous input rows (the fast layout for ``lfilter``)."""
-    out = np.empty_like(x)
+@njit(cache=True)
+def _iir_rows(bs: FloatArray, as_: FloatArray, x: FloatArray, out: FloatArray) -> None:  # pragma: no cover - numba
+    """Row r of ``out`` = row r of ``x`` through the IIR filter (bs[r], as_[r]) (a[0] = 1, zero
+    initial state): transposed direct form II, the same recursion as ``scipy.signal.lfilter``.
+    The rows advance together, sample by sample: six independent recursions keep the CPU busy
+    where one would wait on its own previous output."""
+    rows, n = x.shape
+    order = bs.shape[1] - 1
+    z = np.zeros((rows, order + 1))
+    for i in range(n):
+        for r in range(rows):
+            xi = x[r, i]
+            y = bs[r, 0] * xi + z[r, 0]
+            for k in range(order - 1):
+                z[r, k] = bs[r, k + 1] * xi + z[r, k + 1] - as_[r, k + 1] * y
+            z[r, order - 1] = bs[r, order] * xi - as_[r, order] * y
+            out[r, i] = y
+
+
+def _coefficients(cfg: PerceptionConfig, dt: float) -> tuple[FloatArray, FloatArray]:
+    """(6, p + 1) numerator and denominator rows of the six discrete filters, a[0] = 1, padded to one order."""
     filt = _filters(cfg, dt)
-    groups: dict[int, list[int]] = {}
-    for i, f in enumerate(filt):  # axes sharing a filter go through one lfilter call
-        groups.setdefault(id(f), []).append(i)
-    for idx in groups.values():
-        b, a = filt[idx[0]]
-        if idx == list(range(idx[0], idx[-1] + 1)):
-            out[idx[0]:idx[-1] + 1] = scipy.signal.lfilter(b, a, x[idx[0]:idx[-1] + 1], axis=-1)
-        else:
-            out[idx] = scipy.signal.lfilter(b, a, x[idx], axis=-1)
+    p = max(max(len(b), len(a)) for b, a in filt)
+    bs = np.zeros((6, p))
+    as_ = np.zeros((6, p))
+    for i, (b, a) in enumerate(filt):
+        bs[i, :len(b)] = np.asarray(b) / a[0]
+        as_[i, :len(a)] = np.asarray(a) / a[0]
+    return bs, as_
+
+
+def _sense_rows(x: FloatArray, dt: float, cfg: PerceptionConfig) -> FloatArray:
+    """(6, N) sensed rows from (6, N) input rows: each axis through its discrete filter (a compiled
+    loop: ``lfilter`` row by row costs more than the drive; checked equal to it in the tests)."""
+    key = ("coefficients", cfg, round(dt, 12))
+    if key not in _CACHE:
+        _CACHE[key] = _coefficients(cfg, dt)
+    bs, as_ = _CACHE[key]
+    xx = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty_like(xx)
+    if xx.shape[1]:
+        _iir_rows(bs, as_, xx, out)
     return out
+
+
+def _sense_rows_lfilter(x: FloatArray, dt: float, cfg: PerceptionConfig) -> FloatArray:
+    """The reference for :func:`_sense_rows`: ``scipy.signal.lfilter`` per axis."""
+    filt = _filters(cfg, dt)
+    return np.array([scipy.signal.lfilter(b, a, x[i]) for i, (b, a) in enumerate(filt)])
 
 
 def sense(signals: FloatArray, dt: float, cfg: PerceptionConfig = DEFAULT_PERCEPTION,

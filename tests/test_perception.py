@@ -180,3 +180,17 @@ def test_metrics_report_the_perceived_error_beside_emc() -> None:
     assert d["perceived"]["error"] == m.perceived.error and set(d["perceived"]["time_above_s"]) == set(mc.AXES)
     assert "perceived" in d["units"]
     assert mc.evaluate(res, perception=None).perceived is None
+
+
+def test_compiled_filter_equals_scipy_lfilter() -> None:
+    """The compiled IIR loop that senses the signals is the same recursion as scipy's lfilter,
+    axis by axis, for any rate (and an empty input stays empty)."""
+    from motioncore.perception import DEFAULT_PERCEPTION, _sense_rows, _sense_rows_lfilter
+
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal((6, 3000)) * np.array([[1.0], [2.0], [0.5], [0.1], [0.2], [0.05]])
+    for dt in (0.01, 0.002, 1 / 60, 0.05):
+        got = _sense_rows(x, dt, DEFAULT_PERCEPTION)
+        ref = _sense_rows_lfilter(x, dt, DEFAULT_PERCEPTION)
+        assert np.allclose(got, ref, rtol=1e-12, atol=1e-14 * np.max(np.abs(ref))), dt
+    assert _sense_rows(np.zeros((6, 0)), 0.01, DEFAULT_PERCEPTION).shape == (6, 0)
