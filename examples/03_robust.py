@@ -137,6 +137,24 @@ def _breaks(rows: list[dict[str, Any]]) -> str:
     return ", ".join(f"{k} ×{n}" for k, n in sorted(count.items(), key=lambda t: (-t[1], t[0])))
 
 
+def _held_out_note(res: dict[str, Any]) -> list[str]:
+    """Where the held-out members sit in the family's spread, and what they need, from the figures."""
+    man = json.loads((FAMILY / "family.json").read_text(encoding="utf-8"))
+    g = {m["name"]: m["solved"]["gamma_end_pullup_deg"] for m in man["members"]}
+    tune_g = [g[m["name"]] for m in man["members"] if not m["held_out"]]
+    held = [m["name"] for m in man["members"] if m["held_out"]]
+    out = ["## The held-out members", "",
+           "The pull-up's end angle (solved per member so that the main gear touches at 75 s; it sets the "
+           f"transition to the inner glide slope) spans {min(tune_g):.2f} to {max(tune_g):.2f} deg over the tuning "
+           "members; the held-out members' are " + " and ".join(f"{g[n]:.2f} deg ({n})" for n in held)
+           + ". Largest travel use (run and tail, any axis):", ""]
+    for k, v in res.items():
+        tune = max(max(r["travel"], r["travel_tail"]) for r in v["members"] if not r["held_out"])
+        hold = max(max(r["travel"], r["travel_tail"]) for r in v["members"] if r["held_out"])
+        out.append(f"- {k}: tuning members {tune:.3f}, held-out members {hold:.3f}")
+    return out + [""]
+
+
 def render(data: dict[str, Any]) -> str:
     res = {r["set"]: r for r in data["results"]}
     s = {k: _summary(v) for k, v in res.items()}
@@ -218,6 +236,7 @@ def render(data: dict[str, Any]) -> str:
                      f"{r['travel']:.3f} {r['travel_axis']} | {r['travel_tail']:.3f} {r['travel_tail_axis']} | "
                      f"{r['final_offset']:.3f} {r['final_offset_axis']} | {ok} |")
         L.append("")
+    L += _held_out_note(res)
     L += ["## What breaks", "",
           "Per set, the violated constraints over all ten members (a member can break several):", ""]
     for k, v in res.items():

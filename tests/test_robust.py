@@ -215,3 +215,30 @@ def test_bad_input_gives_clear_errors(pair) -> None:  # type: ignore[no-untyped-
         mc.optimize([small, large], VMS, member_names=["a"])
     with pytest.raises(TypeError, match=r"traj\[1\] must be a Trajectory"):
         mc.optimize([small, "large.csv"], VMS)  # type: ignore[list-item]
+
+
+def test_hexapod_family_constraints_are_leg_space_on_every_member(pair) -> None:  # type: ignore[no-untyped-def]
+    """For a hexapod the family's constraints are the legs' (stroke over run and tail, rate,
+    acceleration) on every member: checked against each member's own evaluate()."""
+    from motioncore.metrics import LEGS
+    from motioncore.optimize import Bounds, Problem
+
+    hexa = mc.load_simulator("hexapod")
+    trs = [_pulse("small", 0.8), _pulse("large", 2.0), _pulse("sway", 1.5, axis=1)]
+    prob = Problem(trs, hexa, mc.parse_weights(None), MARGIN, Bounds(), True, False, None)
+    z = np.random.default_rng(4).random((3, prob.dim))
+    f, c = prob.evaluate(z)
+    assert prob.constraint_names[:6] == [f"leg_stroke.{leg}" for leg in LEGS]
+    for i in range(z.shape[0]):
+        ms = [mc.evaluate(mc.drive(tr, prob.params_of(z[i:i + 1], "x", ""), hexa), None, MARGIN) for tr in trs]
+        stroke = [max(m.legs["stroke"][leg] for m in ms) / MARGIN - 1 for leg in LEGS]  # type: ignore[index]
+        np.testing.assert_allclose(c[i, :6], stroke, rtol=1e-9, atol=1e-12)
+        vel = [max(m.legs["velocity"][leg] for m in ms) - 1 for leg in LEGS]  # type: ignore[index]
+        np.testing.assert_allclose(c[i, 12:18], vel, rtol=1e-9, atol=1e-12)
+        assert f[i] == pytest.approx(np.mean([m.emc for m in ms]), rel=1e-9)
+    r = mc.optimize(trs, hexa, seed=0, population=10, generations=4, polish=False, margin=MARGIN)
+    for tr, mem in zip(trs, r.members, strict=True):
+        m = mc.evaluate(mc.drive(tr, r.params, hexa), None, MARGIN)
+        assert m.feasible == mem["feasible"] and m.emc == mem["emc"]
+    assert r.metrics.legs is not None and r.metrics.legs["member"] in (1, 2, 3)
+    assert r.metrics.feasible == all(mem["feasible"] for mem in r.members)

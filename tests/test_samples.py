@@ -191,7 +191,7 @@ def test_shuttle_family_manifest_files_and_size() -> None:
     assert (FAMILY / "m01_nominal.csv").read_bytes() == (SAMPLES / "shuttle_approach_landing.csv").read_bytes()
     seen = set()
     for m in members:
-        assert {"file", "name", "held_out", "seed", "varies", "pilot"} <= set(m)
+        assert {"file", "name", "held_out", "seed", "varies", "pilot", "solved"} <= set(m)
         tr = parse_trajectory((FAMILY / m["file"]).read_bytes(), name=m["file"])
         assert tr.duration_s == pytest.approx(95.0) and tr.rate_hz == pytest.approx(100.0) and tr.warnings == ()
         seen.add(tr.accel.tobytes())

@@ -15,7 +15,9 @@ light-turbulence levels).  Every value stays inside what domain.md section 6 giv
 ``shuttle_approach_landing.csv`` itself (the generator checks that it is byte-identical).
 
 The manifest ``family.json``: name, description, members [{file, name, held_out, seed, varies,
-pilot}] (``varies``: one readable line; ``pilot``: every input of ``shuttle.Pilot``).  The server
+pilot, solved}] (``varies``: one readable line; ``pilot``: every input of ``shuttle.Pilot``;
+``solved``: what the profile solver made of them — preflare time, flight-path angle at the end of the
+pull-up, pitch attitude at touchdown).  The server
 seeds each family as a group on first start.
 """
 
@@ -77,7 +79,10 @@ def write_shuttle_family(out_dir: Path) -> dict[str, object]:
                 raise SystemExit("the nominal member differs from shuttle_approach_landing.csv: regenerate that first")
         (out_dir / f"{name}.csv").write_text(text, encoding="utf-8")
         members.append({"file": f"{name}.csv", "name": name, "held_out": held_out, "seed": pilot.seed,
-                        "varies": varies, "pilot": asdict(pilot)})
+                        "varies": varies, "pilot": asdict(pilot),
+                        "solved": {"t_preflare_s": round(info["t_preflare_s"], 3),
+                                   "gamma_end_pullup_deg": round(info["gamma_end_pullup_deg"], 3),
+                                   "theta_td_deg": round(info["theta_td_deg"], 3)}})
         print(f"  {name}: preflare {info['t_preflare_s']:.2f} s, end of pull-up {info['gamma_end_pullup_deg']:.2f} deg,"
               f" theta at touchdown {info['theta_td_deg']:.2f} deg")
     manifest: dict[str, object] = {"name": "shuttle_approach", "description": SHUTTLE_DESCRIPTION,
