@@ -242,3 +242,16 @@ def test_hexapod_family_constraints_are_leg_space_on_every_member(pair) -> None:
         assert m.feasible == mem["feasible"] and m.emc == mem["emc"]
     assert r.metrics.legs is not None and r.metrics.legs["member"] in (1, 2, 3)
     assert r.metrics.feasible == all(mem["feasible"] for mem in r.members)
+
+
+def test_perceived_objective_on_a_family_loops_the_members(pair) -> None:  # type: ignore[no-untyped-def]
+    """The perceived objective for a family: each member's perceived error (as evaluate() reports it),
+    combined like E_MC."""
+    trs = [*pair, _pulse("late", 1.8, t_on=3.0)]
+    z = np.random.default_rng(8).random((2, 16))
+    prob = _problem(trs, objective="perceived", robust="worst")
+    f, _ = prob.evaluate(z)  # type: ignore[attr-defined]
+    for i in range(2):
+        ps = prob.params_of(z[i:i + 1], "x", "")  # type: ignore[attr-defined]
+        per = [mc.evaluate(mc.drive(tr, ps, VMS), None, MARGIN).perceived.error for tr in trs]  # type: ignore[union-attr]
+        assert f[i] == pytest.approx(max(per), rel=1e-9)
