@@ -155,6 +155,28 @@ def _held_out_note(res: dict[str, Any]) -> list[str]:
     return out + [""]
 
 
+def _cost_note() -> list[str]:
+    """The measured cost, from bench/bench_robust.py's saved figures (when they exist)."""
+    p = Path("bench/results/robust.json")
+    if not p.exists():
+        return []
+    b = json.loads(p.read_text(encoding="utf-8"))
+    r, y = b["robust_run"], b["single_run_yardstick"]
+    return ["## What it costs in time", "",
+            f"`bench/bench_robust.py` (saved in bench/results/robust.json): robust `{b['robust']}` over the "
+            f"{b['members']} tuning members takes {r['wall_s_min']:.1f} s (min; median {r['wall_s_median']:.1f} s, "
+            f"{b['repeats']} repeats) against {y['wall_s_min']:.1f} s (median {y['wall_s_median']:.1f} s) for the "
+            f"nominal flight alone in the same process: {b['ratio_wall_median']:.2f} x, for "
+            f"{b['ratio_evaluations']:.2f} x the drive runs ({r['evaluations']} vs {y['evaluations']}). The batch "
+            f"kernel is {100 * b['kernel_share']:.1f} % of the time, at the same throughput per simulated step "
+            f"({r['kernel_steps_per_s_median'] / 1e6:.2f} vs {y['kernel_steps_per_s_median'] / 1e6:.2f} million steps/s "
+            f"on {b['machine'].split('numba threads ')[-1]} threads): the family costs members x the work, nothing "
+            f"more. The issue's target of {b['target_s']:g} s is missed by {b['over_target_factor']:.1f} x on this "
+            "machine (2 shared cores, both already busy in the kernel); with more cores, spreading the members over "
+            "workers (`executor=`, e.g. a Dask executor) can divide the time without changing the search — not "
+            "measured here.", ""]
+
+
 def render(data: dict[str, Any]) -> str:
     res = {r["set"]: r for r in data["results"]}
     s = {k: _summary(v) for k, v in res.items()}
@@ -237,6 +259,7 @@ def render(data: dict[str, Any]) -> str:
                      f"{r['final_offset']:.3f} {r['final_offset_axis']} | {ok} |")
         L.append("")
     L += _held_out_note(res)
+    L += _cost_note()
     L += ["## What breaks", "",
           "Per set, the violated constraints over all ten members (a member can break several):", ""]
     for k, v in res.items():
