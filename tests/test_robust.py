@@ -72,6 +72,10 @@ BEFORE_VECTOR = [0.08946169940417606, 0.2342502815526057, 0.05, 0.99450716847732
                  2.989301146370538, 0.06454005399425718, 0.01040510685577385]
 BEFORE_EMC = 8.819050030664842
 BEFORE_EVALUATIONS = 825
+BEFORE_HEX_VECTOR = [0.05, 0.20550260931522513, 0.3, 0.10911804015448355, 0.19642348581049257,
+                     0.07906111159680465, 2.9999999999999876, 0.2619873470643949, 2.9999999999999636,
+                     0.2280259180167331, 1.5000000000000002, 1.5000000000000002]
+BEFORE_HEX_EMC = 10.11396675921571
 
 
 def test_one_trajectory_is_bit_identical_to_before() -> None:
@@ -93,6 +97,10 @@ def test_one_trajectory_is_bit_identical_to_before() -> None:
     r2 = mc.optimize(tr, VMS, seed=7, population=12, generations=8, margin=0.9, executor=Counting())
     assert [float(x) for x in r2.params.vector()] == BEFORE_VECTOR and r2.metrics.emc == BEFORE_EMC
     assert calls and set(calls) == {1}
+    # a hexapod (leg-space constraints), recorded the same way
+    h = mc.optimize(tr, mc.load_simulator("hexapod"), seed=3, population=10, generations=5, margin=0.85)
+    assert [float(x) for x in h.params.vector()] == BEFORE_HEX_VECTOR and h.metrics.emc == BEFORE_HEX_EMC
+    assert h.evaluations == 470
 
 
 def test_robust_set_is_feasible_on_both_where_the_single_optimum_is_not(pair) -> None:  # type: ignore[no-untyped-def]
