@@ -3,7 +3,7 @@
     .venv/bin/python scripts/lock.py
 
 resolves with ``pip lock`` (pip >= 26.3) and writes ``requirements.lock.txt`` (the runtime
-dependencies) and ``requirements-test.lock.txt`` (plus the ``test`` and ``jsbsim`` extras) as
+dependencies) and ``requirements-test.lock.txt`` (plus the ``test``, ``jsbsim`` and ``dask`` extras) as
 ``name==version --hash=sha256:...`` lines (no download addresses: pip finds the files in the
 configured index and checks every hash).  ``scripts/setup.sh`` installs from them with
 ``--require-hashes``, then the project itself with ``--no-deps``.  Commit both files after a refresh.
@@ -35,7 +35,8 @@ def main() -> int:
     runtime = list(project["dependencies"])
     extras = project.get("optional-dependencies", {})
     sets = {"requirements.lock.txt": runtime,
-            "requirements-test.lock.txt": runtime + extras.get("test", []) + extras.get("jsbsim", [])}
+            "requirements-test.lock.txt": runtime + extras.get("test", []) + extras.get("jsbsim", [])
+            + extras.get("dask", [])}
     with tempfile.TemporaryDirectory() as tmp:
         for out, reqs in sets.items():
             req = Path(tmp) / "in.txt"
