@@ -1,4 +1,4 @@
-"""The ``motiontune`` command line (product spec section 5).
+"""The ``motiontune`` command line (product spec section 5; optimize-batch and --workers: issue 12).
 
 Exit status 0 on success, 2 on bad input with a one-line message on stderr; never a traceback
 for a user error.
@@ -7,6 +7,7 @@ for a user error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -290,6 +291,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UsageError(str(e)) from None
 
+    dask_kw = _optimize_dask_kwargs(args, n_members=1)  # robust branch: the number of trajectories given
     last = [0.0]
 
     def progress(p: dict[str, Any]) -> None:
@@ -310,7 +312,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                           tune_initial_position=args.tune_initial_position,
                           no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
                           min_fidelity=min_fidelity, method=args.method, command=args.command_line,
-                          objective=args.objective)
+                          objective=args.objective, **dask_kw)
     except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
         sys.stderr.write("\n")
         raise UsageError(f"optimize: {e}") from None
@@ -438,6 +440,233 @@ def cmd_serve(args: argparse.Namespace) -> int:
                  viewer_port=args.viewer_port, allowed_hosts=hosts)
 
 
+# --- Dask: --workers / --scheduler, optimize-batch (issue 12) --------------------------------------------
+
+
+def _add_dask_options(p: argparse.ArgumentParser, what: str) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help=f"start a local Dask cluster of N worker processes (127.0.0.1, no dashboard) {what}")
+    g.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="use an existing Dask cluster, e.g. tcp://HOST:8786 (workers with the same environment)")
+    p.add_argument("--connect-timeout", type=_finite, default=10.0, metavar="S",
+                   help="seconds to reach --scheduler and find a worker there (default 10)")
+
+
+def _dask_client(args: argparse.Namespace) -> Any:
+    """The Dask client of --workers / --scheduler (None without them), closed when the command ends."""
+    workers, scheduler = getattr(args, "workers", None), getattr(args, "scheduler", None)
+    if workers is None and scheduler is None:
+        return None
+    if workers is not None and workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {workers}")
+    if args.connect_timeout <= 0:
+        raise UsageError(f"--connect-timeout must be > 0, got {args.connect_timeout}")
+    if scheduler is not None and "://" not in scheduler:
+        raise UsageError(f"--scheduler: {scheduler!r} is not an address like tcp://HOST:8786")
+    try:
+        from motioncore.distributed import cluster
+
+        return args.cleanup.enter_context(cluster(workers, scheduler, timeout=args.connect_timeout))
+    except ImportError as e:
+        raise UsageError(f"--workers/--scheduler: {e}") from None
+    except ConnectionError as e:
+        raise UsageError(f"--scheduler: {e}") from None
+    except (OSError, TimeoutError) as e:
+        raise UsageError(f"--scheduler {scheduler}: no workers answered within {args.connect_timeout:g} s "
+                         f"({type(e).__name__}: {e})" if scheduler else f"--workers: {e}") from None
+
+
+def _optimize_dask_kwargs(args: argparse.Namespace, n_members: int) -> dict[str, Any]:
+    """``optimize``'s executor keyword for --workers / --scheduler ({} without them)."""
+    if getattr(args, "workers", None) is None and getattr(args, "scheduler", None) is None:
+        return {}
+    import inspect
+
+    import motioncore as mc
+
+    if "executor" not in inspect.signature(mc.optimize).parameters:
+        raise UsageError("--workers/--scheduler on optimize need the robust optimiser (several trajectories, "
+                         "motioncore.optimize(executor=...)), which this build lacks; use optimize-batch to "
+                         "tune many trajectories each on its own")
+    if n_members < 2:
+        raise UsageError("--workers/--scheduler on optimize spread a family's members x population over a "
+                         "cluster: give several trajectories (one trajectory runs in process; many separate "
+                         "ones: optimize-batch)")
+    from motioncore.distributed import DaskExecutor
+
+    return {"executor": DaskExecutor(_dask_client(args))}
+
+
+def _optimize_json(d: dict[str, Any], units: str) -> dict[str, Any]:
+    """What ``optimize`` prints, from ``OptimizationResult.to_dict()``: the metric fields of ``drive`` at
+    the top, then params, evaluations, iterations, wall_s, seed, start; then the rest as it is."""
+    metrics = _metrics_out(d["metrics"], units)
+    start_m = _metrics_out(d["start_metrics"], units)
+    out: dict[str, Any] = {k: v for k, v in metrics.items() if k != "units"}
+    out.update({k: v for k, v in d.items() if k not in ("units",)})
+    out["metrics"] = metrics
+    out["start_metrics"] = start_m
+    out["start"] = start_m
+    out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
+                    "metrics": "see metrics.units"}
+    return out
+
+
+def _batch_inputs(source: str) -> list[str]:
+    """The trajectory CSVs of optimize-batch's DIR_OR_GROUP, sorted by name."""
+    if not os.path.isdir(source):
+        what = "does not exist" if not os.path.exists(source) else "is not a directory"
+        raise UsageError(f"optimize-batch: {source} {what} (give a directory of trajectory CSVs)")
+    files = sorted(os.path.join(source, f) for f in os.listdir(source)
+                   if f.lower().endswith(".csv") and os.path.isfile(os.path.join(source, f)))
+    if not files:
+        raise UsageError(f"optimize-batch: no trajectory CSVs (*.csv) in {source}")
+    return files
+
+
+BATCH_COLUMNS = ("name", "file", "result", "status", "feasible", "emc_start", "emc_best", "emc_change",
+                 "travel_max_start", "travel_max", "evaluations", "wall_s", "error")
+
+
+def _travel_max(md: dict[str, Any]) -> float:
+    vals = [float(v) for key in ("travel", "travel_tail") for v in (md.get(key) or {}).values()]
+    return max(vals) if vals else float("nan")
+
+
+def cmd_optimize_batch(args: argparse.Namespace) -> int:
+    import csv
+
+    import motioncore as mc
+    from motioncore.distributed import optimize_many
+
+    from .param_meta import load_parameter_set
+
+    if not (0 < args.margin <= 1):
+        raise UsageError(f"--margin must be in (0, 1], got {args.margin}")
+    if args.population < 8:
+        raise UsageError(f"--population must be at least 8, got {args.population}")
+    if args.generations < 1:
+        raise UsageError(f"--generations must be at least 1, got {args.generations}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.data_dir is not None and not os.path.isdir(args.source):
+        raise UsageError(f"optimize-batch: {args.source} is not a directory, and trajectory groups by name "
+                         "(--data-dir) are not in this build yet")
+    files = _batch_inputs(args.source)
+    trajs = []
+    for path in files:  # read every input first: a bad file stops the batch before any work is done
+        try:
+            trajs.append(mc.read_trajectory(path))
+        except (ValueError, OSError) as e:
+            raise UsageError(f"trajectory {path}: {e}") from None
+    try:
+        sim = mc.load_simulator(args.simulator)
+    except (ValueError, OSError) as e:
+        raise UsageError(f"simulator: {e}") from None
+    start = None
+    if args.start:
+        try:
+            start = load_parameter_set(args.start)
+        except (ValueError, OSError) as e:
+            raise UsageError(f"start: {e}") from None
+    try:
+        weights = mc.parse_weights(args.weights)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"--out {args.out}: {e.strerror}") from None
+    stems = [os.path.splitext(os.path.basename(f))[0] for f in files]
+
+    t0 = time.perf_counter()
+    client = _dask_client(args)
+    where = ("in process" if client is None else
+             f"on {len(client.scheduler_info().get('workers', {}))} Dask worker(s) at {client.scheduler.address}")
+    sys.stderr.write(f"optimize-batch: {len(trajs)} trajectories {where}\n")
+    done = [0]
+
+    def on_done(i: int, item: Any) -> None:
+        done[0] += 1
+        if item.error is not None:
+            line = f"error: {item.error}"
+        else:
+            r = item.result
+            line = (f"E_MC {r.start_metrics.emc:.5g} -> {r.metrics.emc:.5g}, "
+                    f"{'feasible' if r.feasible else 'NOT feasible'}, {r.status}")
+        sys.stderr.write(f"[{done[0]}/{len(trajs)}] {stems[i]}: {line} ({item.wall_s:.1f} s)\n")
+        sys.stderr.flush()
+
+    items = optimize_many(trajs, sim, start, client=client, on_done=on_done, weights=weights,
+                          margin=args.margin, seed=args.seed, population=args.population,
+                          generations=args.generations, command=args.command_line)
+    rows: list[dict[str, Any]] = []
+    for path, stem, item in zip(files, stems, items, strict=True):
+        row: dict[str, Any] = {"name": item.name, "file": path, "result": None, "status": "error",
+                               "feasible": False, "emc_start": None, "emc_best": None, "emc_change": None,
+                               "travel_max_start": None, "travel_max": None, "evaluations": None,
+                               "wall_s": round(item.wall_s, 3), "error": item.error}
+        if item.result is not None:
+            d = item.result.to_dict()
+            out = _optimize_json(d, args.units)
+            target = os.path.join(args.out, stem + ".json")
+            try:
+                with open(target, "w", encoding="utf-8") as f:
+                    f.write(_json_line(out) + "\n")
+            except OSError as e:
+                raise UsageError(f"cannot write {target}: {e.strerror}") from None
+            emc0, emc1 = float(d["start_metrics"]["emc"]), float(d["metrics"]["emc"])
+            row.update({"result": stem + ".json", "status": d["status"], "feasible": bool(d["feasible"]),
+                        "emc_start": emc0, "emc_best": emc1,
+                        "emc_change": (emc1 - emc0) / emc0 if emc0 else None,
+                        "travel_max_start": _travel_max(d["start_metrics"]), "travel_max": _travel_max(d["metrics"]),
+                        "evaluations": d["evaluations"]})
+        rows.append(row)
+    wall = time.perf_counter() - t0
+    summary = {"trajectories": rows, "count": len(rows), "feasible": sum(1 for r in rows if r["feasible"]),
+               "errors": sum(1 for r in rows if r["error"]), "simulator": sim.name, "margin": args.margin,
+               "seed": args.seed, "population": args.population, "generations": args.generations,
+               "executor": ("in-process" if client is None else
+                            {"workers": args.workers, "scheduler": args.scheduler}),
+               "wall_s": round(wall, 3), "command": args.command_line,
+               "units": {"emc_start": "E_MC (dimensionless)", "emc_best": "E_MC (dimensionless)",
+                         "emc_change": "fraction of emc_start",
+                         "travel_max": "largest travel (run or settling tail) over the axes, fraction of the limit",
+                         "travel_max_start": "the same for the start set", "wall_s": "s"}}
+    try:
+        with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as f:
+            f.write(_json_line(summary) + "\n")
+        with open(os.path.join(args.out, "summary.csv"), "w", encoding="utf-8", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=BATCH_COLUMNS)
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: ("" if r[k] is None else r[k]) for k in BATCH_COLUMNS})
+    except OSError as e:
+        raise UsageError(f"cannot write the summary in {args.out}: {e.strerror}") from None
+    sys.stderr.write(f"optimize-batch: {summary['feasible']}/{len(rows)} feasible, {summary['errors']} errors, "
+                     f"{wall:.1f} s; results in {args.out}\n")
+    return 0 if summary["feasible"] == len(rows) else 1
+
+
+def _add_optimize_batch_parser(sub: Any) -> None:
+    b = sub.add_parser("optimize-batch", help="tune every trajectory of a directory on its own; a summary table")
+    b.add_argument("source", metavar="DIR_OR_GROUP", help="a directory of trajectory CSVs (product section 3)")
+    b.add_argument("--out", required=True, metavar="DIR",
+                   help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")
+    b.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON")
+    b.add_argument("--start", default=None, help="starting parameter set JSON (default the paper's illustrative set)")
+    b.add_argument("--weights", default=None, help="E_MC weights, e.g. surge=10,sway=1 (default the paper's)")
+    b.add_argument("--margin", type=_finite, default=1.0, help="fraction of each travel limit allowed (default 1.0)")
+    b.add_argument("--seed", type=int, default=0, help="random seed for every trajectory (default 0)")
+    b.add_argument("--population", type=int, default=40, help="differential-evolution population (default 40)")
+    b.add_argument("--generations", type=int, default=60, help="differential-evolution generations (default 60)")
+    b.add_argument("--units", choices=UNIT_SYSTEMS, default="paper", help="units of the RMS figures in the JSONs")
+    b.add_argument("--data-dir", default=None, help="the store that holds trajectory groups (for a group name)")
+    _add_dask_options(b, "(one task per trajectory)")
+    b.set_defaults(func=cmd_optimize_batch)
+
+
 def _finite(s: str) -> float:
     try:
         v = float(s)
@@ -510,7 +739,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="what is minimised: emc (the paper's acceleration error, default) or perceived (the "
                                 "same form on what the otolith and canal models sense; about 3x slower)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
+            _add_dask_options(d, "for a family (several trajectories): members x population evaluations")
             d.set_defaults(func=cmd_optimize)
+    _add_optimize_batch_parser(sub)
 
     t = sub.add_parser("tradeoff", help="the fidelity-margin curve: the optimum at a sweep of travel margins")
     t.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
@@ -568,7 +799,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         args.command_line = _command_line(argv)
-        return int(args.func(args))
+        with contextlib.ExitStack() as cleanup:  # a Dask cluster started for the command closes with it
+            args.cleanup = cleanup
+            return int(args.func(args))
     except UsageError as e:
         sys.stderr.write(str(e).splitlines()[0] + "\n")
         return 2
