@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import logging
 import math
 import threading
 import time
@@ -123,6 +124,26 @@ def _require_distributed() -> Any:
     return distributed
 
 
+BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def _worker_environ() -> dict[str, str]:
+    """The environment a local worker process is spawned with, before it imports numpy.
+
+    Dask's nanny sets ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` to 1 by
+    default; the optimiser's polish (scipy's SLSQP on OpenBLAS) then rounds differently in the last
+    bits from this process, whose BLAS uses every core, and the same seed would not give the same
+    set.  Local workers get this process' values instead (unset stays unset: the same BLAS default
+    on the same machine).  The BLAS work is tiny (the drive kernel is numba), so the extra BLAS
+    threads cost nothing measurable.
+    """
+    import os
+
+    env = {"MALLOC_TRIM_THRESHOLD_": "65536"}
+    env.update({k: os.environ[k] for k in BLAS_THREAD_VARS if k in os.environ})
+    return env
+
+
 def warm_up(client: Any) -> dict[str, dict[str, Any]]:
     """Warm every worker of ``client`` (``client.run``): numba kernels loaded before the first task.
 
@@ -133,13 +154,16 @@ def warm_up(client: Any) -> dict[str, dict[str, Any]]:
 
 @contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None, *, timeout: float = 10.0,
-            warm: bool = True) -> Iterator[Any]:
+            warm: bool = True, quiet: bool = True) -> Iterator[Any]:
     """A Dask client for the duration of the block, or ``None`` when neither option is given.
 
     ``workers=N`` starts ``LocalCluster(n_workers=N, threads_per_worker=1, processes=True,
     dashboard_address=None, host="127.0.0.1")`` and closes it afterwards; ``scheduler="tcp://HOST:8786"``
     connects to an existing cluster (``timeout`` seconds, then ``ConnectionError`` naming the
     address) and leaves it running.  With ``warm`` (default) every worker loads the kernels first.
+    ``quiet`` (default) keeps a local cluster's own log lines (start, stop, the heartbeat races of a
+    shutdown) off stderr; a failing task still raises its error here.  Without a dashboard the
+    scheduler still answers its small HTTP health/metrics routes, on 127.0.0.1 like everything else.
     """
     if workers is not None and scheduler is not None:
         raise ValueError("give workers or scheduler, not both")
@@ -150,8 +174,12 @@ def cluster(workers: int | None = None, scheduler: str | None = None, *, timeout
         return
     distributed = _require_distributed()
     if workers is not None:
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=None, host="127.0.0.1") as lc, \
+        import dask
+
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": _worker_environ()}), \
+                distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                      dashboard_address=None, host="127.0.0.1",
+                                      silence_logs=logging.CRITICAL if quiet else logging.WARNING) as lc, \
                 distributed.Client(lc) as client:
             if warm:
                 warm_up(client)
