@@ -45,9 +45,9 @@ __all__ = ["DaskExecutor", "cluster", "optimize_many", "warm_up", "run_sums", "B
 FloatArray = npt.NDArray[np.float64]
 SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]
 
-# one kernel launch at a time per worker process: numba's default (workqueue) threading layer does
-# not allow concurrent parallel launches from several threads of one process (a worker with
-# --nthreads > 1); with threads_per_worker=1 the lock is never contended
+# one kernel launch at a time per worker process: numba's fallback threading layer (workqueue, used
+# when neither OpenMP nor TBB is available) does not allow concurrent parallel launches from several
+# threads of one process (a worker with --nthreads > 1); with threads_per_worker=1 it is never contended
 _KERNEL_LOCK = threading.Lock()
 
 

@@ -644,6 +644,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
                 w.writerow({k: ("" if r[k] is None else r[k]) for k in BATCH_COLUMNS})
     except OSError as e:
         raise UsageError(f"cannot write the summary in {args.out}: {e.strerror}") from None
+    print(_json_line(summary))  # what summary.json holds, as every command prints one JSON object
     sys.stderr.write(f"optimize-batch: {summary['feasible']}/{len(rows)} feasible, {summary['errors']} errors, "
                      f"{wall:.1f} s; results in {args.out}\n")
     return 0 if summary["feasible"] == len(rows) else 1

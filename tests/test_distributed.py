@@ -161,8 +161,11 @@ def test_cli_optimize_batch_with_two_workers_matches_in_process(tmp_path: Path,
     common = [str(tmp_path / "in"), "--margin", "0.9", "--seed", "3", "--population", "8", "--generations", "4"]
     assert main(["optimize-batch", *common, "--out", str(tmp_path / "local")]) == 0
     assert main(["optimize-batch", *common, "--out", str(tmp_path / "dask"), "--workers", "2"]) == 0
-    err = capsys.readouterr().err
+    captured = capsys.readouterr()
+    err = captured.err
     assert "on 2 Dask worker(s) at tcp://127.0.0.1:" in err and "[2/2]" in err
+    printed = [json.loads(line) for line in captured.out.splitlines()]  # each run prints its summary
+    assert len(printed) == 2 and printed[1] == json.loads((tmp_path / "dask" / "summary.json").read_text())
     for where in ("local", "dask"):
         files = sorted(p.name for p in (tmp_path / where).iterdir())
         assert files == sorted([f"{n}.json" for n in names] + ["summary.csv", "summary.json"])
