@@ -113,6 +113,8 @@ def main() -> int:
 
 
 def _bench_map_sums(client: Any, trajs: list[Any], sim: Any, batch_configs: Any, md: Any) -> dict[str, Any]:
+    from motioncore.drive import run_sums
+
     rng = np.random.default_rng(0)
     ex = md.DaskExecutor(client)
     # many tiny tasks: the per-task cost of the executor itself
@@ -129,7 +131,7 @@ def _bench_map_sums(client: Any, trajs: list[Any], sim: Any, batch_configs: Any,
     for _ in range(15):
         t0 = time.perf_counter()
         for u, v, c in tiny:
-            md.run_sums(u, v, c)
+            run_sums(u, v, c)
         local_tiny.append((time.perf_counter() - t0) / len(tiny))
     # robust-tuning sized: 8 members x 40 sets on the Shuttle approach and landing
     shuttle = next(t for t in trajs if t.name.startswith("shuttle_approach"))
@@ -147,7 +149,7 @@ def _bench_map_sums(client: Any, trajs: list[Any], sim: Any, batch_configs: Any,
         got = ex.map_sums(members)
         dask_t.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        ref = [md.run_sums(u_, v_, c_) for u_, v_, c_ in members]
+        ref = [run_sums(u_, v_, c_) for u_, v_, c_ in members]
         local_t.append(time.perf_counter() - t0)
     same = all(a.tobytes() == b.tobytes() for a, b in zip(got, ref, strict=True))
     steps = u.shape[0] + int(members[0][2]["n_tail"][0])

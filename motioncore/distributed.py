@@ -6,8 +6,8 @@ names the extra otherwise).
 
 - :class:`DaskExecutor` implements the optimiser's ``map_sums(tasks)`` (the ``SumsExecutor``
   protocol of ``motioncore.drive``): every task is the batch kernel's inputs ``(u, vectors,
-  configs)`` -- numpy arrays only -- and its result the raw ``(M, N_SUMS)`` sums, bit for bit what
-  the in-process kernel fills (every parameter set is driven on its own, so splitting a population
+  configs)`` -- numpy arrays only -- run by ``motioncore.drive.run_sums`` in a worker, and its
+  result the raw ``(M, N_SUMS)`` sums, bit for bit what ``LocalExecutor`` gives (every parameter set is driven on its own, so splitting a population
   into chunks cannot change a number).
 - :func:`cluster` gives a client: a local cluster of ``workers`` processes bound to 127.0.0.1
   with the dashboard off, or a connection to an existing scheduler; the workers are warmed
@@ -24,7 +24,6 @@ through the environment, and external workers must be started with the same envi
 from __future__ import annotations
 
 import hashlib
-import importlib
 import logging
 import math
 import threading
@@ -37,10 +36,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .drive import run_sums
 from .params import ParameterSet, Simulator
 from .trajectory import Trajectory
 
-__all__ = ["DaskExecutor", "cluster", "optimize_many", "warm_up", "run_sums", "BatchItem"]
+__all__ = ["DaskExecutor", "cluster", "optimize_many", "warm_up", "BatchItem"]
 
 FloatArray = npt.NDArray[np.float64]
 SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]
@@ -49,25 +49,6 @@ SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]
 # when neither OpenMP nor TBB is available) does not allow concurrent parallel launches from several
 # threads of one process (a worker with --nthreads > 1); with threads_per_worker=1 it is never contended
 _KERNEL_LOCK = threading.Lock()
-
-
-def run_sums(u: FloatArray, vectors: FloatArray, configs: npt.NDArray[np.void]) -> FloatArray:
-    """The batch kernel's sums for ``vectors`` (M, 12) with ``configs`` (M,) on ``u`` (N, 6): a new (M, N_SUMS).
-
-    The same function as ``motioncore.drive.run_sums`` of the robust-optimisation branch (a
-    private copy until that is merged; then this one calls it).
-    """
-    # the package, not the function ``motioncore.drive`` that shadows it as an attribute
-    shared: Callable[[FloatArray, FloatArray, npt.NDArray[np.void]], FloatArray] | None = getattr(
-        importlib.import_module("motioncore.drive"), "run_sums", None)
-    if shared is not None:
-        return shared(u, vectors, configs)
-    from .drive import _kernel
-    from .drive.config import N_SUMS
-
-    out = np.empty((vectors.shape[0], N_SUMS))
-    _kernel.run_batch(u, vectors, configs, out)
-    return out
 
 
 def _sums_task(u: FloatArray, vectors: FloatArray, configs: npt.NDArray[np.void]) -> tuple[FloatArray, float]:

@@ -23,7 +23,7 @@ pytest.importorskip("distributed")
 
 import motioncore as mc  # noqa: E402
 from motioncore import distributed as md  # noqa: E402
-from motioncore.drive import BatchSums, batch_configs, drive_batch_resampled  # noqa: E402
+from motioncore.drive import BatchSums, LocalExecutor, batch_configs, drive_batch_resampled, run_sums  # noqa: E402
 from motioncore.signals import double_pulse_trajectory  # noqa: E402
 from motioncore.trajectory import write_trajectory  # noqa: E402
 from server.cli import main  # noqa: E402
@@ -89,18 +89,16 @@ def test_map_sums_split_across_tasks_is_bit_identical(client: Any) -> None:
     ex = md.DaskExecutor(client, min_task_s=0.0)  # split every population as far as the workers allow
     got = ex.map_sums(tasks)
     assert ex.tasks_run == 2 + 2 + 1  # 37 and 12 sets in two chunks each (two worker threads), 1 set in one
-    local = getattr(mc.drive, "LocalExecutor", None)
     for (u, vectors, configs), g in zip(tasks, got, strict=True):
-        ref = md.run_sums(u, vectors, configs)
+        ref = run_sums(u, vectors, configs)
         assert g.shape == ref.shape == (vectors.shape[0], ref.shape[1])
         assert g.tobytes() == ref.tobytes()  # bit for bit, NaNs included
         via_drive = drive_batch_resampled(u, vectors, SIM, configs)  # the optimiser's in-process path
         mine = BatchSums.from_array(g)
         for name in ("sq_error", "max_position", "tail_max_position", "final_position", "position_limited_steps"):
             assert getattr(mine, name).tobytes() == getattr(via_drive, name).tobytes(), name
-    if local is not None:  # the robust branch's in-process executor, once merged
-        for g, r in zip(got, local().map_sums(tasks), strict=True):
-            assert g.tobytes() == r.tobytes()
+    for g, r in zip(got, LocalExecutor().map_sums(tasks), strict=True):  # the optimiser's default executor
+        assert g.tobytes() == r.tobytes()
     # the members' inputs were scattered once and are reused by the next generation
     assert len(ex._scattered) == 3
     again = ex.map_sums(tasks[:2])
@@ -131,6 +129,18 @@ def test_optimize_many_on_the_cluster_equals_in_process(client: Any) -> None:
     # the results are real optimisations: better than the start, different per trajectory
     assert all(it.result.metrics.emc < it.result.start_metrics.emc for it in remote)
     assert len({it.result.metrics.emc for it in remote}) == 3
+
+
+def test_robust_optimize_through_the_dask_executor_equals_in_process(client: Any) -> None:
+    family = [_pulse("surge"), _pulse("surge", 0.2), _pulse("surge", 0.1)]
+    ex = md.DaskExecutor(client, min_task_s=0.0)  # members x population split over both workers
+    for robust in ("mean", "worst"):
+        a = mc.optimize(family, SIM, robust=robust, **OPT)
+        b = mc.optimize(family, SIM, robust=robust, executor=ex, **OPT)
+        assert _comparable(a) == _comparable(b)
+        assert len(b.members) == 3 and b.metrics.emc < b.start_metrics.emc
+    assert ex.tasks_run > 3 * OPT["generations"]  # every batch went through the cluster, in chunks
+    ex.close()
 
 
 def test_optimize_many_reports_a_refused_trajectory_and_goes_on(client: Any) -> None:
@@ -219,6 +229,23 @@ def test_cli_optimize_batch_bad_input(tmp_path: Path, capsys: pytest.CaptureFixt
     assert len(lines) == 3
     assert "no trajectory CSVs" in lines[0] and "does not exist" in lines[1] and "zz_broken.csv" in lines[2]
     assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_cli_optimize_family_with_two_workers_matches_in_process(tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    files = []
+    for k, g in enumerate((0.15, 0.2)):
+        files.append(str(tmp_path / f"m{k}.csv"))
+        write_trajectory(_pulse("sway", g), files[-1])
+    common = ["optimize", *files, "--margin", "0.9", "--robust", "worst"]
+    assert main([*common, "--out", str(tmp_path / "a.json")]) == 0
+    assert main([*common, "--out", str(tmp_path / "b.json"), "--workers", "2"]) == 0
+    a, b = (json.loads(line) for line in capsys.readouterr().out.splitlines())
+    for d in (a, b):
+        d.pop("wall_s")
+        d["provenance"].pop("command")
+        d["params"]["provenance"].pop("command")
+    assert a == b and len(b["members"]) == 2
 
 
 def test_cli_optimize_workers_needs_a_family(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
