@@ -8,6 +8,8 @@
   worker.  The cluster start and warm-up are timed separately and not in the batch wall.
 * The task payload: bytes pickled per task (``optimize_many``: trajectory, simulator, start,
   options; ``map_sums``: one chunk's vectors and configs; the member input ``u`` is scattered once).
+* Robust tuning of the committed family (8 tuning members, ``mc.optimize`` defaults, seed 0) in
+  process vs through ``DaskExecutor`` on the 2-worker cluster (members x population per batch).
 * ``DaskExecutor.map_sums`` overhead per task: many one-set tasks on a 1 s input (the kernel's
   work is negligible), and a robust-tuning-sized call (8 members x 40 sets on the Shuttle
   trajectory) against the in-process kernel over the same members, serially.
@@ -91,6 +93,7 @@ def main() -> int:
             batch[f"workers_{n}"] = entry
             if n == 2:
                 out["map_sums"] = _bench_map_sums(client, trajs, sim, batch_configs, md)
+                out["robust_family"] = _bench_family(client, sim, md, mc)
     out["batch"] = batch
 
     # payload ---------------------------------------------------------------------------------------
@@ -110,6 +113,31 @@ def main() -> int:
     (ROOT / "bench" / "results").mkdir(exist_ok=True)
     (ROOT / "bench" / "results" / "dask.json").write_text(text + "\n")
     return 0
+
+
+def _bench_family(client: Any, sim: Any, md: Any, mc: Any) -> dict[str, Any]:
+    """Robust tuning of the committed family's tuning members: in process vs DaskExecutor on 2 workers."""
+    fam_dir = ROOT / "sample_trajectories" / "families" / "shuttle_approach"
+    manifest = json.loads((fam_dir / "family.json").read_text())
+    members = [mc.read_trajectory(fam_dir / m["file"]) for m in manifest["members"] if not m["held_out"]]
+    ex = md.DaskExecutor(client)
+    mc.optimize(members, sim, seed=1, generations=1)  # warm
+    mc.optimize(members, sim, seed=1, generations=1, executor=ex)
+    local_t, dask_t, same = [], [], True
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        a = mc.optimize(members, sim, seed=0)
+        local_t.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        b = mc.optimize(members, sim, seed=0, executor=ex)
+        dask_t.append(time.perf_counter() - t0)
+        da, db = a.to_dict(), b.to_dict()
+        da.pop("wall_s")
+        db.pop("wall_s")
+        same = same and da == db
+    return {"members": len(members), "in_process_s": _stats(local_t), "dask_2_workers_s": _stats(dask_t),
+            "speedup": min(local_t) / min(dask_t), "evaluations": a.evaluations, "tasks_run": ex.tasks_run,
+            "identical": same, "feasible": b.feasible}
 
 
 def _bench_map_sums(client: Any, trajs: list[Any], sim: Any, batch_configs: Any, md: Any) -> dict[str, Any]:
