@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ("robust mean", "8 tuning members, margin 1.0", tune, {"margin": 1.0, "robust": "mean"}),
         ("robust worst", "8 tuning members, margin 1.0", tune, {"margin": 1.0, "robust": "worst"}),
         ("robust cvar 0.8", "8 tuning members, margin 1.0", tune, {"margin": 1.0, "robust": "cvar", "cvar_level": 0.8}),
+        # robust tuning and a smaller margin together: the members span the pilots, the margin what
+        # eight of them cannot show (the held-out members' harder pull-ups)
+        ("robust mean at 90 %", "8 tuning members, margin 0.9", tune, {"margin": 0.9, "robust": "mean"}),
     ]
     results: list[dict[str, Any]] = []
     for label, tuned_on, target, kw in cases:
@@ -246,6 +249,14 @@ def render(data: dict[str, Any]) -> str:
           f"members (max travel use {p85['travel']:.3f}). The robust-mean set, tuned at margin 1.0 on the tuning "
           f"members, has nominal E_MC {rmean['nominal']:.3f} and is feasible on {rmean['feas_held']} of 2 held out.",
           ""]
+    if "robust mean at 90 %" in s:
+        r90 = s["robust mean at 90 %"]
+        L += ["Robust tuning and a margin do different jobs: the members cover the pilots seen, the margin what "
+              "eight of them cannot show. The robust-mean set tuned at margin 0.9 has nominal E_MC "
+              f"{r90['nominal']:.3f} ({100 * (r90['nominal'] / p85['nominal'] - 1):+.1f} % vs the single flight at "
+              f"85 %) and is feasible on {r90['feas_tune']} of 8 tuning members and {r90['feas_held']} of 2 held out "
+              f"(max travel use {r90['travel']:.3f}), against {p85['feas_tune']} of 8 and {p85['feas_held']} of 2 for "
+              "the paper's rule.", ""]
     L += ["## Per member", "",
           "travel / tail / end: the largest axis, as a fraction of its limit. ✗ = infeasible at margin 1.0 "
           "(first violation shown).", ""]
