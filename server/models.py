@@ -20,6 +20,10 @@ __all__ = [
     "DocPublic",
     "DriveRequest",
     "JobCreate",
+    "GroupMemberIn",
+    "GroupBody",
+    "GroupPublic",
+    "GroupEvaluate",
     "JobPublic",
     "ViewerInfo",
     "ViewerScene",
@@ -128,6 +132,56 @@ class DriveRequest(BaseModel):
     weights: dict[str, float] | None = None
     margin: float = Field(default=1.0, gt=0.0, le=1.0)
     max_points: int = Field(default=1500, ge=10, le=200_000)
+
+
+class GroupMemberIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    trajectory: str = Field(max_length=200, description="a stored trajectory's id")
+    held_out: bool = Field(default=False, description="reported after tuning, never tuned on")
+    weight: float = Field(default=1.0, gt=0.0, le=1e6, description="weight in the robust mean of the members' E_MC")
+
+
+class GroupBody(BaseModel):
+    """A trajectory group: a unique name, a description and its ordered members."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"example": {
+        "name": "approach, five pilots", "description": "the same approach flown five times",
+        "members": [{"trajectory": "approach-1"}, {"trajectory": "approach-2"},
+                    {"trajectory": "approach-3", "held_out": True}]}})
+    name: str = Field(max_length=200)
+    description: str = Field(default="", max_length=10_000)
+    members: list[GroupMemberIn] = Field(description="at least one, not all held out; a trajectory once")
+
+
+class GroupMemberPublic(BaseModel):
+    trajectory: str
+    name: str
+    filename: str
+    held_out: bool
+    weight: float
+    duration_s: float
+    rate_hz: float
+    n: int
+
+
+class GroupPublic(BaseModel):
+    id: str
+    name: str
+    description: str
+    origin: str = Field(description="seed (a shipped family) | user")
+    created: float
+    updated: float
+    members: list[GroupMemberPublic]
+    n_tuning: int
+    n_held_out: int
+
+
+class GroupEvaluate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    params: Ref
+    simulator: Ref | None = "vms"
+    weights: dict[str, float] | None = None
+    margin: float = Field(default=1.0, gt=0.0, le=1.0)
 
 
 AxisName = Literal["surge", "sway", "heave", "roll", "pitch", "yaw"]

@@ -7,7 +7,11 @@ Runs once per data dir (recorded in the ``meta`` table as ``seeded``):
 - every ``sample_trajectories/*.json`` that parses as a parameter set (section 4), or else as a
   simulator config; other JSON (column mappings, notes) is skipped;
 - the shipped simulators (``vms``, ``hexapod``) under their own names as ids;
-- the built-in parameter set ``paper-illustrative`` (G 0.75, Omega 0.3 rad/s on every axis).
+- the built-in parameter set ``paper-illustrative`` (G 0.75, Omega 0.3 rad/s on every axis);
+- every family ``sample_trajectories/families/*/family.json`` as a group (:func:`server.groups.seed_families`:
+  its members uploaded as trajectories, held-out flags kept; once per family, also into a store seeded
+  before the family shipped).  The three double-pulse samples are *not* made a group: they are three
+  different single-axis tests, not one task flown several times, and a robust mean over them means nothing.
 
 The first screen compares the Shuttle's hand-tuned ``shuttle_standard.json`` (set A) with the
 optimiser's ``shuttle_optimised.json`` (set B): they get the fixed ids in :data:`FIRST_SCREEN`,
@@ -41,9 +45,12 @@ FIRST_SCREEN = {"shuttle_standard.json": "shuttle-standard", "shuttle_optimised.
 
 def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
     """Seed an empty store once; returns counts of what was added (all zero if already seeded)."""
-    counts = {"trajectories": 0, "parameter_sets": 0, "simulators": 0, "skipped": 0}
+    from .groups import seed_families
+
+    counts = {"trajectories": 0, "parameter_sets": 0, "simulators": 0, "skipped": 0, "groups": 0}
     if store.get_meta("seeded") is not None:
         counts["parameter_sets"] += _seed_first_screen_late(store, samples_dir)
+        counts["groups"] += seed_families(store, samples_dir)
         return counts
     for name in mc.shipped_simulators():
         try:
@@ -90,6 +97,7 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
             except ValueError as e:
                 log.info("seed: %s is neither a parameter set nor a simulator (%s); skipped", p.name, e)
                 counts["skipped"] += 1
+    counts["groups"] += seed_families(store, samples_dir)
     store.set_meta("seeded", json.dumps(counts))
     log.info("seeded the store: %s", counts)
     return counts

@@ -1,4 +1,4 @@
-"""SQLite persistence: trajectories, parameter sets, simulators and jobs, in one file.
+"""SQLite persistence: trajectories, groups of trajectories, parameter sets, simulators and jobs, in one file.
 
 One database file (``motiontune.sqlite3``) in the data dir, WAL journal, ``synchronous=NORMAL``
 (a committed transaction survives a process kill; WAL makes readers never block the writer).
@@ -9,6 +9,15 @@ Trajectories are stored parsed: their SI arrays (time (N,), accel (N, 6)) as a c
 ``.npz`` blob, with metadata, warnings and the original filename.  Parameter sets and
 simulators are stored as their product-spec section 4 JSON.  IDs are short slugs made from
 the name (``shuttle-approach``, ``shuttle-approach-2``, ...); job IDs are integers as strings.
+
+Groups (``groups`` + ``group_members``): a unique name, a description and an ordered list of member
+trajectories, each with a ``held_out`` flag (reported, not tuned) and a weight in the robust mean.  A
+trajectory that is a member of a group cannot be deleted (:class:`~server.apierror.ApiConflict`
+naming the group): a group's robust result must not change under it.
+
+Schema migrations are additive (``CREATE TABLE IF NOT EXISTS``): a data dir made by an earlier
+version opens with everything intact and gains the new tables; ``meta.schema_version`` records the
+version that last opened it (:data:`SCHEMA_VERSION`).
 """
 
 from __future__ import annotations
@@ -30,9 +39,12 @@ import numpy as np
 
 import motioncore as mc
 
+from .apierror import ApiConflict, ApiInvalid
+
 log = logging.getLogger("motiontune.store")
 
-__all__ = ["Store", "NotFound", "StorageUnavailable", "DB_FILENAME", "slugify", "TERMINAL_STATUSES", "JOB_STATUSES"]
+__all__ = ["Store", "NotFound", "StorageUnavailable", "DB_FILENAME", "slugify", "TERMINAL_STATUSES", "JOB_STATUSES",
+           "SCHEMA_VERSION", "GroupMember"]
 
 DB_FILENAME = "motiontune.sqlite3"
 JOB_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
@@ -54,7 +66,18 @@ CREATE TABLE IF NOT EXISTS jobs (
     id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, status TEXT NOT NULL,
     request TEXT NOT NULL, progress TEXT, result TEXT, error TEXT,
     created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS groups (
+    id TEXT PRIMARY KEY, name TEXT NOT NULL UNIQUE, description TEXT NOT NULL, origin TEXT NOT NULL,
+    created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS group_members (
+    group_id TEXT NOT NULL REFERENCES groups(id) ON DELETE CASCADE, position INTEGER NOT NULL,
+    trajectory_id TEXT NOT NULL REFERENCES trajectories(id), held_out INTEGER NOT NULL, weight REAL NOT NULL,
+    PRIMARY KEY (group_id, position), UNIQUE (group_id, trajectory_id));
+CREATE INDEX IF NOT EXISTS group_members_trajectory ON group_members(trajectory_id);
 """
+SCHEMA_VERSION = 2
+"""1: trajectories, parameter sets, simulators, jobs; 2: + groups, group_members (additive)."""
+MAX_GROUP_MEMBERS = 1000
 
 
 class NotFound(KeyError):
@@ -117,6 +140,13 @@ class TrajectoryMeta:
                 "channels": list(mc.AXES), "warnings": list(self.warnings)}
 
 
+@dataclass(frozen=True)
+class GroupMember:
+    trajectory: str
+    held_out: bool = False
+    weight: float = 1.0
+
+
 class Store:
     """The SQLite store.  Thread-safe; open with :meth:`open`, close with :meth:`close`."""
 
@@ -146,6 +176,9 @@ class Store:
                 conn.execute("PRAGMA synchronous=NORMAL")
                 conn.execute("PRAGMA foreign_keys=ON")
                 conn.executescript(_SCHEMA)
+                conn.execute("INSERT INTO meta(key, value) VALUES('schema_version', ?) ON CONFLICT(key) DO UPDATE "
+                             "SET value=excluded.value WHERE CAST(value AS INTEGER) < CAST(excluded.value AS INTEGER)",
+                             (str(SCHEMA_VERSION),))
             except BaseException:
                 conn.close()
                 raise
@@ -289,9 +322,169 @@ class Store:
         return mc.Trajectory(t, a, rows[0]["name"], tuple(json.loads(rows[0]["warnings"])))
 
     def delete_trajectory(self, tid: str) -> None:
+        """Delete a trajectory; refused (``ApiConflict``, 409, naming the groups) while it is a group member."""
         with self._tx() as c:
+            groups = [str(r["name"]) for r in c.execute(
+                "SELECT DISTINCT g.name FROM group_members m JOIN groups g ON g.id = m.group_id "
+                "WHERE m.trajectory_id=? ORDER BY g.name", (tid,)).fetchall()]
+            if groups:
+                raise ApiConflict(f"trajectory {tid!r} is a member of the group{'s' if len(groups) > 1 else ''} "
+                                  f"{', '.join(repr(g) for g in groups)} (fix: remove it from the group or delete "
+                                  f"the group first)")
             if c.execute("DELETE FROM trajectories WHERE id=?", (tid,)).rowcount == 0:
                 raise NotFound("trajectory", tid)
+
+    def groups_of_trajectory(self, tid: str) -> list[str]:
+        """Ids of the groups ``tid`` is a member of."""
+        return [str(r["group_id"]) for r in self._query(
+            "SELECT DISTINCT group_id FROM group_members WHERE trajectory_id=? ORDER BY group_id", (tid,))]
+
+    # groups ------------------------------------------------------------------------------
+    @staticmethod
+    def _check_group(c: sqlite3.Connection, name: Any, description: Any, members: Any,
+                     own_id: str | None = None) -> tuple[str, str, list[GroupMember]]:
+        """Validate a group's fields against the store (inside the write transaction)."""
+        if not isinstance(name, str) or not name.strip():
+            raise ApiInvalid("name: required, a non-empty string")
+        name = name.strip()
+        if len(name) > 200:
+            raise ApiInvalid("name: at most 200 characters")
+        if description is None:
+            description = ""
+        if not isinstance(description, str) or len(description) > 10_000:
+            raise ApiInvalid("description: a string of at most 10000 characters")
+        if not isinstance(members, list | tuple) or not members:
+            raise ApiInvalid("members: at least one member is required ([{\"trajectory\": ID, \"held_out\": false}])")
+        if len(members) > MAX_GROUP_MEMBERS:
+            raise ApiInvalid(f"members: at most {MAX_GROUP_MEMBERS} members")
+        out: list[GroupMember] = []
+        seen: set[str] = set()
+        for i, m in enumerate(members):
+            if isinstance(m, GroupMember):
+                m = {"trajectory": m.trajectory, "held_out": m.held_out, "weight": m.weight}
+            if isinstance(m, str):
+                m = {"trajectory": m}
+            if not isinstance(m, dict):
+                raise ApiInvalid(f"members[{i}]: an object {{\"trajectory\": ID, \"held_out\": false}}")
+            extra = set(m) - {"trajectory", "held_out", "weight"}
+            if extra:
+                raise ApiInvalid(f"members[{i}]: unknown field(s) {', '.join(sorted(extra))} "
+                                 f"(a member has trajectory, held_out, weight)")
+            tid = m.get("trajectory")
+            if not isinstance(tid, str) or not tid:
+                raise ApiInvalid(f"members[{i}].trajectory: required, a trajectory id")
+            if tid in seen:
+                raise ApiInvalid(f"members[{i}].trajectory: {tid!r} is already a member of this group")
+            if c.execute("SELECT 1 FROM trajectories WHERE id=?", (tid,)).fetchone() is None:
+                raise ApiInvalid(f"members[{i}].trajectory: no trajectory {tid!r} in the store")
+            held = m.get("held_out", False)
+            if not isinstance(held, bool):
+                raise ApiInvalid(f"members[{i}].held_out: true or false")
+            w = m.get("weight", 1.0)
+            if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
+                raise ApiInvalid(f"members[{i}].weight: a finite number > 0, got {w!r}")
+            seen.add(tid)
+            out.append(GroupMember(tid, held, float(w)))
+        if all(m.held_out for m in out):
+            raise ApiInvalid("members: at least one member must not be held out (the tuning members)")
+        row = c.execute("SELECT id FROM groups WHERE name=?", (name,)).fetchone()
+        if row is not None and row["id"] != own_id:
+            raise ApiConflict(f"name: a group named {name!r} already exists (id {row['id']!r})")
+        return name, description, out
+
+    @staticmethod
+    def _write_members(c: sqlite3.Connection, gid: str, members: list[GroupMember]) -> None:
+        c.execute("DELETE FROM group_members WHERE group_id=?", (gid,))
+        c.executemany("INSERT INTO group_members(group_id, position, trajectory_id, held_out, weight) "
+                      "VALUES(?,?,?,?,?)",
+                      [(gid, k, m.trajectory, int(m.held_out), m.weight) for k, m in enumerate(members)])
+
+    def add_group(self, name: Any, description: Any, members: Any, origin: str = "user",
+                  new_trajectories: list[tuple[mc.Trajectory, str, bool]] | None = None) -> str:
+        """Create a group; returns its id.  ``members``: ``[{"trajectory": id, "held_out": bool,
+        "weight": float}]`` (ids in the store).  ``new_trajectories`` ((trajectory, filename, held_out), ...)
+        are stored first and appended as members, in the same transaction: a failure stores nothing."""
+        now = time.time()
+        blobs = [(t, fn, held, _arrays_to_blob(t.time, t.accel)) for t, fn, held in (new_trajectories or [])]
+        with self._tx() as c:
+            mem = list(members or [])
+            for t, fn, held, blob in blobs:
+                tid = self._unique_id(c, "trajectories", t.name, "trajectory")
+                c.execute("INSERT INTO trajectories(id, name, filename, created, duration_s, rate_hz, n, warnings, "
+                          "data) VALUES(?,?,?,?,?,?,?,?,?)",
+                          (tid, t.name, fn, now, t.duration_s, t.rate_hz, t.n, json.dumps(list(t.warnings)), blob))
+                mem.append({"trajectory": tid, "held_out": held})
+            nm, desc, checked = self._check_group(c, name, description, mem)
+            gid = self._unique_id(c, "groups", nm, "group")
+            c.execute("INSERT INTO groups(id, name, description, origin, created, updated) VALUES(?,?,?,?,?,?)",
+                      (gid, nm, desc, origin, now, now))
+            self._write_members(c, gid, checked)
+        return gid
+
+    def put_group(self, gid: str, name: Any, description: Any, members: Any) -> None:
+        """Replace a group's name, description and members (validated as for :meth:`add_group`)."""
+        with self._tx() as c:
+            if c.execute("SELECT 1 FROM groups WHERE id=?", (gid,)).fetchone() is None:
+                raise NotFound("group", gid)
+            nm, desc, checked = self._check_group(c, name, description, members, own_id=gid)
+            c.execute("UPDATE groups SET name=?, description=?, updated=? WHERE id=?", (nm, desc, time.time(), gid))
+            self._write_members(c, gid, checked)
+
+    def _group_rows(self, where: str, args: tuple[Any, ...]) -> list[dict[str, Any]]:
+        with self._lock:
+            try:
+                groups = self._query(f"SELECT * FROM groups {where} ORDER BY created, id", args)  # noqa: S608
+            except sqlite3.OperationalError:
+                if self.read_only:  # a read-only data dir from a version before groups: it has none
+                    return []
+                raise
+            out = []
+            for g in groups:
+                rows = self._query(
+                    "SELECT m.trajectory_id, m.held_out, m.weight, t.name, t.filename, t.duration_s, t.rate_hz, t.n "
+                    "FROM group_members m JOIN trajectories t ON t.id = m.trajectory_id "
+                    "WHERE m.group_id=? ORDER BY m.position", (g["id"],))
+                members = [{"trajectory": r["trajectory_id"], "name": r["name"], "filename": r["filename"],
+                            "held_out": bool(r["held_out"]), "weight": float(r["weight"]),
+                            "duration_s": r["duration_s"], "rate_hz": r["rate_hz"], "n": r["n"]} for r in rows]
+                out.append({"id": g["id"], "name": g["name"], "description": g["description"], "origin": g["origin"],
+                            "created": g["created"], "updated": g["updated"], "members": members,
+                            "n_tuning": sum(not m["held_out"] for m in members),
+                            "n_held_out": sum(m["held_out"] for m in members)})
+            return out
+
+    def list_groups(self) -> list[dict[str, Any]]:
+        return self._group_rows("", ())
+
+    def get_group(self, gid: str) -> dict[str, Any]:
+        rows = self._group_rows("WHERE id=?", (gid,))
+        if not rows:
+            raise NotFound("group", gid)
+        return rows[0]
+
+    def find_group(self, ref: str) -> dict[str, Any]:
+        """A group by id, else by name (the CLI's NAME)."""
+        rows = self._group_rows("WHERE id=?", (ref,)) or self._group_rows("WHERE name=?", (ref,))
+        if not rows:
+            raise NotFound("group", ref)
+        return rows[0]
+
+    def delete_group(self, gid: str, with_trajectories: bool = False) -> list[str]:
+        """Delete a group (its trajectories stay, unless ``with_trajectories``: then those that are in no
+        other group go too).  Returns the ids of the trajectories deleted."""
+        with self._tx() as c:
+            tids = [str(r["trajectory_id"]) for r in
+                    c.execute("SELECT trajectory_id FROM group_members WHERE group_id=?", (gid,)).fetchall()]
+            if c.execute("DELETE FROM groups WHERE id=?", (gid,)).rowcount == 0:
+                raise NotFound("group", gid)
+            c.execute("DELETE FROM group_members WHERE group_id=?", (gid,))
+            gone: list[str] = []
+            if with_trajectories:
+                for tid in tids:
+                    if c.execute("SELECT 1 FROM group_members WHERE trajectory_id=?", (tid,)).fetchone() is None:
+                        c.execute("DELETE FROM trajectories WHERE id=?", (tid,))
+                        gone.append(tid)
+            return gone
 
     # parameter sets and simulators (same shape) ----------------------------------------
     def _add_doc(self, table: str, body: dict[str, Any], origin: str, fallback: str,
