@@ -265,6 +265,76 @@ def _command_line(argv: Sequence[str] | None) -> str:
     return shlex.join(["motiontune", *(sys.argv[1:] if argv is None else list(argv))])
 
 
+def _open_store(data_dir: str, must_exist: bool = True) -> Any:
+    """The data dir's store, opened directly (no server needed; SQLite WAL lets a running server and
+    this command share the file)."""
+    from pathlib import Path
+
+    from .store import DB_FILENAME, StorageUnavailable, Store
+
+    if must_exist and not (Path(data_dir) / DB_FILENAME).is_file():
+        raise UsageError(f"--data-dir {data_dir}: no motiontune store there (start `motiontune serve --data-dir "
+                         f"{data_dir}` once, or create a group into it)")
+    try:
+        return Store(data_dir).open()
+    except (StorageUnavailable, OSError) as e:
+        raise UsageError(f"--data-dir {data_dir}: {e}") from None
+
+
+def _store_errors(fn: Any, *a: Any) -> Any:
+    """Run a store call, a refusal (unknown name, bad member) as a one-line usage error."""
+    from .apierror import ApiError
+    from .store import NotFound
+
+    try:
+        return fn(*a)
+    except ApiError as e:
+        raise UsageError(e.detail) from None
+    except NotFound as e:
+        raise UsageError(str(e)) from None
+
+
+def _robust_optimizer() -> bool:
+    """True when ``motioncore.optimize`` takes a sequence of trajectories (issue 12's robust mode)."""
+    import inspect
+
+    import motioncore as mc
+
+    return "robust" in inspect.signature(mc.optimize).parameters
+
+
+def _optimize_targets(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[tuple[str, Any]], Any]:
+    """(trajectory or members, the robust keyword arguments, held-out (name, trajectory), group or None)."""
+    import motioncore as mc
+
+    if args.group is None and not args.trajectory:
+        raise UsageError("optimize: give a trajectory CSV (or several), or --group NAME --data-dir DIR")
+    if args.group is not None and args.trajectory:
+        raise UsageError("optimize: give trajectory CSVs or --group NAME, not both")
+    mapping = getattr(args, "mapping", None)
+    if args.group is None:
+        trajs = []
+        for path in args.trajectory:
+            try:
+                trajs.append(mc.read_trajectory(path, mapping=mapping))
+            except (ValueError, OSError) as e:
+                raise UsageError(f"trajectory {path}: {e}") from None
+        if len(trajs) == 1:
+            return trajs[0], {}, [], None
+        names = [os.path.splitext(os.path.basename(p))[0] for p in args.trajectory]
+        return trajs, {"member_names": names}, [], None
+    store = _open_store(args.data_dir)
+    try:
+        g = _store_errors(store.find_group, args.group)
+        tuning = [m for m in g["members"] if not m["held_out"]]
+        trajs = [store.load_trajectory(m["trajectory"]) for m in tuning]
+        held = [(m["name"], store.load_trajectory(m["trajectory"])) for m in g["members"] if m["held_out"]]
+    finally:
+        store.close()
+    kw = {"member_names": [m["name"] for m in tuning], "member_weights": [m["weight"] for m in tuning]}
+    return trajs, kw, held, {"id": g["id"], "name": g["name"]}
+
+
 def cmd_optimize(args: argparse.Namespace) -> int:
     import motioncore as mc
 
@@ -278,7 +348,17 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise UsageError(f"--per-axis-tolerance must be >= 0 (a fraction: 0.05 allows 5 % more RMS), "
                          f"got {args.per_axis_tolerance}")
     min_fidelity = _parse_min_fidelity(args.min_fidelity)
-    traj, sim = _load_inputs(args)
+    if not (0 < args.cvar_level < 1):
+        raise UsageError(f"--cvar-level must be in (0, 1), got {args.cvar_level}")
+    traj, robust_kw, held_out, group = _optimize_targets(args)
+    try:
+        sim = mc.load_simulator(args.simulator)
+    except (ValueError, OSError) as e:
+        raise UsageError(f"simulator: {e}") from None
+    if robust_kw:
+        if not _robust_optimizer():
+            raise UsageError("optimize: this build's motioncore.optimize tunes one trajectory only (no robust mode)")
+        robust_kw.update(robust=args.robust, cvar_level=args.cvar_level)
     start = None
     if args.start:
         try:
@@ -310,12 +390,13 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                           tune_initial_position=args.tune_initial_position,
                           no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
                           min_fidelity=min_fidelity, method=args.method, command=args.command_line,
-                          objective=args.objective)
+                          objective=args.objective, **robust_kw)
     except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
         sys.stderr.write("\n")
         raise UsageError(f"optimize: {e}") from None
     sys.stderr.write("\n")
     d = res.to_dict()
+    held_report = _held_out_report(held_out, res.params, sim, weights, args.margin, args.units)
     rule = d.get("rules", {}).get("no_worse", {})
     if rule:
         state = "on" if rule.get("active") else "off"
@@ -346,8 +427,64 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     out["start"] = start_m
     out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
                     "metrics": "see metrics.units"}
+    if group is not None:
+        out["group"] = group
+        out["held_out"] = held_report
+        out["held_out_feasible"] = all(h["feasible"] for h in held_report) if held_report else None
+        for h in held_report:
+            sys.stderr.write(f"held out {h['name']}: E_MC {h['emc']:.4g}, max travel {h['max_travel']:.3f}, "
+                             f"{'feasible' if h['feasible'] else 'INFEASIBLE: ' + '; '.join(h['violations'])}\n")
     print(_json_line(out))
-    return 0 if res.feasible else 1
+    return 0 if res.feasible and all(h["feasible"] for h in held_report) else 1
+
+
+def _held_out_report(held_out: list[tuple[str, Any]], params: Any, sim: Any, weights: Any,
+                     margin: float, units: str) -> list[dict[str, Any]]:
+    """Each held-out member driven with the result (rms in ``units``, as the rest of the output)."""
+    from .groups import member_report
+
+    return [_metrics_out({"name": name, "held_out": True, **member_report(traj, params, sim, weights, margin)}, units)
+            for name, traj in held_out]
+
+
+def cmd_group(args: argparse.Namespace) -> int:
+    """``motiontune group list|show|create|delete``: the store's trajectory groups, without a server."""
+    import motioncore as mc
+
+    if args.group_cmd == "create":
+        held = list(args.held_out or [])
+        if not args.trajectories and not held:
+            raise UsageError("group create: give the member CSVs")
+        if not args.trajectories:
+            raise UsageError("group create: at least one member must not be held out (the tuning members)")
+        new = []
+        for path, is_held in [(p, False) for p in args.trajectories] + [(p, True) for p in held]:
+            try:
+                traj = mc.read_trajectory(path, mapping=args.mapping)
+            except (ValueError, OSError) as e:
+                raise UsageError(f"trajectory {path}: {e}") from None
+            new.append((traj, os.path.basename(path), is_held))
+        store = _open_store(args.data_dir, must_exist=False)
+        try:
+            gid = _store_errors(store.add_group, args.name, args.description, [], "user", new)
+            print(_json_line(store.get_group(gid)))
+        finally:
+            store.close()
+        return 0
+    store = _open_store(args.data_dir)
+    try:
+        if args.group_cmd == "list":
+            for g in store.list_groups():
+                print(_json_line({k: g[k] for k in ("id", "name", "description", "origin", "n_tuning", "n_held_out")}))
+        elif args.group_cmd == "show":
+            print(_json_line(_store_errors(store.find_group, args.name)))
+        else:  # delete
+            g = _store_errors(store.find_group, args.name)
+            gone = _store_errors(store.delete_group, g["id"], args.with_trajectories)
+            print(_json_line({"deleted": g["id"], "name": g["name"], "trajectories_deleted": gone}))
+    finally:
+        store.close()
+    return 0
 
 
 def cmd_tradeoff(args: argparse.Namespace) -> int:
@@ -468,7 +605,11 @@ def build_parser() -> argparse.ArgumentParser:
     for name in ("drive", "optimize"):
         d = sub.add_parser(name, help=("drive a trajectory with a parameter set and print its metrics"
                                        if name == "drive" else "find the best parameter set under the travel limits"))
-        d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+        if name == "drive":
+            d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+        else:
+            d.add_argument("trajectory", nargs="*", help="trajectory CSV (product section 3), or a foreign log with "
+                                                         "--mapping; several: one set tuned for all (robust)")
         d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
         d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
                                                       "(default: the canonical CSV)")
@@ -509,8 +650,36 @@ def build_parser() -> argparse.ArgumentParser:
             d.add_argument("--objective", choices=("emc", "perceived"), default="emc",
                            help="what is minimised: emc (the paper's acceleration error, default) or perceived (the "
                                 "same form on what the otolith and canal models sense; about 3x slower)")
+            d.add_argument("--group", default=None, metavar="NAME",
+                           help="tune one set for the group's members in the store of --data-dir (its held-out "
+                                "members are driven with the result and reported under held_out)")
+            d.add_argument("--data-dir", default="data", help="the store holding --group (default ./data)")
+            d.add_argument("--robust", choices=("mean", "worst", "cvar"), default="mean",
+                           help="several members: minimise the weighted mean of their E_MC (default), the worst, "
+                                "or the CVaR (mean of the worst 1 - level fraction)")
+            d.add_argument("--cvar-level", type=_finite, default=0.8, help="the CVaR level (default 0.8)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
+
+    g = sub.add_parser("group", help="trajectory groups in a store: list, show, create, delete (no server needed)")
+    gs = g.add_subparsers(dest="group_cmd", required=True, parser_class=_Parser)
+    gl = gs.add_parser("list", help="one JSON line per group")
+    gsh = gs.add_parser("show", help="a group and its members as JSON")
+    gsh.add_argument("name", help="group name (or id)")
+    gc = gs.add_parser("create", help="upload the CSVs as trajectories and make them a group")
+    gc.add_argument("name", help="group name (unique in the store)")
+    gc.add_argument("trajectories", nargs="*", metavar="CSV", help="the tuning members")
+    gc.add_argument("--held-out", nargs="+", action="extend", default=None, metavar="CSV",
+                    help="members reported after tuning, never tuned on")
+    gc.add_argument("--description", default="", help="free text")
+    gc.add_argument("--mapping", default=None, help="column mapping of foreign logs: jsbsim | flightgear | MAP.json")
+    gd = gs.add_parser("delete", help="delete a group (its trajectories stay unless --with-trajectories)")
+    gd.add_argument("name", help="group name (or id)")
+    gd.add_argument("--with-trajectories", action="store_true",
+                    help="also delete the members that are in no other group")
+    for sp in (gl, gsh, gc, gd):
+        sp.add_argument("--data-dir", default="data", help="directory of the SQLite store (default ./data)")
+    g.set_defaults(func=cmd_group)
 
     t = sub.add_parser("tradeoff", help="the fidelity-margin curve: the optimum at a sweep of travel margins")
     t.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
