@@ -191,7 +191,13 @@ FidelityLevel = Literal["high", "medium", "low"]
 class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: str = Field(default="optimize", description="'optimize'")
-    trajectory: str | None = None
+    trajectory: str | None = Field(default=None, description="a trajectory id (give this or group)")
+    group: str | None = Field(default=None, description="a group id: one set tuned for its members (robust); its "
+                                                        "held-out members are reported under result.held_out")
+    robust: Literal["mean", "worst", "cvar"] = Field(
+        default="mean", description="group only: minimise the weighted mean of the members' E_MC, the worst, or "
+                                    "the CVaR (mean of the worst 1 - cvar_level fraction of members)")
+    cvar_level: float = Field(default=0.8, gt=0.0, lt=1.0, description="group only: the CVaR level")
     start: Ref | None = None
     simulator: Ref | None = "vms"
     weights: dict[str, float] | None = None

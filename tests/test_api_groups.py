@@ -4,8 +4,10 @@ against /api/drive, the 409 on deleting a member, and a data dir of the previous
 
 from __future__ import annotations
 
+import inspect
 import shutil
 import sqlite3
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,9 +15,14 @@ import httpx
 import pytest
 from mt_server import ServerProcess, csv_bytes
 
+import motioncore as mc
+
 DATA = Path(__file__).resolve().parent / "data"
 FAMILY = DATA / "families" / "test_pulses"
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+ROBUST = "robust" in inspect.signature(mc.optimize).parameters
+needs_robust = pytest.mark.skipif(not ROBUST, reason="motioncore.optimize has no robust mode yet (issue 12, robust "
+                                                     "branch): runs once it is merged")
 
 
 def samples_with_family(base: Path) -> Path:
@@ -189,3 +196,52 @@ def test_a_data_dir_of_the_previous_version_opens_intact(tmp_path: Path) -> None
             srv.stop()
     with sqlite3.connect(data / "motiontune.sqlite3") as con:
         assert con.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() == ("2",)
+
+
+def test_a_job_takes_exactly_one_of_trajectory_and_group(client: httpx.Client) -> None:
+    g = next(g for g in client.get("/api/groups").json() if g["name"] == "test pulses")
+    tid = g["members"][0]["trajectory"]
+    for body in ({"kind": "optimize"}, {"kind": "optimize", "trajectory": tid, "group": g["id"]}):
+        r = client.post("/api/jobs", json=body)
+        assert r.status_code == 422 and "trajectory, group: give exactly one" in r.json()["detail"], r.text
+    r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "robust": "median"})
+    assert r.status_code == 422 and "robust" in r.json()["detail"]
+    r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "cvar_level": 1.0})
+    assert r.status_code == 422 and "cvar_level" in r.json()["detail"]
+    r = client.post("/api/jobs", json={"kind": "optimize", "group": "no-such-group"})
+    if ROBUST:
+        assert r.status_code == 404 and "group 'no-such-group' not found" in r.json()["detail"], r.text
+    else:
+        assert r.status_code == 422 and "no robust mode" in r.json()["detail"], r.text
+
+
+@needs_robust
+def test_a_group_job_tunes_the_members_and_reports_the_held_out(client: httpx.Client) -> None:
+    g = next(g for g in client.get("/api/groups").json() if g["name"] == "test pulses")
+    r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "robust": "worst", "margin": 0.9,
+                                       "seed": 2, "start": "paper-illustrative"})
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    t0 = time.monotonic()
+    while (job := client.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
+        assert time.monotonic() - t0 < 300, job
+        time.sleep(0.2)
+    assert job["status"] == "done", job
+    assert job["request"]["group"] == g["id"] and job["request"]["robust"] == "worst"
+    res = job["result"]
+    assert res["group"] == {"id": g["id"], "name": g["name"]} and res["robust"]["mode"] == "worst"
+    tuning = [m for m in g["members"] if not m["held_out"]]
+    assert [m["trajectory"] for m in res["members"]] == [m["trajectory"] for m in tuning]
+    (held,) = res["held_out"]
+    assert held["trajectory"] == g["members"][2]["trajectory"]
+    body = {"params": res["params"], "simulator": "vms", "margin": 0.9, "max_points": 100}
+    for m in [*res["members"], held]:  # every member's figures are the drive of the result on it
+        dm = client.post("/api/drive", json={"trajectory": m["trajectory"], **body}).json()["metrics"]
+        assert m["emc"] == pytest.approx(dm["emc"], rel=1e-6), m["trajectory"]
+        assert m["feasible"] == dm["feasible"]
+    assert res["held_out_feasible"] == held["feasible"]
+    # the worst case over the tuning members is the objective
+    assert res["robust"]["objective"] == pytest.approx(max(m["emc"] for m in res["members"]), rel=1e-6)
+    if res["feasible"]:
+        ps = client.get(f"/api/parameter-sets/{res['parameter_set_id']}").json()
+        assert ps["name"] == f"optimized-{g['id']}-{jid}"

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import motioncore as mc
 
-from ..apierror import ApiInvalid
+from ..apierror import ApiInvalid, ApiNotFound
 from ..param_meta import split_meta
 from ..services import Services
 from ..store import Store
@@ -33,9 +33,15 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
     request = {k: v for k, v in req.items() if v is not None}
     if kind == "sleep":
         return request, {"duration_s": float(req.get("duration_s") or 1.0)}
-    if not req.get("trajectory"):
-        raise ApiInvalid("trajectory: required (a trajectory id)")
-    traj = services.trajectories.get(str(req["trajectory"]))
+    if bool(req.get("trajectory")) == bool(req.get("group")):
+        raise ApiInvalid("trajectory, group: give exactly one (a trajectory id, or a group id for a robust set)")
+    if not req.get("group"):
+        request = {k: v for k, v in request.items() if k not in ("robust", "cvar_level")}
+        traj = services.trajectories.get(str(req["trajectory"]))
+        targets: dict[str, Any] = {"time": traj.time, "accel": traj.accel, "name": traj.name}
+    else:
+        targets = _group_targets(services, str(req["group"]), str(req.get("robust") or "mean"),
+                                 float(req.get("cvar_level") or 0.8))
     sim = services.simulator(req.get("simulator"))
     start = services.parameter_set(req["start"], "start") if req.get("start") is not None else None
     services.weights(req.get("weights"))
@@ -48,7 +54,7 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
     summary = {k: (v.get("name", "inline") if isinstance(v, Mapping) and k in ("start", "simulator") else v)
                for k, v in request.items() if k not in ("kind", "name")}
     payload = {
-        "time": traj.time, "accel": traj.accel, "name": traj.name,
+        **targets,
         "simulator": sim.to_dict(), "start": start.to_dict() if start is not None else None,
         "weights": req.get("weights"), "margin": float(req.get("margin") or 1.0), "seed": int(req.get("seed") or 0),
         "method": str(req.get("method") or "global"),
@@ -61,6 +67,30 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
         "command": json.dumps(summary, sort_keys=True, separators=(",", ":")),
     }
     return request, payload
+
+
+def _group_targets(services: Services, gid: str, robust: str, cvar_level: float) -> dict[str, Any]:
+    """A group job's payload part: the tuning members' arrays, names and weights, and the held-out ones."""
+    import inspect
+
+    from ..store import NotFound
+
+    if "robust" not in inspect.signature(mc.optimize).parameters:
+        raise ApiInvalid("group: this build's optimiser tunes one trajectory only (no robust mode)")
+    try:
+        g = services.store.get_group(gid)
+    except NotFound as e:
+        raise ApiNotFound(f"group: {e}") from None
+
+    def arrays(m: Mapping[str, Any]) -> dict[str, Any]:
+        t = services.trajectories.get(str(m["trajectory"]), keep=False)
+        return {"time": t.time, "accel": t.accel, "name": str(m["name"]), "trajectory": str(m["trajectory"]),
+                "weight": float(m["weight"])}
+
+    return {"group": {"id": g["id"], "name": g["name"]}, "name": g["name"],
+            "members": [arrays(m) for m in g["members"] if not m["held_out"]],
+            "held_out": [arrays(m) for m in g["members"] if m["held_out"]],
+            "robust": robust, "cvar_level": cvar_level}
 
 
 def submit_request(jobs: JobManager, services: Services, req: Mapping[str, Any], rerun_of: str | None = None) -> str:
@@ -87,7 +117,8 @@ def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, 
     if result.get("status") == "infeasible" or not result.get("feasible", False):
         result["parameter_set_id"] = None
         return result
-    name = request.get("name") or f"optimized-{request.get('trajectory', 'trajectory')}-{job_id}"
+    target = request.get("group") or request.get("trajectory") or "trajectory"
+    name = request.get("name") or f"optimized-{target}-{job_id}"
     core, _ = split_meta(result["params"])
     ps = mc.ParameterSet.from_dict(core)
     emc = result.get("metrics", {}).get("emc")

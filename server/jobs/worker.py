@@ -146,20 +146,54 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
         from motioncore import optimize
     except ImportError:
         raise RuntimeError("the optimiser (motioncore.optimize) is not available in this build") from None
-    traj = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+    group = payload.get("group")
+    robust_kw: dict[str, Any] = {}
+    target: Any
+    if group is None:
+        target = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+    else:  # a group: one set for all tuning members (issue 12's robust optimisation)
+        target = [mc.Trajectory(np.asarray(m["time"]), np.asarray(m["accel"]), m["name"]) for m in payload["members"]]
+        robust_kw = {"robust": str(payload.get("robust", "mean")), "cvar_level": float(payload.get("cvar_level", 0.8)),
+                     "member_names": [m["name"] for m in payload["members"]],
+                     "member_weights": [float(m["weight"]) for m in payload["members"]]}
     sim = mc.Simulator.from_dict(payload["simulator"])
     start = mc.ParameterSet.from_dict(payload["start"]) if payload.get("start") else None
     weights = payload.get("weights")
     extended = payload.get("extended")
-    res = optimize(traj, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
+    res = optimize(target, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
                    seed=int(payload["seed"]), progress=rep.progress, cancel=rep.cancelled,
                    extended=None if extended is None else bool(extended),
                    tune_tilt=bool(payload.get("tune_tilt", True)),
                    tune_initial_position=bool(payload.get("tune_initial_position", False)),
                    no_worse=payload.get("no_worse"), no_worse_tolerance=float(payload.get("no_worse_tolerance", 0.0)),
                    min_fidelity=payload.get("min_fidelity") or None, method=str(payload.get("method", "global")),
-                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip())
-    return {"status": job_status_of(res.status), "result": jsonable(res.to_dict()), "message": res.message}
+                   command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip(),
+                   **robust_kw)
+    result = res.to_dict()
+    if group is not None:
+        tuning = payload["members"]
+        if len(result.get("members") or []) == len(tuning):  # the core's per-member report, with the store's ids
+            result["members"] = [{**r, "trajectory": m["trajectory"]} for r, m in zip(result["members"], tuning, strict=True)]
+        result.update(_held_out(payload, res.params, sim))
+    return {"status": job_status_of(res.status), "result": jsonable(result), "message": res.message}
+
+
+def _held_out(payload: dict[str, Any], params: Any, sim: Any) -> dict[str, Any]:
+    """A group job's held-out members driven with the result (server.groups.member_report; rms SI)."""
+    import numpy as np
+
+    import motioncore as mc
+
+    from ..groups import member_report
+
+    weights = mc.parse_weights(payload.get("weights"))
+    rows = []
+    for m in payload.get("held_out") or []:
+        traj = mc.Trajectory(np.asarray(m["time"]), np.asarray(m["accel"]), m["name"])
+        rows.append({"name": m["name"], "trajectory": m["trajectory"], "held_out": True, "weight": m["weight"],
+                     **member_report(traj, params, sim, weights, float(payload["margin"]))})
+    return {"group": payload["group"], "held_out": rows,
+            "held_out_feasible": all(r["feasible"] for r in rows) if rows else None}
 
 
 def warm_up(barrier: Any = None, timeout_s: float = 30.0) -> dict[str, Any]:
