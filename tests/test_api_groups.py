@@ -152,8 +152,8 @@ def test_evaluate_matches_the_drive_of_each_member(client: httpx.Client) -> None
     assert ev["mean"]["rms"]["surge"] == pytest.approx((t0["rms"]["surge"] + 2 * t1["rms"]["surge"]) / 3, rel=1e-12)
     assert ev["worst_emc"] == max(t0["emc"], t1["emc"])  # the held-out member is reported, not averaged
     assert ev["feasible"] == (t0["feasible"] and t1["feasible"]) and ev["held_out_feasible"] == held["feasible"]
-    # the members differ (three amplitudes): the surge travel grows with the amplitude
-    assert t0["travel"]["surge"] < t1["travel"]["surge"] < held["travel"]["surge"]
+    # the members differ (amplitudes 1, 2 and 1.5 ft/s^2): the surge travel follows the amplitude
+    assert t0["travel"]["surge"] < held["travel"]["surge"] < t1["travel"]["surge"]
     bad = client.post(f"/api/groups/{gw['id']}/evaluate", json={"params": "no-such-set"})
     assert bad.status_code == 404 and "params" in bad.json()["detail"]
     bad = client.post(f"/api/groups/{gw['id']}/evaluate", json={"params": "paper-illustrative", "margin": 1.5})

@@ -21,6 +21,7 @@ import { TrajectoryPanel } from "./trajectory.js";
 import { OptimizePanel, DEFAULT_WEIGHTS } from "./optimize.js";
 import { Viewer } from "./viewer.js";
 import { OmctTab } from "./omct.js";
+import { GroupPanel } from "./groups.js";
 import { buildReport, download, paramSetJson, safeName } from "./export.js";
 
 const $ = (id) => document.getElementById(id);
@@ -64,7 +65,9 @@ const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"),
 const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
   fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
-}, (t) => setState({ traj: t, t: 0 }));
+}, (t, group) => setState({ traj: t, t: 0, group: group ?? null, groupEval: null }));
+const groupPanel = new GroupPanel({ card: $("group-card"), name: $("group-name"), sub: $("group-sub"),
+                                    strip: $("group-strip"), table: $("group-table"), messages: $("group-messages") });
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),
                             slider: $("time-slider"), label: $("time-label") }, (t) => setState({ t }));
 MT.viewer = viewer;
@@ -74,7 +77,10 @@ const optimize = new OptimizePanel({
   result: $("opt-result"), method: $("opt-method"), perAxis: $("opt-per-axis"), perAxisTol: $("opt-per-axis-tol"),
   minFid: $("opt-min-fid"), tuneTilt: $("opt-tune-tilt"), tuneInit: $("opt-tune-init"),
 }, {
-  getRequest: () => (S.traj && S.a ? { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim } : null),
+  // a group: one set for its tuning members (robust), the held-out ones reported with the result
+  getRequest: () => (!S.traj || !S.a ? null
+    : S.group ? { group: S.group.id, robust: $("opt-robust").value, start: paramsRef(S.a), simulator: S.sim }
+      : { trajectory: S.traj.id, start: paramsRef(S.a), simulator: S.sim }),
   onDone: onOptimized,
   onMargin: (margin) => setState({ margin }),
   onWeights: (weights) => setState({ weights }),
@@ -193,6 +199,13 @@ async function onOptimized(job, slot) {
   else patch.b = clone(found);
   setState(patch, { edit: true });
   setMessage("ok", `Optimised set “${found.name}” saved and loaded as set ${slot}.`);
+  if (r.group && S.group && r.group.id === S.group.id) {
+    const held = r.held_out ?? [];
+    const bad = held.filter((m) => !m.feasible).map((m) => m.name);
+    groupPanel.message(bad.length ? "error" : "ok",
+      `Robust (${r.robust?.mode ?? "mean"}) set over ${(r.members ?? []).length} members` +
+      (held.length ? (bad.length ? `: past the limits on held-out ${bad.join(", ")}.` : `: inside the limits on all ${held.length} held-out members.`) : "."));
+  }
 }
 
 // --------------------------------------------------------------------------------- drive
@@ -464,6 +477,39 @@ subscribe(["units"], function unitButtons() {
 subscribe(["view"], function viewButtons() {
   for (const o of document.querySelectorAll("#viewer-set button")) o.classList.toggle("on", o.dataset.set === S.view);
 });
+
+// The group view: every member driven with A and B once the state settles (after a release, not
+// per drag move); the latest request wins.
+let groupSeq = 0, groupTimer = null, groupPending = false;
+MT.groupEvals = 0;
+subscribe(["group", "a", "b", "sim", "weights", "margin"], function groupView(_s, changed, meta) {
+  $("opt-robust-row").hidden = !S.group;
+  if (!S.group) { clearTimeout(groupTimer); groupSeq += 1; groupPending = false; groupPanel.hide(); return; }
+  if (changed.has("group")) { groupPanel.message("", ""); groupPanel.render(S.group, null, names(), S.margin); }
+  if (meta.phase === "move" || !S.a) return;
+  clearTimeout(groupTimer);
+  const seq = ++groupSeq;
+  groupPending = true;
+  groupTimer = setTimeout(async () => {
+    const g = S.group, body = (set) => ({ params: paramsRef(set), simulator: S.sim, weights: S.weights, margin: S.margin });
+    try {
+      const [a, b] = await Promise.all([api.post(`api/groups/${encodeURIComponent(g.id)}/evaluate`, body(S.a)),
+                                        S.b ? api.post(`api/groups/${encodeURIComponent(g.id)}/evaluate`, body(S.b)) : null]);
+      if (seq !== groupSeq) return;
+      setState({ groupEval: { a, b } });
+      await groupPanel.render(g, { a, b }, names(), S.margin);
+      MT.groupEvals += 1;
+      groupPending = false;
+    } catch (e) {
+      if (seq !== groupSeq) return;
+      groupPending = false;
+      groupPanel.message("error", `group evaluation failed: ${e.detail ?? e.message}`);
+      MT.errors.push(String(e.detail ?? e.message));
+    }
+  }, 150);
+});
+// tests: the group view shows the state asked for last
+MT.groupSettled = () => !!S.group && !!S.groupEval && !groupPending && !$("group-card").hidden;
 
 // tests: redraw the tables and charts after changing sets in place (e.g. atBounds, set B)
 MT.refreshSets = () => store.run(["pickers", "paramsTable", "fidelityCharts"]);

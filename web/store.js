@@ -72,6 +72,9 @@ export function createStore(initial) {
 /** The dashboard's state.  Keys (all replaced through setState):
  *  sets, simulators, regions  - stored parameter sets, simulators, the selected simulator's fidelity curves
  *  traj, sim                  - current trajectory {id, name, duration_s, ...} and simulator id
+ *  group                      - the picked trajectory group (GET /api/groups/{id}) or null; traj is then
+ *                               its first tuning member (the overlays show it)
+ *  groupEval                  - {key, a, b}: POST /api/groups/{id}/evaluate of set A and set B (or null)
  *  a, aOrig, b                - set A (being edited; `modified` once edited), its stored original, set B
  *  units, weights, margin     - display units {length, angle}, E_MC weights, travel margin
  *  drive                      - the last drive answer drawn (set B's part under `compare`)
@@ -79,7 +82,7 @@ export function createStore(initial) {
  *  atBounds                   - parameter-set id -> names of parameters an optimisation left at a bound */
 export const store = createStore({
   sets: [], simulators: [], regions: null,
-  traj: null, sim: "vms",
+  traj: null, sim: "vms", group: null, groupEval: null,
   a: null, aOrig: null, b: null,
   units: { ...DEFAULT_UNITS }, weights: null, margin: 1,
   drive: null, t: 0, view: "a",

@@ -1,6 +1,7 @@
-// Trajectory panel: pick a stored trajectory, or upload a CSV by drag-and-drop or the file
-// picker.  Server errors (which name the row, the column and the fix) and warnings are shown
-// inline under the drop zone.
+// Trajectory panel: pick a stored trajectory or a trajectory group (optgroup "groups", values
+// "group:<id>"), or upload a CSV by drag-and-drop or the file picker.  Server errors (which name
+// the row, the column and the fix) and warnings are shown inline under the drop zone.  Picking a
+// group calls onSelect(first tuning member, group): the overlays show that member.
 
 import * as api from "./api.js";
 import { escapeHtml as esc } from "./html.js";
@@ -10,6 +11,7 @@ export class TrajectoryPanel {
   constructor({ select, meta, dropzone, fileInput, fileButton, messages, mapping }, onSelect) {
     Object.assign(this, { select, meta, dropzone, fileInput, fileButton, messages, mapping, onSelect });
     this.items = [];
+    this.groups = [];
     select.addEventListener("change", () => this._selected(true));
     fileButton.addEventListener("click", () => fileInput.click());
     dropzone.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") fileInput.click(); });
@@ -32,14 +34,33 @@ export class TrajectoryPanel {
     window.addEventListener("drop", (e) => e.preventDefault());
   }
 
+  /** The picked group (or null). */
+  get group() {
+    const v = this.select.value;
+    return v.startsWith("group:") ? this.groups.find((g) => `group:${g.id}` === v) ?? null : null;
+  }
+
+  /** The picked trajectory; for a group its nominal member (the first one not held out). */
   get current() {
+    const g = this.group;
+    if (g) {
+      const m = g.members.find((x) => !x.held_out) ?? g.members[0];
+      return m ? { id: m.trajectory, name: m.name, filename: m.filename, duration_s: m.duration_s,
+                   rate_hz: m.rate_hz, n: m.n } : null;
+    }
     return this.items.find((t) => String(t.id) === this.select.value) ?? null;
   }
 
   async load(preferId = null) {
-    this.items = await api.get("api/trajectories");
-    this.select.innerHTML = this.items
-      .map((t) => `<option value="${esc(t.id)}">${esc(t.name)}</option>`).join("");
+    const [items, groups] = await Promise.all([api.get("api/trajectories"), api.get("api/groups").catch(() => [])]);
+    this.items = items;
+    this.groups = groups;
+    const trajOpts = this.items.map((t) => `<option value="${esc(t.id)}">${esc(t.name)}</option>`).join("");
+    const groupOpts = this.groups.map((g) => `<option value="group:${esc(g.id)}">${esc(g.name)} ` +
+      `(${g.n_tuning} + ${g.n_held_out} held out)</option>`).join("");
+    this.select.innerHTML = groupOpts
+      ? `<optgroup label="trajectories">${trajOpts}</optgroup><optgroup label="groups">${groupOpts}</optgroup>`
+      : trajOpts;
     const pick = preferId !== null ? String(preferId)
       : (this.items.find((t) => /shuttle/i.test(t.name)) ?? this.items[0])?.id;
     if (pick !== undefined) this.select.value = String(pick);
@@ -47,11 +68,12 @@ export class TrajectoryPanel {
   }
 
   _selected(notify) {
-    const t = this.current;
-    this.meta.textContent = t
-      ? `${Number(t.duration_s).toFixed(1)} s · ${Number(t.rate_hz).toFixed(0)} Hz · ${t.n} samples`
-      : "no trajectory";
-    if (notify && t) this.onSelect(t);
+    const t = this.current, g = this.group;
+    this.meta.textContent = g
+      ? `group · ${g.n_tuning} tuning + ${g.n_held_out} held-out members · showing ${t?.name ?? "–"}`
+      : t ? `${Number(t.duration_s).toFixed(1)} s · ${Number(t.rate_hz).toFixed(0)} Hz · ${t.n} samples`
+        : "no trajectory";
+    if (notify && t) this.onSelect(t, g);
   }
 
   show(kind, html) {
@@ -77,7 +99,7 @@ export class TrajectoryPanel {
       pending.remove();
       this.show("ok", `Loaded <b>${esc(t.name)}</b>: ${Number(t.duration_s).toFixed(1)} s at ${Number(t.rate_hz).toFixed(0)} Hz.`);
       for (const w of t.warnings ?? []) this.show("warning", `Warning: ${esc(w)}`);
-      this.onSelect(this.current);
+      this.onSelect(this.current, null);
     } catch (e) {
       pending.remove();
       const status = e.status === 413 ? "File too large" : `Upload rejected${e.status ? ` (${e.status})` : ""}`;
