@@ -4,9 +4,10 @@ A *family* is a directory ``sample_trajectories/families/<name>/`` holding membe
 ``family.json``::
 
     {"name": "shuttle approach", "description": "...",
-     "members": [{"file": "m01.csv", "held_out": false, "seed": 1, ...}, ...]}
+     "members": [{"file": "m01.csv", "name": "m01_nominal", "held_out": false, "seed": 1, ...}, ...]}
 
-(any other key of a member, e.g. what varies, is kept out of the store).  :func:`seed_families`
+(``name`` defaults to the file's stem; any other key of a member, e.g. what varies, is kept out of the
+store).  Each member is stored as the trajectory ``<family name> / <member name>``.  :func:`seed_families`
 makes each family a group once per data dir (``meta`` key ``seeded-family:<dir name>``, so a family
 that ships after a data dir was first seeded is added on the next start, and a deleted one stays
 deleted).
@@ -43,8 +44,8 @@ MANIFEST = "family.json"
 class FamilyManifest:
     name: str
     description: str
-    members: tuple[tuple[Path, bool], ...]
-    """(CSV path, held_out) in the manifest's order."""
+    members: tuple[tuple[Path, bool, str], ...]
+    """(CSV path, held_out, member name: the manifest's ``name`` or the file's stem) in the manifest's order."""
 
 
 def read_family(directory: Path) -> FamilyManifest:
@@ -65,7 +66,7 @@ def read_family(directory: Path) -> FamilyManifest:
     members = d.get("members")
     if not isinstance(members, list) or not members:
         raise ValueError(f"{p}: members: a non-empty list")
-    out: list[tuple[Path, bool]] = []
+    out: list[tuple[Path, bool, str]] = []
     for i, m in enumerate(members):
         if not isinstance(m, dict) or not isinstance(m.get("file"), str):
             raise ValueError(f"{p}: members[{i}].file: required, a CSV file name")
@@ -75,7 +76,10 @@ def read_family(directory: Path) -> FamilyManifest:
         held = m.get("held_out", False)
         if not isinstance(held, bool):
             raise ValueError(f"{p}: members[{i}].held_out: true or false")
-        out.append((f, held))
+        nm = m.get("name", f.stem)
+        if not isinstance(nm, str) or not nm.strip():
+            raise ValueError(f"{p}: members[{i}].name: a non-empty string")
+        out.append((f, held, nm.strip()))
     return FamilyManifest(name.strip(), desc, tuple(out))
 
 
@@ -92,8 +96,8 @@ def seed_families(store: Store, samples_dir: Path | None) -> int:
             continue
         try:
             fam = read_family(man.parent)
-            trajs = [(mc.parse_trajectory(f.read_bytes(), name=f"{fam.name} / {f.stem}"), f.name, held)
-                     for f, held in fam.members]
+            trajs = [(mc.parse_trajectory(f.read_bytes(), name=f"{fam.name} / {nm}"), f.name, held)
+                     for f, held, nm in fam.members]
         except (ValueError, OSError) as e:
             log.warning("seed: family %s skipped: %s", man.parent.name, str(e).splitlines()[0])
             continue
