@@ -294,35 +294,8 @@ def _store_errors(fn: Any, *a: Any) -> Any:
         raise UsageError(str(e)) from None
 
 
-def _robust_optimizer() -> bool:
-    """True when ``motioncore.optimize`` takes a sequence of trajectories (issue 12's robust mode)."""
-    import inspect
-
-    import motioncore as mc
-
-    return "robust" in inspect.signature(mc.optimize).parameters
-
-
-def _optimize_targets(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[tuple[str, Any]], Any]:
-    """(trajectory or members, the robust keyword arguments, held-out (name, trajectory), group or None)."""
-    import motioncore as mc
-
-    if args.group is None and not args.trajectory:
-        raise UsageError("optimize: give a trajectory CSV (or several), or --group NAME --data-dir DIR")
-    if args.group is not None and args.trajectory:
-        raise UsageError("optimize: give trajectory CSVs or --group NAME, not both")
-    mapping = getattr(args, "mapping", None)
-    if args.group is None:
-        trajs = []
-        for path in args.trajectory:
-            try:
-                trajs.append(mc.read_trajectory(path, mapping=mapping))
-            except (ValueError, OSError) as e:
-                raise UsageError(f"trajectory {path}: {e}") from None
-        if len(trajs) == 1:
-            return trajs[0], {}, [], None
-        names = [os.path.splitext(os.path.basename(p))[0] for p in args.trajectory]
-        return trajs, {"member_names": names}, [], None
+def _group_targets(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any], list[tuple[str, Any]], dict[str, Any]]:
+    """``--group``: (tuning members, member_names / member_weights, held-out (name, trajectory), {id, name})."""
     store = _open_store(args.data_dir)
     try:
         g = _store_errors(store.find_group, args.group)
@@ -349,16 +322,35 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                          f"got {args.per_axis_tolerance}")
     min_fidelity = _parse_min_fidelity(args.min_fidelity)
     if not (0 < args.cvar_level < 1):
-        raise UsageError(f"--cvar-level must be in (0, 1), got {args.cvar_level}")
-    traj, robust_kw, held_out, group = _optimize_targets(args)
-    try:
-        sim = mc.load_simulator(args.simulator)
-    except (ValueError, OSError) as e:
-        raise UsageError(f"simulator: {e}") from None
-    if robust_kw:
-        if not _robust_optimizer():
-            raise UsageError("optimize: this build's motioncore.optimize tunes one trajectory only (no robust mode)")
-        robust_kw.update(robust=args.robust, cvar_level=args.cvar_level)
+        raise UsageError(f"--cvar-level must be in (0, 1) (0.8: the mean of the worst 20 % of the members), "
+                         f"got {args.cvar_level}")
+    if args.group is None and not args.trajectory:
+        raise UsageError("optimize: give a trajectory CSV (or several), or --group NAME --data-dir DIR")
+    if args.group is not None and args.trajectory:
+        raise UsageError("optimize: give trajectory CSVs or --group NAME, not both")
+    group_kw: dict[str, Any] = {}
+    held_out: list[tuple[str, Any]] = []
+    group: dict[str, Any] | None = None
+    if args.group is not None:
+        trajs, group_kw, held_out, group = _group_targets(args)
+        try:
+            sim = mc.load_simulator(args.simulator)
+        except (ValueError, OSError) as e:
+            raise UsageError(f"simulator: {e}") from None
+        family = True
+    else:
+        files = list(args.trajectory)
+        if len(files) > 1 and len(set(files)) != len(files):
+            raise UsageError("optimize: a trajectory is given twice (each member of a family once)")
+        trajs = []
+        for path in files:
+            args.trajectory = path
+            traj, sim = _load_inputs(args)
+            trajs.append(traj)
+        args.trajectory = files
+        family = len(trajs) > 1
+    if args.robust is not None and not family:
+        raise UsageError("--robust needs two or more trajectories (a family to tune one set on) or --group")
     start = None
     if args.start:
         try:
@@ -385,12 +377,13 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     try:
-        res = mc.optimize(traj, sim, start=start, weights=weights, margin=args.margin, seed=args.seed,
-                          progress=progress, tune_tilt=args.tune_tilt,
+        res = mc.optimize(trajs if family else trajs[0], sim, start=start, weights=weights, margin=args.margin,
+                          seed=args.seed, progress=progress, tune_tilt=args.tune_tilt,
                           tune_initial_position=args.tune_initial_position,
                           no_worse=None if args.per_axis else False, no_worse_tolerance=args.per_axis_tolerance,
                           min_fidelity=min_fidelity, method=args.method, command=args.command_line,
-                          objective=args.objective, **robust_kw)
+                          objective=args.objective, robust=args.robust or "mean", cvar_level=args.cvar_level,
+                          **group_kw)
     except ValueError as e:  # an option the core refuses (e.g. a start set that does not fit the simulator)
         sys.stderr.write("\n")
         raise UsageError(f"optimize: {e}") from None
@@ -425,6 +418,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     out["metrics"] = metrics
     out["start_metrics"] = start_m
     out["start"] = start_m
+    # a family: each member's figures in the same units as the metrics (rms converted, travel fractions)
+    out["members"] = [{**m, "rms": _metrics_out({"rms": m["rms"]}, args.units)["rms"]} for m in d["members"]]
     out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
                     "metrics": "see metrics.units"}
     if group is not None:
@@ -608,8 +603,9 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "drive":
             d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
         else:
-            d.add_argument("trajectory", nargs="*", help="trajectory CSV (product section 3), or a foreign log with "
-                                                         "--mapping; several: one set tuned for all (robust)")
+            d.add_argument("trajectory", nargs="*",
+                           help="trajectory CSV (product section 3), or a foreign log with --mapping; two or more: "
+                                "a family, one set tuned for all of them (--robust); none with --group")
         d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
         d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
                                                       "(default: the canonical CSV)")
@@ -651,13 +647,16 @@ def build_parser() -> argparse.ArgumentParser:
                            help="what is minimised: emc (the paper's acceleration error, default) or perceived (the "
                                 "same form on what the otolith and canal models sense; about 3x slower)")
             d.add_argument("--group", default=None, metavar="NAME",
-                           help="tune one set for the group's members in the store of --data-dir (its held-out "
-                                "members are driven with the result and reported under held_out)")
+                           help="tune one set for the tuning members of this group in the store of --data-dir "
+                                "(weighted by the group's member weights); the held-out members are driven with "
+                                "the result and reported under held_out")
             d.add_argument("--data-dir", default="data", help="the store holding --group (default ./data)")
-            d.add_argument("--robust", choices=("mean", "worst", "cvar"), default="mean",
-                           help="several members: minimise the weighted mean of their E_MC (default), the worst, "
-                                "or the CVaR (mean of the worst 1 - level fraction)")
-            d.add_argument("--cvar-level", type=_finite, default=0.8, help="the CVaR level (default 0.8)")
+            d.add_argument("--robust", choices=("mean", "worst", "cvar"), default=None,
+                           help="a family (two or more trajectories, or --group): minimise the mean of the members' "
+                                "E_MC (default), the worst, or the CVaR (mean of the worst 1 - --cvar-level share); "
+                                "the travel limits hold on every member (docs/robust.md)")
+            d.add_argument("--cvar-level", type=_finite, default=0.8, metavar="A",
+                           help="CVaR level in (0, 1) for --robust cvar (default 0.8: the worst 20 %%)")
             d.add_argument("--out", required=True, help="write the best parameter set (with provenance) to this JSON")
             d.set_defaults(func=cmd_optimize)
 

@@ -4,7 +4,6 @@ against /api/drive, the 409 on deleting a member, and a data dir of the previous
 
 from __future__ import annotations
 
-import inspect
 import shutil
 import sqlite3
 import time
@@ -15,14 +14,9 @@ import httpx
 import pytest
 from mt_server import ServerProcess, csv_bytes
 
-import motioncore as mc
-
 DATA = Path(__file__).resolve().parent / "data"
 FAMILY = DATA / "families" / "test_pulses"
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
-ROBUST = "robust" in inspect.signature(mc.optimize).parameters
-needs_robust = pytest.mark.skipif(not ROBUST, reason="motioncore.optimize has no robust mode yet (issue 12, robust "
-                                                     "branch): runs once it is merged")
 
 
 def samples_with_family(base: Path) -> Path:
@@ -209,13 +203,9 @@ def test_a_job_takes_exactly_one_of_trajectory_and_group(client: httpx.Client) -
     r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "cvar_level": 1.0})
     assert r.status_code == 422 and "cvar_level" in r.json()["detail"]
     r = client.post("/api/jobs", json={"kind": "optimize", "group": "no-such-group"})
-    if ROBUST:
-        assert r.status_code == 404 and "group 'no-such-group' not found" in r.json()["detail"], r.text
-    else:
-        assert r.status_code == 422 and "no robust mode" in r.json()["detail"], r.text
+    assert r.status_code == 404 and "group 'no-such-group' not found" in r.json()["detail"], r.text
 
 
-@needs_robust
 def test_a_group_job_tunes_the_members_and_reports_the_held_out(client: httpx.Client) -> None:
     g = next(g for g in client.get("/api/groups").json() if g["name"] == "test pulses")
     r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "robust": "worst", "margin": 0.9,

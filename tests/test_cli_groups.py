@@ -3,7 +3,6 @@ on a real store file; the held-out report checked against ``motiontune drive``."
 
 from __future__ import annotations
 
-import inspect
 import json
 import sqlite3
 import subprocess
@@ -17,9 +16,6 @@ import motioncore as mc
 FAMILY = Path(__file__).resolve().parent / "data" / "families" / "test_pulses"
 A, B, C = (str(FAMILY / f"pulse_{k}.csv") for k in "abc")
 
-ROBUST = "robust" in inspect.signature(mc.optimize).parameters
-needs_robust = pytest.mark.skipif(not ROBUST, reason="motioncore.optimize has no robust mode yet (issue 12, robust "
-                                                     "branch): runs once it is merged")
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -75,7 +71,6 @@ def test_optimize_group_refuses_bad_input(tmp_path: Path) -> None:
     assert p.returncode == 2 and "no motiontune store" in p.stderr
 
 
-@needs_robust
 def test_optimize_group_reports_every_member_and_the_held_out(tmp_path: Path) -> None:
     data = tmp_path / "data"
     assert run("group", "create", "pulses", A, B, "--held-out", C, "--data-dir", str(data)).returncode == 0

@@ -71,12 +71,8 @@ def job_payload(services: Services, req: Mapping[str, Any]) -> tuple[dict[str, A
 
 def _group_targets(services: Services, gid: str, robust: str, cvar_level: float) -> dict[str, Any]:
     """A group job's payload part: the tuning members' arrays, names and weights, and the held-out ones."""
-    import inspect
-
     from ..store import NotFound
 
-    if "robust" not in inspect.signature(mc.optimize).parameters:
-        raise ApiInvalid("group: this build's optimiser tunes one trajectory only (no robust mode)")
     try:
         g = services.store.get_group(gid)
     except NotFound as e:

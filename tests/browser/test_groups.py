@@ -4,7 +4,6 @@ a held-out member past the limit marked red, and a robust optimisation loaded as
 
 from __future__ import annotations
 
-import inspect
 import json
 import shutil
 import urllib.request
@@ -19,7 +18,6 @@ import motioncore as mc
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(600)]
 
 FAMILY = REPO / "tests" / "data" / "families" / "test_pulses"
-ROBUST = "robust" in inspect.signature(mc.optimize).parameters
 AGGRESSIVE = {"name": "aggressive surge", "notes": "fits pulse_a, not the larger ones",
               "axes": {a: {"gain": 1.0, "washout": 0.3} for a in mc.AXES}}
 
@@ -126,7 +124,6 @@ def test_a_held_out_member_past_the_limit_is_red(page, group_server: Server) -> 
     assert not page.mt_log.problems(), page.mt_log.problems()
 
 
-@pytest.mark.skipif(not ROBUST, reason="motioncore.optimize has no robust mode yet (issue 12, robust branch)")
 def test_robust_optimisation_from_the_group_view(page, group_server: Server) -> None:  # type: ignore[no-untyped-def]
     open_dashboard(page, group_server)
     pick_group(page)
