@@ -201,10 +201,12 @@ async function onOptimized(job, slot) {
   setMessage("ok", `Optimised set “${found.name}” saved and loaded as set ${slot}.`);
   if (r.group && S.group && r.group.id === S.group.id) {
     const held = r.held_out ?? [];
-    const bad = held.filter((m) => !m.feasible).map((m) => m.name);
+    const prefix = `${S.group.name} / `;
+    const bad = held.filter((m) => !m.feasible).map((m) => (m.name.startsWith(prefix) ? m.name.slice(prefix.length) : m.name));
     groupPanel.message(bad.length ? "error" : "ok",
       `Robust (${r.robust?.mode ?? "mean"}) set over ${(r.members ?? []).length} members` +
-      (held.length ? (bad.length ? `: past the limits on held-out ${bad.join(", ")}.` : `: inside the limits on all ${held.length} held-out members.`) : "."));
+      (held.length ? (bad.length ? `: past the limits on held-out ${bad.join(", ")}.`
+        : `: inside the limits on ${held.length === 1 ? "the held-out member" : `all ${held.length} held-out members`}.`) : "."));
   }
 }
 

@@ -71,13 +71,15 @@ export class GroupPanel {
                   y: labels, xaxis: "x2", yaxis: "y2", marker: { color: COLORS[who], size: 9, symbol: symbols, line: { width: 2, color: COLORS[who] } },
                   hovertemplate: `set ${who.toUpperCase()} %{y}: max travel %{x:.3f} of the limit<extra></extra>` });
     }
+    const emax = Math.max(1e-9, ...sets.flatMap(([, e]) => e.members.map((m) => m.emc ?? 0)));
     const tmax = Math.max(1.1, margin * 1.1, ...sets.flatMap(([, e]) => e.members.map((m) => (m.max_travel ?? 0) * 1.05)));
     const layout = {
-      margin: { l: 110, r: 12, t: 24, b: 34 }, height: Math.max(160, 40 + 22 * labels.length),
+      margin: { l: 8, r: 12, t: 24, b: 34 }, height: Math.max(160, 40 + 22 * labels.length),
       paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff", showlegend: false, font: { size: 11, color: "#233042" },
-      xaxis: { domain: [0, 0.47], title: { text: "E_MC", standoff: 2 }, gridcolor: "#eef1f5", rangemode: "tozero", zeroline: false },
-      yaxis: { autorange: "reversed", gridcolor: "#eef1f5", automargin: false },
-      xaxis2: { domain: [0.53, 1], anchor: "y2", range: [0, tmax], title: { text: "max travel / limit (run and tail)", standoff: 2 },
+      xaxis: { domain: [0, 0.47], range: [-0.04 * emax, 1.08 * emax], title: { text: "E_MC", standoff: 2 },
+               gridcolor: "#eef1f5", zeroline: false },
+      yaxis: { autorange: "reversed", gridcolor: "#eef1f5", automargin: true },
+      xaxis2: { domain: [0.53, 1], anchor: "y2", range: [-0.03 * tmax, tmax], title: { text: "max travel / limit (run and tail)", standoff: 2 },
                 gridcolor: "#eef1f5", zeroline: false },
       yaxis2: { anchor: "x2", autorange: "reversed", showticklabels: false, gridcolor: "#eef1f5", matches: "y" },
       shapes: [

@@ -146,3 +146,32 @@ def test_robust_optimisation_from_the_group_view(page, group_server: Server) -> 
     page.locator("#group-card").scroll_into_view_if_needed()
     shot(page, "groups-after-robust")
     assert not page.mt_log.problems(), page.mt_log.problems()
+
+
+def test_the_committed_family_robustly_tuned(page, mt_server: Server) -> None:  # type: ignore[no-untyped-def]
+    """The shipped family (sample_trajectories/families/shuttle_approach, 8 + 2 held out) is a group in a
+    fresh store; tuned robustly from the dashboard, set B is then compared with set A member by member."""
+    open_dashboard(page, mt_server)
+    v = page.evaluate("() => [...document.querySelectorAll('#traj-select optgroup[label=groups] option')]"
+                      ".find((o) => o.value === 'group:shuttle-approach')?.value")
+    assert v == "group:shuttle-approach"
+    page.select_option("#traj-select", v)
+    wait_js(page, "() => window.__mt.groupSettled() && window.__mt.settled()", timeout=120_000)
+    rows = table_rows(page)
+    assert len(rows) == 10 and [r["held"] for r in rows].count(True) == 2
+    assert page.evaluate("__mt.state.traj.name") == "shuttle_approach / m01_nominal"
+    page.select_option("#result-slot", "B")
+    page.select_option("#margin", "0.85")
+    wait_js(page, "() => window.__mt.groupSettled()", timeout=120_000)
+    page.click("#opt-start")
+    wait_js(page, "() => /^(done|failed)/.test(document.getElementById('opt-status').textContent)", timeout=480_000)
+    assert page.locator("#opt-status").inner_text().startswith("done"), page.locator("#opt-status").inner_text()
+    wait_js(page, "() => window.__mt.state.b && /^optimized-shuttle-approach-/.test(window.__mt.state.b.name) "
+                  "&& window.__mt.groupSettled()", timeout=120_000)
+    wait_js(page, "() => window.__mt.settled()", timeout=60_000)
+    rows = table_rows(page)
+    # set B (the robust result at margin 0.85) stays inside the margin on every tuning member
+    assert not any(r["over"][4] for r in rows if not r["held"]), rows
+    page.locator("#group-card").scroll_into_view_if_needed()
+    shot(page, "groups-shuttle-family-robust")
+    assert not page.mt_log.problems(), page.mt_log.problems()
