@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import sqlite3
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,8 +86,8 @@ def read_family(directory: Path) -> FamilyManifest:
 
 def seed_families(store: Store, samples_dir: Path | None) -> int:
     """Each ``samples_dir/families/*/family.json`` becomes a group (members uploaded as trajectories,
-    held-out flags kept), once per data dir.  A broken family is skipped with a log line; returns the
-    number of groups added."""
+    held-out flags kept), once per data dir.  A broken family is skipped with a log line, one that cannot
+    be stored now (a full disk) is retried at the next start; returns the number of groups added."""
     if samples_dir is None or not (samples_dir / "families").is_dir():
         return 0
     added = 0
@@ -104,10 +105,16 @@ def seed_families(store: Store, samples_dir: Path | None) -> int:
         if any(g["name"] == fam.name for g in store.list_groups()):
             store.set_meta(key, "a group of that name existed")
             continue
-        gid = store.add_group(fam.name, fam.description, [], origin="seed", new_trajectories=trajs)
-        store.set_meta(key, gid)
+        try:  # one transaction: the family's trajectories and its group, or nothing
+            gid = store.add_group(fam.name, fam.description, [], origin="seed", new_trajectories=trajs)
+            store.set_meta(key, gid)
+        except (sqlite3.Error, OSError) as e:
+            log.warning("seed: family %s not stored now (retried at the next start): %s", man.parent.name, e)
+            continue
         log.info("seeded family %s as group %r (%d members)", man.parent.name, gid, len(trajs))
         added += 1
+    if added:
+        store.truncate_wal()  # a family is one large transaction: give its log's disk space back
     return added
 
 

@@ -97,8 +97,10 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
             except ValueError as e:
                 log.info("seed: %s is neither a parameter set nor a simulator (%s); skipped", p.name, e)
                 counts["skipped"] += 1
-    counts["groups"] += seed_families(store, samples_dir)
+    # recorded before the families: each family has its own meta key and is retried at the next start
+    # if it cannot be stored now (a full disk), while the samples above must never be seeded twice
     store.set_meta("seeded", json.dumps(counts))
+    counts["groups"] += seed_families(store, samples_dir)
     log.info("seeded the store: %s", counts)
     return counts
 

@@ -262,6 +262,17 @@ class Store:
                 raise RuntimeError("store is not open")
             return list(self._conn.execute(sql, args).fetchall())
 
+    def truncate_wal(self) -> None:
+        """Checkpoint and truncate the write-ahead log (after a large write such as seeding a family, the
+        log would otherwise keep its size on disk).  Best effort: a failure is logged."""
+        with self._lock:
+            if self._conn is None or self.read_only:
+                return
+            try:
+                self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+            except sqlite3.Error as e:
+                log.warning("could not truncate the write-ahead log: %s", e)
+
     # meta ------------------------------------------------------------------------------
     def get_meta(self, key: str) -> str | None:
         rows = self._query("SELECT value FROM meta WHERE key=?", (key,))

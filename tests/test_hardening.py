@@ -451,7 +451,15 @@ def test_full_disk(tmp_path: Path) -> None:
     mnt = tmp_path / "tfs"  # the data dir itself (the server's log goes next to it, off the tmpfs)
     mnt.mkdir()
     subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)], check=True)
-    s = ServerProcess(mnt)
+    # the samples without sample_trajectories/families/: the committed family (10 flights, ~3.5 MB) seeded as a
+    # group would not fit this 4 MB disk, and this test is about a disk that fills after a normal seed
+    samples = tmp_path / "samples"
+    samples.mkdir()
+    for f in (REPO / "sample_trajectories").iterdir():
+        if f.is_file():
+            shutil.copy(f, samples / f.name)
+    env = {"MOTIONTUNE_SAMPLES_DIR": str(samples)}
+    s = ServerProcess(mnt, env=env)
     try:
         s.start()
         with httpx.Client(base_url=s.url, timeout=30) as c:
@@ -498,7 +506,7 @@ def test_full_disk(tmp_path: Path) -> None:
             # a restart on a full disk says so and still serves reads
             _fill(filler)
         s.stop()
-        s2 = ServerProcess(mnt)
+        s2 = ServerProcess(mnt, env=env)
         s2.port = s.port
         s2.url = s.url
         s2.start()
@@ -509,7 +517,7 @@ def test_full_disk(tmp_path: Path) -> None:
             s2.stop()
         assert "full" in s2.read_log()
         filler.unlink()
-        s3 = ServerProcess(mnt).start()  # and a clean restart once space is back
+        s3 = ServerProcess(mnt, env=env).start()  # and a clean restart once space is back
         try:
             assert httpx.post(s3.url + "/api/parameter-sets", json=PSET).status_code == 201
         finally:
