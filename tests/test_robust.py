@@ -72,6 +72,10 @@ BEFORE_VECTOR = [0.08946169940417606, 0.2342502815526057, 0.05, 0.99450716847732
                  2.989301146370538, 0.06454005399425718, 0.01040510685577385]
 BEFORE_EMC = 8.819050030664842
 BEFORE_EVALUATIONS = 825
+BEFORE_HEX_VECTOR = [0.05, 0.20550260931522513, 0.3, 0.10911804015448355, 0.19642348581049257,
+                     0.07906111159680465, 2.9999999999999876, 0.2619873470643949, 2.9999999999999636,
+                     0.2280259180167331, 1.5000000000000002, 1.5000000000000002]
+BEFORE_HEX_EMC = 10.11396675921571
 
 
 def test_one_trajectory_is_bit_identical_to_before() -> None:
@@ -93,6 +97,10 @@ def test_one_trajectory_is_bit_identical_to_before() -> None:
     r2 = mc.optimize(tr, VMS, seed=7, population=12, generations=8, margin=0.9, executor=Counting())
     assert [float(x) for x in r2.params.vector()] == BEFORE_VECTOR and r2.metrics.emc == BEFORE_EMC
     assert calls and set(calls) == {1}
+    # a hexapod (leg-space constraints), recorded the same way
+    h = mc.optimize(tr, mc.load_simulator("hexapod"), seed=3, population=10, generations=5, margin=0.85)
+    assert [float(x) for x in h.params.vector()] == BEFORE_HEX_VECTOR and h.metrics.emc == BEFORE_HEX_EMC
+    assert h.evaluations == 470
 
 
 def test_robust_set_is_feasible_on_both_where_the_single_optimum_is_not(pair) -> None:  # type: ignore[no-untyped-def]
@@ -215,3 +223,43 @@ def test_bad_input_gives_clear_errors(pair) -> None:  # type: ignore[no-untyped-
         mc.optimize([small, large], VMS, member_names=["a"])
     with pytest.raises(TypeError, match=r"traj\[1\] must be a Trajectory"):
         mc.optimize([small, "large.csv"], VMS)  # type: ignore[list-item]
+
+
+def test_hexapod_family_constraints_are_leg_space_on_every_member(pair) -> None:  # type: ignore[no-untyped-def]
+    """For a hexapod the family's constraints are the legs' (stroke over run and tail, rate,
+    acceleration) on every member: checked against each member's own evaluate()."""
+    from motioncore.metrics import LEGS
+    from motioncore.optimize import Bounds, Problem
+
+    hexa = mc.load_simulator("hexapod")
+    trs = [_pulse("small", 0.8), _pulse("large", 2.0), _pulse("sway", 1.5, axis=1)]
+    prob = Problem(trs, hexa, mc.parse_weights(None), MARGIN, Bounds(), True, False, None)
+    z = np.random.default_rng(4).random((3, prob.dim))
+    f, c = prob.evaluate(z)
+    assert prob.constraint_names[:6] == [f"leg_stroke.{leg}" for leg in LEGS]
+    for i in range(z.shape[0]):
+        ms = [mc.evaluate(mc.drive(tr, prob.params_of(z[i:i + 1], "x", ""), hexa), None, MARGIN) for tr in trs]
+        stroke = [max(m.legs["stroke"][leg] for m in ms) / MARGIN - 1 for leg in LEGS]  # type: ignore[index]
+        np.testing.assert_allclose(c[i, :6], stroke, rtol=1e-9, atol=1e-12)
+        vel = [max(m.legs["velocity"][leg] for m in ms) - 1 for leg in LEGS]  # type: ignore[index]
+        np.testing.assert_allclose(c[i, 12:18], vel, rtol=1e-9, atol=1e-12)
+        assert f[i] == pytest.approx(np.mean([m.emc for m in ms]), rel=1e-9)
+    r = mc.optimize(trs, hexa, seed=0, population=10, generations=4, polish=False, margin=MARGIN)
+    for tr, mem in zip(trs, r.members, strict=True):
+        m = mc.evaluate(mc.drive(tr, r.params, hexa), None, MARGIN)
+        assert m.feasible == mem["feasible"] and m.emc == mem["emc"]
+    assert r.metrics.legs is not None and r.metrics.legs["member"] in (1, 2, 3)
+    assert r.metrics.feasible == all(mem["feasible"] for mem in r.members)
+
+
+def test_perceived_objective_on_a_family_loops_the_members(pair) -> None:  # type: ignore[no-untyped-def]
+    """The perceived objective for a family: each member's perceived error (as evaluate() reports it),
+    combined like E_MC."""
+    trs = [*pair, _pulse("late", 1.8, t_on=3.0)]
+    z = np.random.default_rng(8).random((2, 16))
+    prob = _problem(trs, objective="perceived", robust="worst")
+    f, _ = prob.evaluate(z)  # type: ignore[attr-defined]
+    for i in range(2):
+        ps = prob.params_of(z[i:i + 1], "x", "")  # type: ignore[attr-defined]
+        per = [mc.evaluate(mc.drive(tr, ps, VMS), None, MARGIN).perceived.error for tr in trs]  # type: ignore[union-attr]
+        assert f[i] == pytest.approx(max(per), rel=1e-9)
