@@ -202,6 +202,8 @@ def test_a_job_takes_exactly_one_of_trajectory_and_group(client: httpx.Client) -
     assert r.status_code == 422 and "robust" in r.json()["detail"]
     r = client.post("/api/jobs", json={"kind": "optimize", "group": g["id"], "cvar_level": 1.0})
     assert r.status_code == 422 and "cvar_level" in r.json()["detail"]
+    r = client.post("/api/jobs", json={"kind": "tradeoff", "group": g["id"]})
+    assert r.status_code == 422 and "group: only an optimize job tunes a group" in r.json()["detail"], r.text
     r = client.post("/api/jobs", json={"kind": "optimize", "group": "no-such-group"})
     assert r.status_code == 404 and "group 'no-such-group' not found" in r.json()["detail"], r.text
 
