@@ -20,6 +20,10 @@ __all__ = [
     "DocPublic",
     "DriveRequest",
     "JobCreate",
+    "GroupMemberIn",
+    "GroupBody",
+    "GroupPublic",
+    "GroupEvaluate",
     "JobPublic",
     "ViewerInfo",
     "ViewerScene",
@@ -130,6 +134,56 @@ class DriveRequest(BaseModel):
     max_points: int = Field(default=1500, ge=10, le=200_000)
 
 
+class GroupMemberIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    trajectory: str = Field(max_length=200, description="a stored trajectory's id")
+    held_out: bool = Field(default=False, description="reported after tuning, never tuned on")
+    weight: float = Field(default=1.0, gt=0.0, le=1e6, description="weight in the robust mean of the members' E_MC")
+
+
+class GroupBody(BaseModel):
+    """A trajectory group: a unique name, a description and its ordered members."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"example": {
+        "name": "approach, five pilots", "description": "the same approach flown five times",
+        "members": [{"trajectory": "approach-1"}, {"trajectory": "approach-2"},
+                    {"trajectory": "approach-3", "held_out": True}]}})
+    name: str = Field(max_length=200)
+    description: str = Field(default="", max_length=10_000)
+    members: list[GroupMemberIn] = Field(description="at least one, not all held out; a trajectory once")
+
+
+class GroupMemberPublic(BaseModel):
+    trajectory: str
+    name: str
+    filename: str
+    held_out: bool
+    weight: float
+    duration_s: float
+    rate_hz: float
+    n: int
+
+
+class GroupPublic(BaseModel):
+    id: str
+    name: str
+    description: str
+    origin: str = Field(description="seed (a shipped family) | user")
+    created: float
+    updated: float
+    members: list[GroupMemberPublic]
+    n_tuning: int
+    n_held_out: int
+
+
+class GroupEvaluate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    params: Ref
+    simulator: Ref | None = "vms"
+    weights: dict[str, float] | None = None
+    margin: float = Field(default=1.0, gt=0.0, le=1.0)
+
+
 AxisName = Literal["surge", "sway", "heave", "roll", "pitch", "yaw"]
 FidelityLevel = Literal["high", "medium", "low"]
 
@@ -138,7 +192,14 @@ class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: str = Field(default="optimize", description="'optimize' (one optimisation) or 'tradeoff' (the optimum at "
                                                        "a sweep of travel margins, motioncore.tradeoff)")
-    trajectory: str | None = None
+    trajectory: str | None = Field(default=None, description="a trajectory id (give this or group)")
+    group: str | None = Field(default=None, description="optimize only: a group id, one set tuned for its members "
+                                                        "(robust); its held-out members are reported under "
+                                                        "result.held_out")
+    robust: Literal["mean", "worst", "cvar"] = Field(
+        default="mean", description="group only: minimise the weighted mean of the members' E_MC, the worst, or "
+                                    "the CVaR (mean of the worst 1 - cvar_level fraction of members)")
+    cvar_level: float = Field(default=0.8, gt=0.0, lt=1.0, description="group only: the CVaR level")
     start: Ref | None = None
     simulator: Ref | None = "vms"
     weights: dict[str, float] | None = None
