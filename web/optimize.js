@@ -7,12 +7,12 @@
 // makes it set A or B.  An infeasible or cancelled result is shown but not saved.
 
 import * as api from "./api.js";
+import { JobWatch } from "./job_watch.js";
 import { guard } from "./validate.js";
 import { AXES, fmt } from "./units.js";
 import { escapeHtml as esc } from "./html.js";
 
 export const DEFAULT_WEIGHTS = { surge: 10, sway: 1, heave: 10, roll: 1, pitch: 5, yaw: 1 };
-const FINAL = new Set(["done", "failed", "cancelled", "interrupted"]);
 const STATUS_TEXT = { converged: "converged", max_iterations: "stopped at the iteration limit",
                       infeasible: "no feasible set found", cancelled: "cancelled" };
 
@@ -64,7 +64,8 @@ export class OptimizePanel {
     start.addEventListener("click", () => this.start());
     cancel.addEventListener("click", () => this.cancel());
     this.job = null;
-    this.source = null;
+    this.watch = new JobWatch({ onProgress: (p) => this._showProgress(p), onStatus: (t) => this._status(t),
+                                onFinal: (job) => this._finish(job) });
   }
 
   weights() {
@@ -124,7 +125,7 @@ export class OptimizePanel {
       this.job = job;
       this.cancelBtn.disabled = false;
       this._status(`job ${job.id} ${job.status}`);
-      this._listen(job.id);
+      this.watch.follow(job.id);
     } catch (e) {
       this.startBtn.disabled = false;
       this._progress(1, "failed");
@@ -132,50 +133,11 @@ export class OptimizePanel {
     }
   }
 
-  _listen(id) {
-    this._close();
-    const src = new EventSource(api.url(`api/jobs/${encodeURIComponent(id)}/events`), { withCredentials: true });
-    this.source = src;
-    src.addEventListener("progress", (ev) => {
-      try { this._showProgress(JSON.parse(ev.data)); } catch { /* ignore malformed */ }
-    });
-    src.addEventListener("status", (ev) => {
-      let job = null;
-      try { job = JSON.parse(ev.data); } catch { /* fall through to a poll */ }
-      if (job && job.progress) this._showProgress(job.progress);
-      if (job && FINAL.has(job.status)) this._finish(job);
-      else if (job && job.status) this._status(`job ${id} ${job.status}`);
-    });
-    src.onerror = () => {
-      // The stream closes after the final event; make sure we saw the end by polling once.
-      if (!this.source) return;
-      this._close();
-      this._poll(id);
-    };
-  }
-
-  async _poll(id) {
-    for (;;) {
-      let job;
-      try { job = await api.get(`api/jobs/${encodeURIComponent(id)}`); } catch (e) {
-        this._finish({ id, status: "failed", error: e.detail ?? e.message });
-        return;
-      }
-      if (this.job?.id !== id) return;
-      if (job.progress) this._showProgress(job.progress);
-      if (FINAL.has(job.status)) { this._finish(job); return; }
-      await new Promise((r) => setTimeout(r, 400));
-    }
-  }
-
-  _close() {
-    if (this.source) { this.source.close(); this.source = null; }
-  }
 
   async _finish(job) {
     if (!this.job || this.job.id !== job.id || this.job.finished) return;
     this.job.finished = true;
-    this._close();
+    this.watch.stop();
     this.startBtn.disabled = false;
     this.cancelBtn.disabled = true;
     const r = job.result ?? null;
@@ -238,6 +200,6 @@ export class OptimizePanel {
       this._status(`cancel failed: ${e.detail ?? e.message}`);
     }
     // the stream's final "status" event (or the poll) reports the cancellation
-    if (!this.source) this._poll(this.job.id);
+    this.watch.ensure();
   }
 }

@@ -8,11 +8,11 @@
 // then follow as for any B.  Infeasible points are drawn hollow and cannot be loaded.
 
 import * as api from "./api.js";
+import { JobWatch } from "./job_watch.js";
 import { COLORS, PLOT_CONFIG } from "./plots.js";
 import { fmt } from "./units.js";
 import { escapeHtml as esc } from "./html.js";
 
-const FINAL = new Set(["done", "failed", "cancelled", "interrupted"]);
 export const PAPER_MARGIN = 0.85;
 const PERC_COLOR = "#7a4fb3";
 
@@ -35,7 +35,8 @@ export class TradeoffPanel {
     Object.assign(this, { marginsEl: margins, startBtn: start, cancelBtn: cancel, progressEl: progress,
                           statusEl: status, card, plotEl: plot, summaryEl: summary, getRequest, onPick });
     this.job = null;
-    this.source = null;
+    this.watch = new JobWatch({ onProgress: (p) => this._showProgress(p), onStatus: (t) => this._status(t),
+                                onFinal: (job) => this._finish(job) });
     this.result = null;     // the finished job's result (the CLI's JSON)
     this.picked = null;     // margin of the point loaded as B
     this.live = [];         // raw optima of finished margins while the job runs
@@ -91,7 +92,7 @@ export class TradeoffPanel {
       this.card.hidden = false;
       this.draw();
       this._status(`job ${job.id} ${job.status}`);
-      this._listen(job.id);
+      this.watch.follow(job.id);
     } catch (e) {
       this.startBtn.disabled = false;
       this._progress(1, "failed");
@@ -99,48 +100,11 @@ export class TradeoffPanel {
     }
   }
 
-  _listen(id) {
-    this._close();
-    const src = new EventSource(api.url(`api/jobs/${encodeURIComponent(id)}/events`), { withCredentials: true });
-    this.source = src;
-    src.addEventListener("progress", (ev) => {
-      try { this._showProgress(JSON.parse(ev.data)); } catch { /* ignore malformed */ }
-    });
-    src.addEventListener("status", (ev) => {
-      let job = null;
-      try { job = JSON.parse(ev.data); } catch { /* fall through to a poll */ }
-      if (job && FINAL.has(job.status)) this._finish(job);
-      else if (job && job.status) this._status(`job ${id} ${job.status}`);
-    });
-    src.onerror = () => {
-      if (!this.source) return;
-      this._close();
-      this._poll(id);
-    };
-  }
-
-  async _poll(id) {
-    for (;;) {
-      let job;
-      try { job = await api.get(`api/jobs/${encodeURIComponent(id)}`); } catch (e) {
-        this._finish({ id, status: "failed", error: e.detail ?? e.message });
-        return;
-      }
-      if (this.job?.id !== id) return;
-      if (job.progress) this._showProgress(job.progress);
-      if (FINAL.has(job.status)) { this._finish(job); return; }
-      await new Promise((r) => setTimeout(r, 400));
-    }
-  }
-
-  _close() {
-    if (this.source) { this.source.close(); this.source = null; }
-  }
 
   _finish(job) {
     if (!this.job || this.job.id !== job.id || this.job.finished) return;
     this.job.finished = true;
-    this._close();
+    this.watch.stop();
     this.startBtn.disabled = false;
     this.cancelBtn.disabled = true;
     const r = job.result ?? null;
@@ -165,7 +129,7 @@ export class TradeoffPanel {
     } catch (e) {
       this._status(`cancel failed: ${e.detail ?? e.message}`);
     }
-    if (!this.source) this._poll(this.job.id);
+    this.watch.ensure();
   }
 
   /** Mark the point loaded as B (or none). */
