@@ -411,19 +411,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
             f.write("\n")
     except OSError as e:
         raise UsageError(f"cannot write {args.out}: {e.strerror}") from None
-    metrics = _metrics_out(d["metrics"], args.units)
-    start_m = _metrics_out(d["start_metrics"], args.units)
     # product spec section 5: the metric fields of `drive` at the top, then params, evaluations,
     # iterations, wall_s, seed, start; then everything else of the optimiser's result as it is
-    out: dict[str, Any] = {k: v for k, v in metrics.items() if k != "units"}
-    out.update({k: v for k, v in d.items() if k not in ("units",)})
-    out["metrics"] = metrics
-    out["start_metrics"] = start_m
-    out["start"] = start_m
-    # a family: each member's figures in the same units as the metrics (rms converted, travel fractions)
-    out["members"] = [{**m, "rms": _metrics_out({"rms": m["rms"]}, args.units)["rms"]} for m in d["members"]]
-    out["units"] = {**metrics["units"], **{k: v for k, v in d.get("units", {}).items() if k != "metrics"},
-                    "metrics": "see metrics.units"}
+    out = _optimize_json(d, args.units)
     if group is not None:
         out["group"] = group
         out["held_out"] = held_report
