@@ -23,6 +23,7 @@ import { TradeoffPanel } from "./tradeoff.js";
 import { Viewer } from "./viewer.js";
 import { OmctTab } from "./omct.js";
 import { GroupPanel } from "./groups.js";
+import { GroupEditor } from "./group_edit.js";
 import { buildReport, download, paramSetJson, safeName } from "./export.js";
 
 const $ = (id) => document.getElementById(id);
@@ -68,6 +69,15 @@ const trajPanel = new TrajectoryPanel({
   select: $("traj-select"), meta: $("traj-meta"), dropzone: $("dropzone"), fileInput: $("file-input"),
   fileButton: $("file-button"), messages: $("upload-messages"), mapping: $("mapping-select"),
 }, (t, group) => setState({ traj: t, t: 0, group: group ?? null, groupEval: null }));
+new GroupEditor({
+  newButton: $("group-new"), deleteButton: $("group-delete"), confirm: $("group-delete-confirm"),
+  confirmText: $("group-delete-text"), confirmYes: $("group-delete-yes"), confirmNo: $("group-delete-no"),
+  form: $("group-form"), nameInput: $("group-form-name"), nameMsg: $("group-form-name-msg"),
+  descInput: $("group-form-desc"), members: $("group-form-members"), membersMsg: $("group-form-members-msg"),
+  dropzone: $("group-form-drop"), filesButton: $("group-form-files-button"), fileInput: $("group-form-files"),
+  uploadMsgs: $("group-form-uploads"), createButton: $("group-form-create"), cancelButton: $("group-form-cancel"),
+  formMsg: $("group-form-msg"),
+}, trajPanel);
 const groupPanel = new GroupPanel({ card: $("group-card"), name: $("group-name"), sub: $("group-sub"),
                                     strip: $("group-strip"), table: $("group-table"), messages: $("group-messages") });
 const viewer = new Viewer({ frame: $("viewer-frame"), status: $("viewer-status"), play: $("play"),

@@ -12,6 +12,7 @@ export class TrajectoryPanel {
     Object.assign(this, { select, meta, dropzone, fileInput, fileButton, messages, mapping, onSelect });
     this.items = [];
     this.groups = [];
+    this.listeners = [];   // called with the picked group (or null) on every selection
     select.addEventListener("change", () => this._selected(true));
     fileButton.addEventListener("click", () => fileInput.click());
     dropzone.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") fileInput.click(); });
@@ -73,7 +74,16 @@ export class TrajectoryPanel {
       ? `group · ${g.n_tuning} tuning + ${g.n_held_out} held-out members · showing ${t?.name ?? "–"}`
       : t ? `${Number(t.duration_s).toFixed(1)} s · ${Number(t.rate_hz).toFixed(0)} Hz · ${t.n} samples`
         : "no trajectory";
+    for (const f of this.listeners) f(g);
     if (notify && t) this.onSelect(t, g);
+  }
+
+  /** Refresh the list, pick `value` (an id or "group:<id>"; with first, the first trajectory) and
+   * tell the page, as a pick by hand does. */
+  async reload(value, { first = false } = {}) {
+    await this.load(first ? null : value);
+    if (first && this.items.length) this.select.value = String(this.items[0].id);
+    this._selected(true);
   }
 
   show(kind, html) {
