@@ -75,6 +75,7 @@ export class GroupEditor {
     this.nameInput.value = "";
     this.descInput.value = "";
     this.uploadMsgs.innerHTML = "";
+    this.panel.messages.innerHTML = "";   // an old "Created ..." would read as this form's answer
     for (const el of [this.nameMsg, this.membersMsg, this.formMsg]) this._fieldMessage(el, "");
     this.members.innerHTML = `<div class="hint">loading the stored trajectories…</div>`;
     try {

@@ -119,6 +119,7 @@ def test_make_refuse_and_delete_a_group(page, edit_server: Server) -> None:  # t
     assert [r["held"] for r in table] == [False, False, True] and "held out" in table[2]["text"]
     assert page.locator("#group-delete").is_visible()
     shot(page, "group-edit-created")
+    page.screenshot(path=str(ARTIFACTS / "group-edit-created-top.png"))  # the first screen: card and group view
 
     # a name in use: the server's message next to the name, nothing stored
     open_form(page, 3)
