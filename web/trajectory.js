@@ -2,6 +2,7 @@
 // "group:<id>"), or upload a CSV by drag-and-drop or the file picker.  Server errors (which name
 // the row, the column and the fix) and warnings are shown inline under the drop zone.  Picking a
 // group calls onSelect(first tuning member, group): the overlays show that member.
+// group_edit.js makes and deletes groups through listeners (every selection) and reload(value).
 
 import * as api from "./api.js";
 import { escapeHtml as esc } from "./html.js";
