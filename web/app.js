@@ -257,8 +257,8 @@ async function onOptimized(job, slot) {
     const bad = held.filter((m) => !m.feasible).map((m) => (m.name.startsWith(prefix) ? m.name.slice(prefix.length) : m.name));
     groupPanel.message(bad.length ? "error" : "ok",
       `Robust (${r.robust?.mode ?? "mean"}) set over ${(r.members ?? []).length} members` +
-      (held.length ? (bad.length ? `: past the limits on held-out ${bad.join(", ")}.`
-        : `: inside the limits on ${held.length === 1 ? "the held-out member" : `all ${held.length} held-out members`}.`) : "."));
+      (held.length ? (bad.length ? `: past the travel margin ${r.margin ?? ""} on held-out ${bad.join(", ")}.`
+        : `: inside the travel margin on ${held.length === 1 ? "the held-out member" : `all ${held.length} held-out members`}.`) : "."));
   }
 }
 
