@@ -11,6 +11,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import shlex
 import sys
 import time
@@ -650,12 +651,47 @@ def _batch_inputs(source: str) -> list[str]:
     """The trajectory CSVs of optimize-batch's DIR_OR_GROUP, sorted by name."""
     if not os.path.isdir(source):
         what = "does not exist" if not os.path.exists(source) else "is not a directory"
-        raise UsageError(f"optimize-batch: {source} {what} (give a directory of trajectory CSVs)")
+        raise UsageError(f"optimize-batch: {source} {what} (give a directory of trajectory CSVs, or a group's "
+                         "name with --data-dir DIR)")
     files = sorted(os.path.join(source, f) for f in os.listdir(source)
                    if f.lower().endswith(".csv") and os.path.isfile(os.path.join(source, f)))
     if not files:
         raise UsageError(f"optimize-batch: no trajectory CSVs (*.csv) in {source}")
     return files
+
+
+def _batch_group(ref: str, data_dir: str) -> tuple[dict[str, Any], list[dict[str, Any]], list[Any]]:
+    """optimize-batch's DIR_OR_GROUP as a group (name or id) of the store in ``data_dir``: ({id, name},
+    every member -- tuning and held out, in the group's order --, their trajectories from the store)."""
+    from .store import NotFound
+
+    store = _open_store(data_dir)
+    try:
+        try:
+            g = store.find_group(ref)
+        except NotFound:
+            names = ", ".join(repr(x["name"]) for x in store.list_groups()) or "none"
+            raise UsageError(f"optimize-batch: {ref} is not a directory, nor a group in --data-dir {data_dir} "
+                             f"(its groups: {names})") from None
+        members = list(g["members"])
+        if not members:
+            raise UsageError(f"optimize-batch: group {g['name']!r} has no members")
+        trajs = [store.load_trajectory(m["trajectory"]) for m in members]
+    finally:
+        store.close()
+    return {"id": g["id"], "name": g["name"]}, members, trajs
+
+
+def _batch_stems(names: list[str]) -> list[str]:
+    """File stems for a group's members: the member names made file-safe, made unique (``_2``, ``_3`` ...)."""
+    out: list[str] = []
+    for n in names:
+        stem = re.sub(r"[^A-Za-z0-9._-]+", "_", n).strip("._") or "member"
+        base, k = stem, 2
+        while stem in out or stem == "summary":
+            stem, k = f"{base}_{k}", k + 1
+        out.append(stem)
+    return out
 
 
 BATCH_COLUMNS = ("name", "file", "result", "status", "feasible", "emc_start", "emc_best", "emc_change",
@@ -683,16 +719,21 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
         raise UsageError(f"--generations must be at least 1, got {args.generations}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    group: dict[str, Any] | None = None
+    members: list[dict[str, Any]] = []
     if args.data_dir is not None and not os.path.isdir(args.source):
-        raise UsageError(f"optimize-batch: {args.source} is not a directory, and trajectory groups by name "
-                         "(--data-dir) are not in this build yet")
-    files = _batch_inputs(args.source)
-    trajs = []
-    for path in files:  # read every input first: a bad file stops the batch before any work is done
-        try:
-            trajs.append(mc.read_trajectory(path))
-        except (ValueError, OSError) as e:
-            raise UsageError(f"trajectory {path}: {e}") from None
+        group, members, trajs = _batch_group(args.source, args.data_dir)
+        files = [str(m["trajectory"]) for m in members]  # the "file" column: the store's trajectory id
+        stems = _batch_stems([str(m["name"]) for m in members])
+    else:
+        files = _batch_inputs(args.source)
+        trajs = []
+        for path in files:  # read every input first: a bad file stops the batch before any work is done
+            try:
+                trajs.append(mc.read_trajectory(path))
+            except (ValueError, OSError) as e:
+                raise UsageError(f"trajectory {path}: {e}") from None
+        stems = [os.path.splitext(os.path.basename(f))[0] for f in files]
     try:
         sim = mc.load_simulator(args.simulator)
     except (ValueError, OSError) as e:
@@ -711,7 +752,6 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
         os.makedirs(args.out, exist_ok=True)
     except OSError as e:
         raise UsageError(f"--out {args.out}: {e.strerror}") from None
-    stems = [os.path.splitext(os.path.basename(f))[0] for f in files]
 
     t0 = time.perf_counter()
     client = _dask_client(args)
@@ -755,6 +795,9 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
                         "emc_change": (emc1 - emc0) / emc0 if emc0 else None,
                         "travel_max_start": _travel_max(d["start_metrics"]), "travel_max": _travel_max(d["metrics"]),
                         "evaluations": d["evaluations"]})
+        if group is not None:  # a group's member: its store id and whether the group holds it out
+            m = members[len(rows)]
+            row.update({"trajectory": m["trajectory"], "held_out": bool(m["held_out"])})
         rows.append(row)
     wall = time.perf_counter() - t0
     summary = {"trajectories": rows, "count": len(rows), "feasible": sum(1 for r in rows if r["feasible"]),
@@ -763,6 +806,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
                "executor": ("in-process" if client is None else
                             {"workers": args.workers, "scheduler": args.scheduler}),
                "wall_s": round(wall, 3), "command": args.command_line,
+               **({"group": group} if group is not None else {}),
                "units": {"emc_start": "E_MC (dimensionless)", "emc_best": "E_MC (dimensionless)",
                          "emc_change": "fraction of emc_start",
                          "travel_max": "largest travel (run or settling tail) over the axes, fraction of the limit",
@@ -785,7 +829,9 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
 
 def _add_optimize_batch_parser(sub: Any) -> None:
     b = sub.add_parser("optimize-batch", help="tune every trajectory of a directory on its own; a summary table")
-    b.add_argument("source", metavar="DIR_OR_GROUP", help="a directory of trajectory CSVs (product section 3)")
+    b.add_argument("source", metavar="DIR_OR_GROUP",
+                   help="a directory of trajectory CSVs (product section 3), or a group's name or id in --data-dir "
+                        "(every member, tuning and held out, tuned on its own)")
     b.add_argument("--out", required=True, metavar="DIR",
                    help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")
     b.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON")

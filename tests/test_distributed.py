@@ -256,3 +256,44 @@ def test_cli_optimize_workers_needs_a_family(tmp_path: Path, capsys: pytest.Capt
     assert rc == 2 and len(err.strip().splitlines()) == 1, err
     assert "--workers/--scheduler on optimize" in err
     assert not (tmp_path / "best.json").exists()
+
+
+FAMILY = Path(__file__).resolve().parent / "data" / "families" / "test_pulses"
+
+
+def test_cli_optimize_batch_on_a_group_tunes_every_member_on_its_own(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "data"
+    a, b, c = (str(FAMILY / f"pulse_{k}.csv") for k in "abc")
+    assert main(["group", "create", "test pulses", a, b, "--held-out", c, "--data-dir", str(data)]) == 0
+    shown = json.loads(capsys.readouterr().out.splitlines()[-1])
+    gid = shown["id"]
+    opts = ["--margin", "0.9", "--seed", "3", "--population", "8", "--generations", "4", "--data-dir", str(data)]
+    assert main(["optimize-batch", "test pulses", *opts, "--out", str(tmp_path / "by_name")]) == 0
+    assert main(["optimize-batch", gid, *opts, "--out", str(tmp_path / "by_id")]) == 0
+    by_name, by_id = (json.loads(line) for line in capsys.readouterr().out.splitlines())
+    assert by_name["group"] == by_id["group"] == {"id": gid, "name": "test pulses"}
+    rows = by_name["trajectories"]
+    assert [r["name"] for r in rows] == ["pulse_a", "pulse_b", "pulse_c"]  # every member, the held-out one too
+    assert [r["held_out"] for r in rows] == [False, False, True]
+    assert [r["trajectory"] for r in rows] == [m["trajectory"] for m in shown["members"]]
+    assert [r["file"] for r in rows] == [r["trajectory"] for r in rows]
+    for r, src in zip(rows, (a, b, c), strict=True):  # each tuned on its own: what `optimize` gives for its CSV
+        direct = mc.optimize(mc.read_trajectory(src), SIM, margin=0.9, seed=3, population=8, generations=4)
+        got = json.loads((tmp_path / "by_name" / r["result"]).read_text())
+        assert r["emc_best"] == got["emc"] == direct.metrics.emc
+        assert got["params"]["axes"] == direct.params.to_dict()["axes"]
+    strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in by_id["trajectories"]]
+
+
+def test_cli_optimize_batch_unknown_group_names_it_and_lists_the_groups(tmp_path: Path,
+                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "data"
+    assert main(["group", "create", "pulses", str(FAMILY / "pulse_a.csv"), "--data-dir", str(data)]) == 0
+    capsys.readouterr()
+    rc = main(["optimize-batch", "nope", "--data-dir", str(data), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert "nope" in err and "'pulses'" in err
+    assert not (tmp_path / "out").exists()
