@@ -98,7 +98,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                web_dir: str | os.PathLike[str] | None = None,
                samples_dir: str | os.PathLike[str] | None = None,
                max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
-               warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None) -> FastAPI:
+               warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
+               dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0) -> FastAPI:
     """The motiontune app.
 
     Parameters
@@ -111,6 +112,9 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     max_running, max_queued : job bounds (past them ``POST /api/jobs`` answers 429)
     test_jobs : enable the ``sleep`` job kind (tests only; default from ``MOTIONTUNE_TEST_JOBS=1``)
     allowed_hosts, bound_host : names accepted in ``Host`` besides loopback (see :mod:`server.security`)
+    dask_scheduler : a Dask scheduler address (``tcp://HOST:PORT``; default ``MOTIONTUNE_DASK_SCHEDULER``):
+        group optimise jobs evaluate their members on that cluster (connected per job, in the job's
+        worker process, ``dask_connect_timeout`` seconds to reach it); unset, everything runs in process
     """
     if test_jobs is None:
         test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
@@ -119,7 +123,9 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         viewer_port=viewer_port, public_host=public_host,
         web_dir=Path(web_dir or os.environ.get("MOTIONTUNE_WEB_DIR") or REPO_ROOT / "web"),
         samples_dir=Path(samples_dir or os.environ.get("MOTIONTUNE_SAMPLES_DIR") or REPO_ROOT / "sample_trajectories"),
-        max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up)
+        max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up,
+        dask_scheduler=dask_scheduler or os.environ.get("MOTIONTUNE_DASK_SCHEDULER") or None,
+        dask_connect_timeout=dask_connect_timeout)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
     app.include_router(api_router)

@@ -570,7 +570,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
             raise UsageError(f"--token-file {args.token_file}: its first line is empty")
     hosts = tuple(h.strip() for h in ",".join(args.allow_host or []).split(",") if h.strip())
     return serve(host=args.host, port=args.port, data_dir=args.data_dir, token=token,
-                 viewer_port=args.viewer_port, allowed_hosts=hosts)
+                 viewer_port=args.viewer_port, allowed_hosts=hosts, dask_scheduler=args.dask_scheduler,
+                 dask_connect_timeout=args.dask_connect_timeout)
 
 
 # --- Dask: --workers / --scheduler, optimize-batch (issue 12) --------------------------------------------
@@ -872,6 +873,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a host name the server may be reached by besides its address and localhost (repeatable, "
                         "or comma-separated; also MOTIONTUNE_ALLOWED_HOSTS)")
     s.add_argument("--viewer-port", type=int, default=0, help="3D viewer port (0 picks a free one)")
+    s.add_argument("--dask-scheduler", default=None, metavar="ADDR",
+                   help="a Dask scheduler, e.g. tcp://HOST:8786 (or MOTIONTUNE_DASK_SCHEDULER): group optimise jobs "
+                        "evaluate their members on that cluster (workers with the same environment)")
+    s.add_argument("--dask-connect-timeout", type=_finite, default=10.0, metavar="S",
+                   help="seconds a group job waits to reach --dask-scheduler and find a worker (default 10)")
     s.set_defaults(func=cmd_serve)
 
     for name in ("drive", "optimize"):

@@ -43,6 +43,8 @@ class Health(BaseModel):
     trajectories: int
     jobs_ready: bool = Field(default=False, description="the job workers are started and warm (numba caches "
                                                          "loaded): an optimisation starts at once")
+    dask_scheduler: bool = Field(default=False, description="a Dask scheduler is configured (--dask-scheduler): "
+                                                            "group optimise jobs evaluate their members there")
 
 
 class TrajectoryPublic(BaseModel):

@@ -22,7 +22,7 @@ from .httpserver import uvicorn_limits
 from .security import check_token
 from .state import AppState
 
-__all__ = ["serve", "is_loopback"]
+__all__ = ["serve", "is_loopback", "check_dask_setting"]
 
 
 def is_loopback(host: str) -> bool:
@@ -34,12 +34,31 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+def check_dask_setting(address: str | None, timeout: float) -> str | None:
+    """Why the Dask setting cannot be used (one line), or None.  Only the form is checked here: the
+    cluster is reached by each group job, so a scheduler started after the server is found."""
+    if address is None:
+        return None
+    if "://" not in address or not address.split("://", 1)[1]:
+        return f"--dask-scheduler: {address!r} is not an address like tcp://HOST:8786"
+    if not (timeout > 0):
+        return f"--dask-connect-timeout must be > 0, got {timeout}"
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        return "--dask-scheduler needs the optional 'dask' extra (pip install 'motiontune[dask]')"
+    return None
+
+
 def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike[str] = "data",
-          token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = ()) -> int:
+          token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = (),
+          dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0) -> int:
     """Run the server (blocking); returns the process exit code.
 
     A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
-    refuses to start (exit 2).
+    refuses to start (exit 2).  ``dask_scheduler`` (``--dask-scheduler`` or
+    ``MOTIONTUNE_DASK_SCHEDULER``, ``tcp://HOST:PORT``): group optimise jobs evaluate their members on
+    that Dask cluster; a malformed address, or no ``distributed`` installed, refuses to start (exit 2).
     """
     import uvicorn
 
@@ -50,6 +69,11 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
         return 2
     if not (0 <= port <= 65535) or not (0 <= viewer_port <= 65535):
         sys.stderr.write("motiontune serve: ports must be in 0..65535\n")
+        return 2
+    dask_scheduler = dask_scheduler or os.environ.get("MOTIONTUNE_DASK_SCHEDULER") or None
+    why = check_dask_setting(dask_scheduler, dask_connect_timeout)
+    if why:
+        sys.stderr.write(f"motiontune serve: {why}\n")
         return 2
     why = check_token(token, exposed=not is_loopback(host)) if token else None
     if why:
@@ -66,7 +90,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     # viser itself listens on loopback only; the page reaches it through /viewer on this port,
     # behind the same token check (server/viewer_proxy.py)
     app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
-                     allowed_hosts=allowed_hosts, bound_host=host)
+                     allowed_hosts=allowed_hosts, bound_host=host, dask_scheduler=dask_scheduler,
+                     dask_connect_timeout=dask_connect_timeout)
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
                             timeout_graceful_shutdown=3, **uvicorn_limits())  # timeouts, connection cap

@@ -32,6 +32,9 @@ class Settings:
     max_queued: int = 16
     test_jobs: bool = False
     warm_up: bool = True
+    dask_scheduler: str | None = None
+    """``--dask-scheduler`` / ``MOTIONTUNE_DASK_SCHEDULER``: group optimise jobs run their members' evaluations there."""
+    dask_connect_timeout: float = 10.0
     extra: dict[str, Any] = field(default_factory=dict)
 
 

@@ -26,8 +26,10 @@ def free_port() -> int:
 class ServerProcess:
     """``python -m server.cli serve`` on 127.0.0.1 with a free port and the given data dir."""
 
-    def __init__(self, data_dir: Path, token: str | None = None, env: dict[str, str] | None = None) -> None:
+    def __init__(self, data_dir: Path, token: str | None = None, env: dict[str, str] | None = None,
+                 args: tuple[str, ...] = ()) -> None:
         self.data_dir = data_dir
+        self.args = tuple(args)  # more ``serve`` options
         self.token = token
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
@@ -41,6 +43,7 @@ class ServerProcess:
                "--data-dir", str(self.data_dir)]
         if self.token:
             cmd += ["--token", self.token]
+        cmd += list(self.args)
         t0 = time.monotonic()
         self.log = open(self.data_dir.parent / f"server-{self.port}.log", "wb")  # noqa: SIM115
         self.proc = subprocess.Popen(cmd, cwd=REPO, env=self.env, stdout=self.log, stderr=subprocess.STDOUT,

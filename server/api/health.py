@@ -19,4 +19,5 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 @router.get("/health", response_model=Health)
 async def health(st: StateDep) -> Health:
     n = await run_light(st.store.count_trajectories)  # never queued behind drives
-    return Health(version=VERSION, trajectories=n, jobs_ready=st.jobs is not None and st.jobs.ready)
+    return Health(version=VERSION, trajectories=n, jobs_ready=st.jobs is not None and st.jobs.ready,
+                  dask_scheduler=st.settings.dask_scheduler is not None)

@@ -168,8 +168,12 @@ class JobManager:
 
     def __init__(self, store: Store, runner: JobRunner | None = None, *, max_running: int = 2,
                  max_queued: int = 16, test_jobs: bool = False,
-                 on_result: Callable[[str, str, dict[str, Any], dict[str, Any]], dict[str, Any]] | None = None) -> None:
+                 on_result: Callable[[str, str, dict[str, Any], dict[str, Any]], dict[str, Any]] | None = None,
+                 dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0) -> None:
         self.store = store
+        self.dask_scheduler = dask_scheduler or None
+        """The server's ``--dask-scheduler``: group optimise jobs evaluate their members on that cluster."""
+        self.dask_connect_timeout = float(dask_connect_timeout)
         self.max_running = max_running
         self.max_queued = max_queued
         self.kinds = worker.JOB_KINDS + (worker.TEST_JOB_KINDS if test_jobs else ())
@@ -242,6 +246,8 @@ class JobManager:
         a thread): the first call starts the runner's processes."""
         if kind not in self.kinds:
             raise ApiInvalid(f"kind must be one of {', '.join(self.kinds)}, got {kind!r}")
+        if self.dask_scheduler and kind == "optimize" and payload.get("group") is not None:
+            payload = {**payload, "dask": {"scheduler": self.dask_scheduler, "timeout": self.dask_connect_timeout}}
         limit = self.max_running + self.max_queued
         with self._lock:
             if self._stopping.is_set():

@@ -150,6 +150,7 @@ def start_manager(store: Store, settings: Settings) -> JobManager:
     """The app's job manager (bounds from ``settings``; a finished optimisation's set saved to ``store``),
     started: with ``settings.warm_up`` its workers are spawned and warmed in the background."""
     jobs = JobManager(store, max_running=settings.max_running, max_queued=settings.max_queued,
-                      test_jobs=settings.test_jobs, on_result=functools.partial(save_job_result, store))
+                      test_jobs=settings.test_jobs, on_result=functools.partial(save_job_result, store),
+                      dask_scheduler=settings.dask_scheduler, dask_connect_timeout=settings.dask_connect_timeout)
     jobs.start(warm=settings.warm_up)
     return jobs

@@ -12,10 +12,12 @@ status comes from the result's typed ``status`` (:data:`JOB_STATUS_OF_RESULT`).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any, Protocol
 
 __all__ = ["run_job", "watch_parent", "jsonable", "warm_up", "job_status_of", "JOB_KINDS", "TEST_JOB_KINDS"]
@@ -162,7 +164,53 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
     start = mc.ParameterSet.from_dict(payload["start"]) if payload.get("start") else None
     weights = payload.get("weights")
     extended = payload.get("extended")
-    res = optimize(target, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
+    with _executor(payload.get("dask")) as (executor, where):
+        if executor is not None:
+            robust_kw["executor"] = executor
+        res = _run_optimize(optimize, target, sim, start, weights, extended, payload, job_id, rep, robust_kw)
+    result = res.to_dict()
+    if group is not None:
+        result["executor"] = where  # where the members' evaluations ran (the server's Dask setting)
+        tuning = payload["members"]
+        if len(result.get("members") or []) == len(tuning):  # the core's per-member report, with the store's ids
+            result["members"] = [{**r, "trajectory": m["trajectory"]} for r, m in zip(result["members"], tuning, strict=True)]
+        result.update(_held_out(payload, res.params, sim))
+    return {"status": job_status_of(res.status), "result": jsonable(result), "message": res.message}
+
+
+@contextlib.contextmanager
+def _executor(dask: dict[str, Any] | None) -> Iterator[tuple[Any, dict[str, Any]]]:
+    """The executor of a group job: ``(None, {"kind": "in-process"})`` without the server's Dask setting,
+    else a :class:`motioncore.distributed.DaskExecutor` on a client connected here, in this worker
+    process, for this job only (closed afterwards).  An unreachable scheduler raises a one-line
+    ``RuntimeError`` naming the address and the setting: the job fails with it, the server goes on."""
+    if not dask:
+        yield None, {"kind": "in-process"}
+        return
+    address = str(dask["scheduler"])
+    timeout = float(dask.get("timeout", 10.0))
+    try:
+        from motioncore.distributed import DaskExecutor, cluster
+    except ImportError as e:
+        raise RuntimeError(f"the server's --dask-scheduler {address}: {e}") from None
+    with contextlib.ExitStack() as stack:
+        try:
+            client = stack.enter_context(cluster(scheduler=address, timeout=timeout, warm=False))
+        except ConnectionError as e:  # DaskExecutor below warms the workers
+            raise RuntimeError(f"the server's Dask scheduler (--dask-scheduler) is unreachable: {e}") from None
+        except (OSError, TimeoutError) as e:
+            raise RuntimeError(f"the server's Dask scheduler (--dask-scheduler) {address}: no worker answered "
+                               f"within {timeout:g} s ({type(e).__name__})") from None
+        ex = DaskExecutor(client)
+        stack.callback(ex.close)
+        yield ex, {"kind": "dask", "scheduler": address, "workers": len(client.scheduler_info().get("workers", {}))}
+
+
+def _run_optimize(optimize: Any, target: Any, sim: Any, start: Any, weights: Any, extended: Any,
+                  payload: dict[str, Any], job_id: str, rep: _Reporter, robust_kw: dict[str, Any]) -> Any:
+    import motioncore as mc
+
+    return optimize(target, sim, start=start, weights=mc.parse_weights(weights), margin=float(payload["margin"]),
                    seed=int(payload["seed"]), progress=rep.progress, cancel=rep.cancelled,
                    extended=None if extended is None else bool(extended),
                    tune_tilt=bool(payload.get("tune_tilt", True)),
@@ -171,13 +219,6 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
                    min_fidelity=payload.get("min_fidelity") or None, method=str(payload.get("method", "global")),
                    command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip(),
                    objective=str(payload.get("objective", "emc")), **robust_kw)
-    result = res.to_dict()
-    if group is not None:
-        tuning = payload["members"]
-        if len(result.get("members") or []) == len(tuning):  # the core's per-member report, with the store's ids
-            result["members"] = [{**r, "trajectory": m["trajectory"]} for r, m in zip(result["members"], tuning, strict=True)]
-        result.update(_held_out(payload, res.params, sim))
-    return {"status": job_status_of(res.status), "result": jsonable(result), "message": res.message}
 
 
 def _held_out(payload: dict[str, Any], params: Any, sim: Any) -> dict[str, Any]:
