@@ -11,6 +11,7 @@ from __future__ import annotations
 import shutil
 import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -77,19 +78,20 @@ def _sums_tasks_run(client: Any) -> int:
 
 def test_group_job_on_the_cluster_equals_in_process(tmp_path: Path, dask_client: Any) -> None:
     address = dask_client.scheduler.address
-    plain = _server(tmp_path, "plain")
-    dask = _server(tmp_path, "dask", env={"MOTIONTUNE_DASK_SCHEDULER": address})
-    try:
-        assert httpx.get(plain.url + "/api/health").json()["dask_scheduler"] is False
-        health = httpx.get(dask.url + "/api/health").json()
-        assert health["dask_scheduler"] is True and address not in str(health)
-        before = _sums_tasks_run(dask_client)
-        a = _group_job(plain.url)
-        b = _group_job(dask.url)
-        tasks = _sums_tasks_run(dask_client) - before
-    finally:
-        plain.stop()
-        dask.stop()
+    with ThreadPoolExecutor(2) as pool:  # the two servers start, and run their jobs, side by side
+        starting = [pool.submit(_server, tmp_path, "plain"),
+                    pool.submit(_server, tmp_path, "dask", {"MOTIONTUNE_DASK_SCHEDULER": address})]
+        plain, dask = (f.result() for f in starting)
+        try:
+            assert httpx.get(plain.url + "/api/health").json()["dask_scheduler"] is False
+            health = httpx.get(dask.url + "/api/health").json()
+            assert health["dask_scheduler"] is True and address not in str(health)
+            before = _sums_tasks_run(dask_client)
+            a, b = pool.map(_group_job, (plain.url, dask.url))
+            tasks = _sums_tasks_run(dask_client) - before
+        finally:
+            plain.stop()
+            dask.stop()
     assert a["status"] == b["status"] == "done", (a, b)
     ra, rb = a["result"], b["result"]
     assert ra["executor"] == {"kind": "in-process"}
@@ -124,11 +126,11 @@ def test_unreachable_scheduler_fails_the_job_and_the_server_goes_on(tmp_path: Pa
     (("--dask-scheduler", "127.0.0.1:8786"), "not an address like tcp://"),
     (("--dask-scheduler", "tcp://127.0.0.1:8786", "--dask-connect-timeout", "0"), "--dask-connect-timeout must be > 0"),
 ])
-def test_serve_refuses_a_bad_dask_setting(tmp_path: Path, args: tuple[str, ...], needle: str) -> None:
-    import subprocess
-    import sys
+def test_serve_refuses_a_bad_dask_setting(tmp_path: Path, args: tuple[str, ...], needle: str,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from server.cli import main
 
-    p = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--port", str(free_port()),
-                        "--data-dir", str(tmp_path / "data"), *args], capture_output=True, text=True, timeout=60,
-                       cwd=Path(__file__).resolve().parent.parent)
-    assert p.returncode == 2 and needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    rc = main(["serve", "--port", str(free_port()), "--data-dir", str(tmp_path / "data"), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "data").exists()  # refused before anything is created
