@@ -30,7 +30,9 @@ def test_robust_example_quick_writes_doc_that_matches_redriven_numbers(tmp_path:
     text = out.read_text()
     assert "Quick mode" in text and "## The paper's 85 % rule" in text and "h02_held_out_late_gentle" in text
     labels = [r["set"] for r in data["results"]]
-    assert labels == ["single", "single at 85 %", "robust mean", "robust worst", "robust cvar 0.8"]
+    assert labels == ["single", "single at 85 %", "robust mean", "robust worst", "robust cvar 0.8",
+                      "robust mean at 90 %"]
+    assert "Robust tuning and a margin do different jobs" in text
     sim = mc.load_simulator("vms")
     res = data["results"][2]
     row = res["members"][-1]
