@@ -419,6 +419,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         out["group"] = group
         out["held_out"] = held_report
         out["held_out_feasible"] = all(h["feasible"] for h in held_report) if held_report else None
+        out["held_out_within_limits"] = (all(h["feasible_at_limits"] for h in held_report)
+                                         if held_report else None)
         for h in held_report:
             sys.stderr.write(f"held out {h['name']}: E_MC {h['emc']:.4g}, max travel {h['max_travel']:.3f}, "
                              f"{'feasible' if h['feasible'] else 'INFEASIBLE: ' + '; '.join(h['violations'])}\n")

@@ -125,15 +125,20 @@ def _finite(x: float) -> float | None:
 def member_report(traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulator, weights: Any,
                   margin: float) -> dict[str, Any]:
     """One member driven with ``params``: emc, rms (SI), travel, travel_tail (fractions of the limit),
-    max_travel (the largest of both over the axes), feasible, violations; for a hexapod also legs."""
-    m = mc.evaluate(mc.drive(traj, params, sim), weights, margin)
+    max_travel (the largest of both over the axes), feasible (at ``margin``), violations,
+    feasible_at_limits (at margin 1.0: the simulator's real limits); for a hexapod also legs."""
+    res = mc.drive(traj, params, sim)
+    m = mc.evaluate(res, weights, margin)
+    # within the simulator's real limits (margin 1.0): a member past a tuning margin below 1 may still fit
+    at_limits = m if margin >= 1.0 else mc.evaluate(res, weights, 1.0)
     d = m.to_dict()
     both = [*m.travel.values(), *m.travel_tail.values()]
     out: dict[str, Any] = {"emc": _finite(m.emc), "rms": {k: _finite(v) for k, v in m.rms.items()},
                            "travel": {k: _finite(v) for k, v in m.travel.items()},
                            "travel_tail": {k: _finite(v) for k, v in m.travel_tail.items()},
                            "max_travel": _finite(max(both)) if both else None,
-                           "feasible": bool(m.feasible), "violations": list(m.violations)}
+                           "feasible": bool(m.feasible), "violations": list(m.violations),
+                           "feasible_at_limits": bool(at_limits.feasible)}
     if d.get("legs") is not None:
         out["legs"] = d["legs"]
     return out

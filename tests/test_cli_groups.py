@@ -94,6 +94,24 @@ def test_optimize_group_reports_every_member_and_the_held_out(tmp_path: Path) ->
         assert held["travel"][a] == pytest.approx(dm["travel"][a], rel=1e-9, abs=1e-12)
     held_feasible = max([*dm["travel"].values(), *dm["travel_tail"].values()]) <= 0.9 + 1e-12
     assert res["held_out_feasible"] == held["feasible"]
+    # and judged at the simulator's real limits (margin 1.0), whatever the tuning margin
+    # (what `motiontune drive` says of the result on that member, at margin 1.0)
+    assert held["feasible_at_limits"] == dm["feasible"]
+    assert res["held_out_within_limits"] == held["feasible_at_limits"]
     assert p.returncode == (0 if res["feasible"] and held["feasible"] else 1)
     if held["feasible"]:
         assert held_feasible
+
+
+def test_member_report_judges_the_real_limits_apart_from_the_margin() -> None:
+    """A member past a tuning margin below 1 but inside the simulator's limits: feasible at the margin
+    is False, feasible_at_limits True (the same as evaluate at margin 1.0)."""
+    from server.groups import member_report
+
+    traj = mc.read_trajectory("sample_trajectories/double_pulse_surge.csv")
+    params = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")
+    sim = mc.load_simulator("vms")
+    r = member_report(traj, params, sim, None, 0.3)
+    assert 0.3 < r["max_travel"] < 1.0
+    assert r["feasible"] is False
+    assert r["feasible_at_limits"] is mc.evaluate(mc.drive(traj, params, sim), None, 1.0).feasible is True
