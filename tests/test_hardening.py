@@ -437,11 +437,11 @@ def _tmpfs_reason(base: Path) -> str | None:
 
 
 def _fill(path: Path) -> None:
-    with open(path, "wb") as f:
-        with contextlib.suppress(OSError):
-            while True:
-                f.write(b"\0" * 65536)
-                f.flush()
+    # unbuffered: a write fails with ENOSPC inside the loop, and close() has nothing left to flush
+    # (a buffered file could raise ENOSPC again from close(), outside the suppress)
+    with open(path, "wb", buffering=0) as f, contextlib.suppress(OSError):
+        while True:
+            f.write(b"\0" * 65536)
 
 
 def test_full_disk(tmp_path: Path) -> None:
