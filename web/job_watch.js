@@ -13,6 +13,14 @@ import * as api from "./api.js";
 
 export const FINAL = new Set(["done", "failed", "cancelled", "interrupted"]);
 
+/** A job's progress bar (`.progress` with a `.bar` inside): fraction in [0, 1], cls e.g. "failed". */
+export function setProgress(el, fraction, cls = "") {
+  const pct = Math.max(0, Math.min(1, fraction ?? 0)) * 100;
+  el.querySelector(".bar").style.width = `${pct}%`;
+  el.setAttribute("aria-valuenow", pct.toFixed(0));
+  el.className = `progress ${cls}`;
+}
+
 export class JobWatch {
   constructor({ onProgress = () => {}, onStatus = () => {}, onFinal }) {
     Object.assign(this, { onProgress, onStatus, onFinal });

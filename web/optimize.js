@@ -7,7 +7,7 @@
 // makes it set A or B.  An infeasible or cancelled result is shown but not saved.
 
 import * as api from "./api.js";
-import { JobWatch } from "./job_watch.js";
+import { JobWatch, setProgress } from "./job_watch.js";
 import { guard } from "./validate.js";
 import { AXES, fmt } from "./units.js";
 import { escapeHtml as esc } from "./html.js";
@@ -74,12 +74,7 @@ export class OptimizePanel {
 
   margin() { return Number(this.marginEl.value) || 1; }
 
-  _progress(fraction, cls = "") {
-    const pct = Math.max(0, Math.min(1, fraction ?? 0)) * 100;
-    this.progressEl.querySelector(".bar").style.width = `${pct}%`;
-    this.progressEl.setAttribute("aria-valuenow", pct.toFixed(0));
-    this.progressEl.className = `progress ${cls}`;
-  }
+  _progress(fraction, cls = "") { setProgress(this.progressEl, fraction, cls); }
 
   _status(text) { this.statusEl.textContent = text; }
 

@@ -8,7 +8,7 @@
 // then follow as for any B.  Infeasible points are drawn hollow and cannot be loaded.
 
 import * as api from "./api.js";
-import { JobWatch } from "./job_watch.js";
+import { JobWatch, setProgress } from "./job_watch.js";
 import { COLORS, PLOT_CONFIG } from "./plots.js";
 import { fmt } from "./units.js";
 import { escapeHtml as esc } from "./html.js";
@@ -45,12 +45,7 @@ export class TradeoffPanel {
     cancel.addEventListener("click", () => this.cancel());
   }
 
-  _progress(fraction, cls = "") {
-    const pct = Math.max(0, Math.min(1, fraction ?? 0)) * 100;
-    this.progressEl.querySelector(".bar").style.width = `${pct}%`;
-    this.progressEl.setAttribute("aria-valuenow", pct.toFixed(0));
-    this.progressEl.className = `progress ${cls}`;
-  }
+  _progress(fraction, cls = "") { setProgress(this.progressEl, fraction, cls); }
 
   _status(text) { this.statusEl.textContent = text; }
 
