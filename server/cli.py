@@ -30,6 +30,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def _load_simulator(name: str) -> Any:
+    """The simulator named on the command line (a shipped name or a JSON path); bad input is a UsageError."""
+    import motioncore as mc
+
+    try:
+        return mc.load_simulator(name)
+    except (ValueError, OSError) as e:
+        raise UsageError(f"simulator: {e}") from None
+
+
 def _load_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
     import motioncore as mc
 
@@ -38,10 +48,7 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
         traj = mc.read_trajectory(args.trajectory, mapping=mapping)
     except (ValueError, OSError) as e:
         raise UsageError(f"trajectory {args.trajectory}: {e}") from None
-    try:
-        sim = mc.load_simulator(args.simulator)
-    except (ValueError, OSError) as e:
-        raise UsageError(f"simulator: {e}") from None
+    sim = _load_simulator(args.simulator)
     return traj, sim
 
 
@@ -207,15 +214,11 @@ def _write_omct_csv(d: dict[str, Any], path: str) -> None:
 
 
 def cmd_omct(args: argparse.Namespace) -> int:
-    import motioncore as mc
     from motioncore.omct import OmctSettings, load_criteria, omct
 
     from .param_meta import load_parameter_set
 
-    try:
-        sim = mc.load_simulator(args.simulator)
-    except (ValueError, OSError) as e:
-        raise UsageError(f"simulator: {e}") from None
+    sim = _load_simulator(args.simulator)
     try:
         params = load_parameter_set(args.params)
     except ValueError as e:
@@ -335,10 +338,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     group: dict[str, Any] | None = None
     if args.group is not None:
         trajs, group_kw, held_out, group = _group_targets(args)
-        try:
-            sim = mc.load_simulator(args.simulator)
-        except (ValueError, OSError) as e:
-            raise UsageError(f"simulator: {e}") from None
+        sim = _load_simulator(args.simulator)
         family = True
     else:
         files = list(args.trajectory)
@@ -727,10 +727,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
             except (ValueError, OSError) as e:
                 raise UsageError(f"trajectory {path}: {e}") from None
         stems = [os.path.splitext(os.path.basename(f))[0] for f in files]
-    try:
-        sim = mc.load_simulator(args.simulator)
-    except (ValueError, OSError) as e:
-        raise UsageError(f"simulator: {e}") from None
+    sim = _load_simulator(args.simulator)
     start = None
     if args.start:
         try:
