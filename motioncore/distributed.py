@@ -36,14 +36,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .drive import run_sums
+from .drive import SumsTask, run_sums
 from .params import ParameterSet, Simulator
 from .trajectory import Trajectory
 
 __all__ = ["DaskExecutor", "cluster", "optimize_many", "warm_up", "BatchItem"]
 
 FloatArray = npt.NDArray[np.float64]
-SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]
 
 # one kernel launch at a time per worker process: numba's fallback threading layer (workqueue, used
 # when neither OpenMP nor TBB is available) does not allow concurrent parallel launches from several
@@ -217,12 +216,13 @@ class DaskExecutor:
             self._scattered[key] = fut
         return fut
 
-    def chunks(self, m: int, steps: int) -> int:
-        """How many tasks a population of ``m`` sets on ``steps`` kernel steps is split into."""
+    def chunks(self, m: int, steps: int, threads: int | None = None) -> int:
+        """How many tasks a population of ``m`` sets on ``steps`` kernel steps is split into
+        (``threads``: the cluster's worker threads, asked of the scheduler when not given)."""
         if m <= 1:
             return 1
         est = self.cost * m * steps
-        cap = min(m, self.threads)
+        cap = min(m, self.threads if threads is None else threads)
         if self.min_task_s == 0:
             return cap
         return max(1, min(cap, int(est // self.min_task_s)))
@@ -231,6 +231,7 @@ class DaskExecutor:
         """The raw (M, N_SUMS) sums of every task, in order (contract section 2)."""
         futures: list[list[Any]] = []
         sizes: list[tuple[int, int]] = []
+        threads = self.threads   # one scheduler round trip per batch, not one per member
         for u, vectors, configs in tasks:
             u = np.ascontiguousarray(u, dtype=np.float64)
             vectors = np.ascontiguousarray(vectors, dtype=np.float64)
@@ -241,7 +242,7 @@ class DaskExecutor:
                                  f"{configs.shape}")
             m, steps = vectors.shape[0], _steps(u, configs)
             uf = self._u_future(u)
-            bounds = np.linspace(0, m, self.chunks(m, steps) + 1).astype(int)
+            bounds = np.linspace(0, m, self.chunks(m, steps, threads) + 1).astype(int)
             futures.append([self.client.submit(_sums_task, uf, vectors[a:b], configs[a:b], pure=False)
                             for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a])
             sizes.append((m, steps))

@@ -579,8 +579,9 @@ def _add_dask_options(p: argparse.ArgumentParser, what: str) -> None:
                    help="seconds to reach --scheduler and find a worker there (default 10)")
 
 
-def _dask_client(args: argparse.Namespace) -> Any:
-    """The Dask client of --workers / --scheduler (None without them), closed when the command ends."""
+def _dask_client(args: argparse.Namespace, warm: bool = True) -> Any:
+    """The Dask client of --workers / --scheduler (None without them), closed when the command ends;
+    ``warm``: warm the workers' numba kernels (False when a DaskExecutor, which warms them itself, follows)."""
     workers, scheduler = getattr(args, "workers", None), getattr(args, "scheduler", None)
     if workers is None and scheduler is None:
         return None
@@ -593,7 +594,7 @@ def _dask_client(args: argparse.Namespace) -> Any:
     try:
         from motioncore.distributed import cluster
 
-        return args.cleanup.enter_context(cluster(workers, scheduler, timeout=args.connect_timeout))
+        return args.cleanup.enter_context(cluster(workers, scheduler, timeout=args.connect_timeout, warm=warm))
     except ImportError as e:
         raise UsageError(f"--workers/--scheduler: {e}") from None
     except ConnectionError as e:
@@ -621,7 +622,7 @@ def _optimize_dask_kwargs(args: argparse.Namespace, n_members: int) -> dict[str,
                          "ones: optimize-batch)")
     from motioncore.distributed import DaskExecutor
 
-    return {"executor": DaskExecutor(_dask_client(args))}
+    return {"executor": DaskExecutor(_dask_client(args, warm=False))}
 
 
 def _optimize_json(d: dict[str, Any], units: str) -> dict[str, Any]:
