@@ -353,9 +353,9 @@ class Problem:
                 vals.append(float(sim.initial_position_m[dm.cfg_index]))
         return np.array(vals)
 
-    def _configs(self, y: FloatArray) -> npt.NDArray[np.void] | None:
-        if self.dim == 12:
-            return None
+    def _configs(self, y: FloatArray) -> npt.NDArray[np.void]:
+        """(M,) kernel records for the batch ``y``: the simulator's, cached per batch size, with the
+        tuned extras (tilt, initial position) written in."""
         m = y.shape[0]
         if m not in self._cfg_cache:
             self._cfg_cache[m] = batch_configs(self.sim, m)
@@ -383,10 +383,6 @@ class Problem:
         m = y.shape[0]
         vec = np.ascontiguousarray(y[:, :12])
         cfgs = self._configs(y)
-        if cfgs is None:
-            if m not in self._cfg_cache:
-                self._cfg_cache[m] = batch_configs(self.sim, m)
-            cfgs = self._cfg_cache[m]
         ex = self.executor if self.executor is not None else LocalExecutor()
         out = ex.map_sums([(u, vec, cfgs) for u in self.member_u])
         if len(out) != len(self.member_u):
