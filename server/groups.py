@@ -131,7 +131,6 @@ def member_report(traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulato
     m = mc.evaluate(res, weights, margin)
     # within the simulator's real limits (margin 1.0): a member past a tuning margin below 1 may still fit
     at_limits = m if margin >= 1.0 else mc.evaluate(res, weights, 1.0)
-    d = m.to_dict()
     both = [*m.travel.values(), *m.travel_tail.values()]
     out: dict[str, Any] = {"emc": _finite(m.emc), "rms": {k: _finite(v) for k, v in m.rms.items()},
                            "travel": {k: _finite(v) for k, v in m.travel.items()},
@@ -139,8 +138,8 @@ def member_report(traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulato
                            "max_travel": _finite(max(both)) if both else None,
                            "feasible": bool(m.feasible), "violations": list(m.violations),
                            "feasible_at_limits": bool(at_limits.feasible)}
-    if d.get("legs") is not None:
-        out["legs"] = d["legs"]
+    if m.legs is not None:
+        out["legs"] = m.legs
     return out
 
 

@@ -345,11 +345,6 @@ class Store:
             if c.execute("DELETE FROM trajectories WHERE id=?", (tid,)).rowcount == 0:
                 raise NotFound("trajectory", tid)
 
-    def groups_of_trajectory(self, tid: str) -> list[str]:
-        """Ids of the groups ``tid`` is a member of."""
-        return [str(r["group_id"]) for r in self._query(
-            "SELECT DISTINCT group_id FROM group_members WHERE trajectory_id=? ORDER BY group_id", (tid,))]
-
     # groups ------------------------------------------------------------------------------
     @staticmethod
     def _check_group(c: sqlite3.Connection, name: Any, description: Any, members: Any,
@@ -488,7 +483,7 @@ class Store:
                     c.execute("SELECT trajectory_id FROM group_members WHERE group_id=?", (gid,)).fetchall()]
             if c.execute("DELETE FROM groups WHERE id=?", (gid,)).rowcount == 0:
                 raise NotFound("group", gid)
-            c.execute("DELETE FROM group_members WHERE group_id=?", (gid,))
+            # its members went with it (ON DELETE CASCADE, foreign keys on at open)
             gone: list[str] = []
             if with_trajectories:
                 for tid in tids:

@@ -50,7 +50,6 @@ export function gridLayout(titles, { tmax = 1, cursor = null, xtitle = "time [s]
   return layout;
 }
 
-/** Move the vertical time cursor on every subplot of a grid figure. */
 export const TAIL_FILL = "rgba(120, 134, 156, 0.13)";
 
 /** The settling tail after the run on a six-subplot time grid: one shaded band per subplot (after
@@ -70,6 +69,7 @@ export function tailBands(layout, tRun, tEnd, durationS) {
   });
 }
 
+/** Move the vertical time cursor on every subplot of a grid figure. */
 export function moveCursor(el, t) {
   if (!el._fullLayout) return Promise.resolve();
   const upd = {};

@@ -141,8 +141,16 @@ def job_status_of(result_status: str) -> str:
         raise RuntimeError(f"the optimiser returned an unknown status {result_status!r}") from None
 
 
-def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
+def _trajectory(d: dict[str, Any]) -> Any:
+    """The motioncore Trajectory a job payload carries as {time, accel, name} (one per group member)."""
     import numpy as np
+
+    import motioncore as mc
+
+    return mc.Trajectory(np.asarray(d["time"]), np.asarray(d["accel"]), d["name"])
+
+
+def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
 
     import motioncore as mc
 
@@ -154,9 +162,9 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
     robust_kw: dict[str, Any] = {}
     target: Any
     if group is None:
-        target = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+        target = _trajectory(payload)
     else:  # a group: one set for all tuning members (issue 12's robust optimisation)
-        target = [mc.Trajectory(np.asarray(m["time"]), np.asarray(m["accel"]), m["name"]) for m in payload["members"]]
+        target = [_trajectory(m) for m in payload["members"]]
         robust_kw = {"robust": str(payload.get("robust", "mean")), "cvar_level": float(payload.get("cvar_level", 0.8)),
                      "member_names": [m["name"] for m in payload["members"]],
                      "member_weights": [float(m["weight"]) for m in payload["members"]]}
@@ -223,7 +231,6 @@ def _run_optimize(optimize: Any, target: Any, sim: Any, start: Any, weights: Any
 
 def _held_out(payload: dict[str, Any], params: Any, sim: Any) -> dict[str, Any]:
     """A group job's held-out members driven with the result (server.groups.member_report; rms SI)."""
-    import numpy as np
 
     import motioncore as mc
 
@@ -232,7 +239,7 @@ def _held_out(payload: dict[str, Any], params: Any, sim: Any) -> dict[str, Any]:
     weights = mc.parse_weights(payload.get("weights"))
     rows = []
     for m in payload.get("held_out") or []:
-        traj = mc.Trajectory(np.asarray(m["time"]), np.asarray(m["accel"]), m["name"])
+        traj = _trajectory(m)
         rows.append({"name": m["name"], "trajectory": m["trajectory"], "held_out": True, "weight": m["weight"],
                      **member_report(traj, params, sim, weights, float(payload["margin"]))})
     return {"group": payload["group"], "held_out": rows,
@@ -243,12 +250,11 @@ def _tradeoff(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
     """The fidelity-margin curve (:func:`motioncore.tradeoff.tradeoff`); the result is the CLI's JSON
     (``points`` ...).  Progress: margin k of n, that margin's best E_MC so far, and the best E_MC of
     the finished margins.  Cancelled: the margins finished so far (and the interrupted one's best)."""
-    import numpy as np
 
     import motioncore as mc
     from motioncore.tradeoff import tradeoff
 
-    traj = mc.Trajectory(np.asarray(payload["time"]), np.asarray(payload["accel"]), payload["name"])
+    traj = _trajectory(payload)
     sim = mc.Simulator.from_dict(payload["simulator"])
     start = (mc.ParameterSet.from_dict(payload["start"]) if payload.get("start")
              else mc.ParameterSet.uniform(0.75, 0.3, name="paper-illustrative"))
