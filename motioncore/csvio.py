@@ -24,7 +24,7 @@ Two readers implement the grammar and are kept as twins (``tests/test_csv_parser
     Streams the input in blocks of about :data:`BLOCK_BYTES`.  A block of plain ASCII lines
     (no quote, no ``#``, rows of the header's width) is checked with numpy on its bytes and
     converted by ``np.loadtxt`` in C: no Python object per cell.  Any block that is not plain
-    or fails to convert goes through the row-by-row rules below, which find the first bad
+    or fails to convert goes through the row-by-row rules below, which find each bad
     cell's exact row and column (or read the oddities, such as quoted cells, that are valid).
     Values land in one preallocated float64 table.  With a row limit, a file with more line
     breaks than the limit is validated first without storing anything.
@@ -84,6 +84,9 @@ BLOCK_BYTES = 2 * 1024 * 1024
 
 _BOM = b"\xef\xbb\xbf"
 _SHOWN_PROBLEMS = 6
+MAX_BAD_ROWS = 100
+"""Rows with a bad cell or width are collected and reported together; after this many the reader stops
+(a file that bad is the wrong file, and reading it on row by row would cost time for nothing)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -472,6 +475,34 @@ class _Rules:
         self.count = 0
         self._blank = _BLANKS + ",;"
         self._order: tuple[int, ...] = ()
+        self.bad: list[TrajectoryError] = []  # the first rows with a bad cell or width, in file order
+        self.bad_rows = 0
+
+    def fatal(self, err: TrajectoryError) -> TrajectoryError:
+        """``err``, holding the bad rows found before it too."""
+        return TrajectoryError.combine([*self.bad_summary(), err])
+
+    def bad_summary(self) -> list[TrajectoryError]:
+        """The bad rows found so far as problems (the first few, then how many more)."""
+        if not self.bad_rows:
+            return []
+        extra = self.bad_rows - len(self.bad)
+        return [*self.bad, TrajectoryError(f"{extra:,} more row(s) with a bad cell or width",
+                                           fix="fix the rows listed first")] if extra else list(self.bad)
+
+    def _bad_row(self, err: TrajectoryError, line: int) -> None:
+        self.bad_rows += 1
+        if len(self.bad) < _SHOWN_PROBLEMS - 1:
+            self.bad.append(err)
+        if self.bad_rows >= MAX_BAD_ROWS:
+            raise TrajectoryError.combine([*self.bad_summary(), TrajectoryError(
+                f"reading stopped after {MAX_BAD_ROWS:,} bad rows", row=line,
+                fix="check that this is the right file and its separator and columns")])
+
+    def raise_bad(self) -> None:
+        """Raise the bad rows found, if any (called once the whole file is read)."""
+        if self.bad_rows:
+            raise TrajectoryError.combine(self.bad_summary())
 
     def set_header(self, header: Header, layout: Layout) -> None:
         self.header = header
@@ -487,16 +518,25 @@ class _Rules:
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
-            raise TrajectoryError("the file is not UTF-8 text", row=line,
-                                  fix="save it as UTF-8 CSV (comma-separated)") from None
+            raise self.fatal(TrajectoryError("the file is not UTF-8 text", row=line,
+                                             fix="save it as UTF-8 CSV (comma-separated)")) from None
         if "\x00" in text:
-            raise TrajectoryError("the file contains NUL bytes; it is not CSV text", row=line, fix="save it as UTF-8 CSV")
+            raise self.fatal(TrajectoryError("the file contains NUL bytes; it is not CSV text", row=line,
+                                             fix="save it as UTF-8 CSV"))
         if not text.strip(self._blank) or text.lstrip(_BLANKS).startswith("#"):
             return None
         if self.header is None:
             self._header(text, line)
             return None
-        return self._data(text, line)
+        try:
+            values = self._data(text, line)
+        except TrajectoryError as e:  # collected: every bad row of the file in one message
+            self._bad_row(e, line)
+            return None
+        self.count += 1
+        if self.max_rows is not None and self.count > self.max_rows:
+            raise self.fatal(_row_limit_error(self.max_rows, line))
+        return values
 
     def _header(self, text: str, line: int) -> None:
         delim = _detect_delimiter(text)
@@ -547,9 +587,6 @@ class _Rules:
             i = lay.columns[k]
             values[k] = parse_number(cells[i] if i < len(cells) else "", line, names[i],
                                      empty_ok=lay.empty_ok, delim=delim)
-        self.count += 1
-        if self.max_rows is not None and self.count > self.max_rows:
-            raise _row_limit_error(self.max_rows, line)
         return values
 
     def no_rows_error(self) -> TrajectoryError:
@@ -696,7 +733,7 @@ class _FastReader:
             return False
         lines = line0 + np.flatnonzero(data).astype(np.int64)
         if r.max_rows is not None and r.count + n > r.max_rows:
-            raise _row_limit_error(r.max_rows, int(lines[r.max_rows - r.count]))
+            raise r.fatal(_row_limit_error(r.max_rows, int(lines[r.max_rows - r.count])))
         r.count += n
         self.fast_rows += n
         self.sink.add(values, lines)
@@ -725,7 +762,10 @@ def read_table(source: Source, layout: Callable[[Header], Layout], *, max_bytes:
     Raises
     ------
     TrajectoryError
-        The first problem in file order, naming its row (line) and column.
+        The problems in file order, each naming its row (line) and column: every row with a bad
+        cell or width is collected (the first few listed, then how many more) and reported once the
+        file is read, together with the problem that stopped reading, if any (a row limit, bytes
+        that are not UTF-8 text, or :data:`MAX_BAD_ROWS` bad rows).
     """
     inp = _Input(source, max_bytes)
     if reader == "reference":
@@ -757,6 +797,7 @@ def _run(inp: _Input, rules: _Rules, capacity: int | None, block_bytes: int, *, 
     fast = _FastReader(rules, lambda k: _Sink(k, capacity, store and k > 0))
     for block, line0 in _blocks(inp, block_bytes):
         fast.block(block, line0)
+    rules.raise_bad()
     if rules.header is None or rules.count == 0:
         raise rules.no_rows_error()
     values, lines = fast.sink.result()
@@ -775,6 +816,7 @@ def _read_reference(inp: _Input, layout: Callable[[Header], Layout], max_rows: i
         if vals is not None:
             rows.append(vals)
             lines.append(i)
+    rules.raise_bad()
     if rules.header is None or not rows:
         raise rules.no_rows_error()
     values = np.asarray(rows, dtype=np.float64).reshape(len(rows), len(rules.layout.columns))

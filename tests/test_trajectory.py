@@ -204,6 +204,33 @@ def test_every_problem_of_a_file_in_one_message() -> None:
     assert str(back) == str(ei.value) and back.row == 1 and len(back.problems) == 2
 
 
+@pytest.mark.parametrize("reader", ["fast", "reference"])
+def test_every_bad_row_of_a_file_in_one_message(reader: str) -> None:
+    lines = _csv(n=400).splitlines()
+    lines[1] = lines[1].replace("0.02", "abc")  # row 2: a bad cell
+    lines[2] = lines[2].replace("0.02", "")  # row 3: an empty cell
+    lines[4] = lines[4] + ",7"  # row 5: one cell too many
+    with pytest.raises(TrajectoryError) as ei:
+        parse_trajectory("\n".join(lines) + "\n", reader=reader)  # type: ignore[arg-type]
+    got = [(p.row, p.column) for p in ei.value.problems]
+    assert got == [(2, "sway [ft/s^2]"), (3, "sway [ft/s^2]"), (5, None)]
+    assert "row 2" in str(ei.value) and "row 3" in str(ei.value) and "row 5" in str(ei.value)
+    # many bad rows: the first few, then how many more
+    many = _csv(n=60).replace("0.02", "x")
+    with pytest.raises(TrajectoryError) as ei:
+        parse_trajectory(many, reader=reader)  # type: ignore[arg-type]
+    probs = ei.value.problems
+    assert [p.row for p in probs[:5]] == [2, 3, 4, 5, 6]
+    assert probs[-1].problem == "55 more row(s) with a bad cell or width"
+    # a file that is all bad stops reading after MAX_BAD_ROWS rows
+    from motioncore.csvio import MAX_BAD_ROWS
+    worse = _csv(n=MAX_BAD_ROWS + 500).replace("0.02", "x")
+    with pytest.raises(TrajectoryError) as ei:
+        parse_trajectory(worse, reader=reader)  # type: ignore[arg-type]
+    last = ei.value.problems[-1]
+    assert last.problem == f"reading stopped after {MAX_BAD_ROWS:,} bad rows" and last.row == MAX_BAD_ROWS + 1
+
+
 def test_accelerations_beyond_a_physical_bound_are_refused_with_row_and_column() -> None:
     lines = _csv().splitlines()
     cells = lines[50].split(",")
