@@ -825,15 +825,17 @@ def _add_optimize_batch_parser(sub: Any) -> None:
                         "(every member, tuning and held out, tuned on its own)")
     b.add_argument("--out", required=True, metavar="DIR",
                    help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")
-    b.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON")
+    b.add_argument("--simulator", default="vms",
+                   help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON (default vms)")
     b.add_argument("--start", default=None, help="starting parameter set JSON (default the paper's illustrative set)")
     b.add_argument("--weights", default=None, help="E_MC weights, e.g. surge=10,sway=1 (default the paper's)")
     b.add_argument("--margin", type=_finite, default=1.0, help="fraction of each travel limit allowed (default 1.0)")
     b.add_argument("--seed", type=int, default=0, help="random seed for every trajectory (default 0)")
     b.add_argument("--population", type=int, default=40, help="differential-evolution population (default 40)")
     b.add_argument("--generations", type=int, default=60, help="differential-evolution generations (default 60)")
-    b.add_argument("--units", choices=UNIT_SYSTEMS, default="paper", help="units of the RMS figures in the JSONs")
-    b.add_argument("--data-dir", default=None, help="the store that holds trajectory groups (for a group name)")
+    b.add_argument("--units", choices=UNIT_SYSTEMS, default="paper", help="units of the RMS figures in the JSONs (default paper)")
+    b.add_argument("--data-dir", default=None,
+                   help="the store that holds trajectory groups (for a group name; default none: DIR_OR_GROUP is a directory)")
     _add_dask_options(b, "(one task per trajectory)")
     b.set_defaults(func=cmd_optimize_batch)
 
@@ -862,7 +864,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--allow-host", action="append", default=None, metavar="NAME",
                    help="a host name the server may be reached by besides its address and localhost (repeatable, "
                         "or comma-separated; also MOTIONTUNE_ALLOWED_HOSTS)")
-    s.add_argument("--viewer-port", type=int, default=0, help="3D viewer port (0 picks a free one)")
+    s.add_argument("--viewer-port", type=int, default=0, help="3D viewer port (default 0: a free one)")
     s.add_argument("--dask-scheduler", default=None, metavar="ADDR",
                    help="a Dask scheduler, e.g. tcp://HOST:8786 (or MOTIONTUNE_DASK_SCHEDULER): group optimise jobs "
                         "evaluate their members on that cluster (workers with the same environment)")
@@ -909,7 +911,7 @@ def build_parser() -> argparse.ArgumentParser:
             d.add_argument("--per-axis-tolerance", type=_finite, default=0.0, metavar="X",
                            help="allow each axis' RMS up to (1 + X) x the start set's (default 0)")
             d.add_argument("--min-fidelity", default=None, metavar="AXIS=LEVEL,...",
-                           help="least fidelity class per axis, e.g. surge=medium,pitch=high")
+                           help="least fidelity class per axis, e.g. surge=medium,pitch=high (default none)")
             d.add_argument("--no-tune-tilt", dest="tune_tilt", action="store_false",
                            help="keep the simulator's residual-tilt settings (tuned by default)")
             d.add_argument("--tune-initial-position", action="store_true",
@@ -945,7 +947,7 @@ def build_parser() -> argparse.ArgumentParser:
     gc.add_argument("trajectories", nargs="*", metavar="CSV", help="the tuning members")
     gc.add_argument("--held-out", nargs="+", action="extend", default=None, metavar="CSV",
                     help="members reported after tuning, never tuned on")
-    gc.add_argument("--description", default="", help="free text")
+    gc.add_argument("--description", default="", help="free text (default empty)")
     gc.add_argument("--mapping", default=None, help="column mapping of foreign logs: jsbsim | flightgear | MAP.json")
     gd = gs.add_parser("delete", help="delete a group (its trajectories stay unless --with-trajectories)")
     gd.add_argument("name", help="group name (or id)")
@@ -960,7 +962,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--start", required=True, help="the user's parameter set JSON (start and per-axis reference)")
     t.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON "
                                                      "(default vms)")
-    t.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json")
+    t.add_argument("--mapping", default=None,
+                   help="column mapping of a foreign log: jsbsim | flightgear | MAP.json (default: the canonical CSV)")
     t.add_argument("--margins", default="0.6:1.0:0.05",
                    help="start:stop:step (stop included) or a comma list of fractions of the travel limits "
                         "(default 0.6:1.0:0.05)")

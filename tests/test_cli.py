@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -307,3 +309,28 @@ def test_optimize_family_bad_input(files: tuple[str, ...], extra: tuple[str, ...
     p = run("optimize", *files, *extra, "--out", str(tmp_path / "x.json"))
     assert p.returncode == 2 and message in p.stderr, p.stderr
     assert not (tmp_path / "x.json").exists()
+
+
+def _walk_parsers(parser: argparse.ArgumentParser, name: str = "motiontune"
+                  ) -> Iterator[tuple[str, argparse.ArgumentParser]]:
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub_name, sub in action.choices.items():
+                yield from _walk_parsers(sub, f"{name} {sub_name}")
+
+
+def test_every_option_has_a_help_line_stating_its_default() -> None:
+    """Each option with a value has help; one with a default (not a flag) says what the default is."""
+    from server.cli import build_parser
+
+    missing = []
+    for cmd, parser in _walk_parsers(build_parser()):
+        for a in parser._actions:
+            if not a.option_strings or a.help == argparse.SUPPRESS or isinstance(a, argparse._HelpAction):
+                continue
+            if not a.help:
+                missing.append(f"{cmd} {a.option_strings[0]}: no help")
+            elif a.nargs != 0 and not a.required and a.default is not None and "default" not in a.help:
+                missing.append(f"{cmd} {a.option_strings[0]}: default {a.default!r} not stated")
+    assert not missing, missing
