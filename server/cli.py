@@ -76,6 +76,19 @@ def _metrics_out(md: dict[str, Any], units: str) -> dict[str, Any]:
                     for a, v in md["rms"].items()}
     u = dict(d.get("units") or {})
     u["rms"] = _rms_units(units)
+    if units == "paper" and isinstance(md.get("perceived"), dict):  # sensed: specific force and angular rate
+        def paper(vals: dict[str, float]) -> dict[str, float]:
+            return {a: (v / unit_factor("deg/s", "rate") if a in ROTATIONAL else v / unit_factor("ft/s^2", "accel"))
+                    for a, v in vals.items()}
+
+        per = dict(md["perceived"])
+        pu = dict(u.get("perceived") or {})
+        for key in ("rms", "thresholds"):
+            if isinstance(per.get(key), dict):
+                per[key] = paper(per[key])
+                pu[key] = {a: ("deg/s" if a in ROTATIONAL else "ft/s^2") for a in per[key]}
+        d["perceived"] = per
+        u["perceived"] = pu
     d["units"] = u
     return d
 

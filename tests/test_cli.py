@@ -91,7 +91,7 @@ def test_drive_on_a_hexapod_writes_leg_columns_that_match_the_pose(tmp_path: Pat
     np.testing.assert_allclose(hx.leg_lengths(at_centroid, cab), data[:, -6:], atol=2e-8)
 
 
-def test_drive_units_paper_converts_rms_only() -> None:
+def test_drive_units_paper_converts_rms_and_sensed_signals_only() -> None:
     si = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "si").stdout)
     paper = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "paper").stdout)
     assert paper["units"]["rms"]["surge"] == "ft/s^2" and paper["units"]["rms"]["pitch"] == "deg/s^2"
@@ -101,6 +101,12 @@ def test_drive_units_paper_converts_rms_only() -> None:
     for k in ("emc", "travel", "travel_tail", "final_offset", "feasible", "violations"):
         assert paper[k] == si[k], k
     assert paper["units"]["travel"] == si["units"]["travel"]
+    # the sensed signals too: specific force in ft/s^2, angular rate in deg/s (the error itself has no unit)
+    ps, pp = si["perceived"], paper["perceived"]
+    assert paper["units"]["perceived"]["rms"]["surge"] == "ft/s^2" and paper["units"]["perceived"]["rms"]["pitch"] == "deg/s"
+    assert pp["rms"]["surge"] == pytest.approx(ps["rms"]["surge"] / 0.3048, rel=1e-12)
+    assert pp["thresholds"]["pitch"] == pytest.approx(ps["thresholds"]["pitch"] * 180 / math.pi, rel=1e-12)
+    assert pp["error"] == ps["error"]
 
 
 def _strict(text: str) -> dict[str, object]:

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -309,6 +312,17 @@ def test_a_three_hour_100_hz_file_larger_than_the_upload_limit_reads_from_disk(t
     assert tr.accel[-1, 4] == pytest.approx(0.2 * math.sin(t[-1]) * math.pi / 180, abs=1e-9)
     with pytest.raises(TrajectoryError, match="larger than 50 MB"):
         mc.read_trajectory(path, max_bytes=MAX_BYTES)
+    # and the user's way in: the command line drives it (the same file, so it is written once)
+    res = subprocess.run([sys.executable, "-m", "server.cli", "drive", str(path), "--params",
+                          "sample_trajectories/shuttle_standard.json"], capture_output=True, text=True, timeout=600,
+                         cwd=Path(__file__).parent.parent)
+    assert res.returncode in (0, 1), res.stderr  # 1: infeasible (this made-up file overdrives the cab)
+    out = json.loads(res.stdout)
+    assert out["units"]["rms"]["surge"] == "ft/s^2" and math.isfinite(out["emc"])
+    # the whole three hours were driven: the same E_MC as the library gives on what it read
+    ps = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")
+    lib = mc.evaluate(mc.drive(tr, ps, ps.apply(mc.load_simulator("vms"))))
+    assert out["emc"] == pytest.approx(lib.emc, rel=1e-9) and out["feasible"] == lib.feasible
 
 
 @pytest.mark.parametrize("order", [[0, 1, 2, 3, 4, 5, 6], [3, 0, 6, 1, 5, 2, 4]])
