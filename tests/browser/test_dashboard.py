@@ -16,6 +16,7 @@ from mt_browser import (
     ARTIFACTS,
     BLOCKED,
     Server,
+    assert_fidelity_geometry,
     open_dashboard,
     overlay_series,
     point_position,
@@ -243,6 +244,7 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     assert "optim" in b_name.lower(), b_name
     page.wait_for_function("(n) => window.__mt.state.drive.compare && window.__mt.state.b.name === n", arg=b_name)
     assert overlay_series(page, "surge", "set B")
+    assert_fidelity_geometry(page)  # the job's set as B: every marker and label inside its chart, none overlapping
     assert page.locator("#emc-b").inner_text() not in ("", "–")
     pct = page.locator("#rms-table tr[data-axis=surge] td").nth(4).inner_text()
     assert pct.endswith("%"), pct

@@ -9,56 +9,20 @@ import time
 from pathlib import Path
 
 import pytest
-from mt_browser import ARTIFACTS, REPO, Server, open_dashboard, point_position, shot, wait_js
+from mt_browser import (
+    ARTIFACTS,
+    REPO,
+    Server,
+    assert_fidelity_geometry,
+    open_dashboard,
+    point_position,
+    shot,
+    wait_js,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
 OPTIMISED = REPO / "sample_trajectories" / "shuttle_optimised.json"
-
-# every fidelity label (plotly annotation named label-*) and marker, with each chart's plot area
-GEOMETRY_JS = """() => {
-  const out = {};
-  for (const id of ["fid-translation", "fid-rotation"]) {
-    const el = document.getElementById(id), fl = el._fullLayout, r = el.getBoundingClientRect();
-    const area = {x0: r.left + fl._size.l, y0: r.top + fl._size.t, x1: r.left + fl._size.l + fl._size.w,
-                  y1: r.top + fl._size.t + fl._size.h};
-    const anns = fl.annotations;
-    const labels = [...el.querySelectorAll(".infolayer g.annotation")].map((g) => {
-      const i = Number(g.getAttribute("data-index")), a = anns[i];
-      const b = g.querySelector(".annotation-text-g").getBoundingClientRect();
-      return {name: a.name || "", text: a.text, x0: b.left, y0: b.top, x1: b.right, y1: b.bottom};
-    }).filter((l) => l.name.startsWith("label-"));
-    const markers = [...el.querySelectorAll(".scatterlayer .trace")].flatMap((t) =>
-      [...t.querySelectorAll(".points path")].map((p) => {
-        const b = p.getBoundingClientRect(); return {x: (b.left + b.right) / 2, y: (b.top + b.bottom) / 2};
-      }));
-    out[id] = {area, labels, markers};
-  }
-  return out;
-}"""
-
-
-def _overlap(a: dict[str, float], b: dict[str, float]) -> bool:
-    return a["x0"] < b["x1"] - 0.5 and b["x0"] < a["x1"] - 0.5 and a["y0"] < b["y1"] - 0.5 and b["y0"] < a["y1"] - 0.5
-
-
-def assert_fidelity_geometry(page) -> None:  # type: ignore[no-untyped-def]
-    geo = page.evaluate(GEOMETRY_JS)
-    for chart, g in geo.items():
-        a = g["area"]
-        n_sets = 2 if page.evaluate("!!window.__mt.state.b") else 1
-        assert len(g["labels"]) == 3 * n_sets, (chart, g["labels"])
-        assert len(g["markers"]) == 3 * n_sets, (chart, g["markers"])
-        for m in g["markers"]:
-            assert a["x0"] - 0.5 <= m["x"] <= a["x1"] + 0.5 and a["y0"] - 0.5 <= m["y"] <= a["y1"] + 0.5, (chart, m, a)
-        for lb in g["labels"]:
-            assert (a["x0"] - 1 <= lb["x0"] and lb["x1"] <= a["x1"] + 1 and a["y0"] - 1 <= lb["y0"]
-                    and lb["y1"] <= a["y1"] + 1), (chart, lb, a)
-        ls = g["labels"]
-        for i in range(len(ls)):
-            for j in range(i + 1, len(ls)):
-                assert not _overlap(ls[i], ls[j]), (chart, ls[i], ls[j])
-
 
 def test_first_screen_standard_vs_optimised_on_the_shuttle(page, mt_server) -> None:  # type: ignore[no-untyped-def]
     open_dashboard(page, mt_server)
