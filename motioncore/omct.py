@@ -54,6 +54,7 @@ from .units import AXES, DEG, G0
 
 __all__ = [
     "FREQUENCIES_RAD_S",
+    "MIN_SETTLE_TIME_CONSTANTS",
     "TESTS",
     "OmctTest",
     "OmctSettings",
@@ -63,6 +64,7 @@ __all__ = [
     "CriterionPoint",
     "omct",
     "default_amplitude",
+    "amplitudes_from_json",
     "washout_response",
     "washout_response_discrete",
     "unwrap_deg",
@@ -76,6 +78,8 @@ FREQUENCIES_RAD_S: tuple[float, ...] = tuple(float(0.1 * 10.0 ** (0.2 * k)) for 
 """The twelve OMCT frequencies, rad/s: 0.100, 0.158, 0.251, ..., 10.000, 15.849 [R: ICAO 9625]."""
 KP_INDEX = 5
 """Index of 1 rad/s in :data:`FREQUENCIES_RAD_S` (the fidelity link: K and P of tests 1-6)."""
+MIN_SETTLE_TIME_CONSTANTS = 5.0
+"""The issue's rule: settle at least 5 / (zeta Omega_min) after the fade-in (:func:`settle_time`)."""
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,10 @@ class OmctSettings:
     settle_time_constants : settling after the fade-in, in time constants 1/sigma of the slowest
         pole of the washouts and tilt low-passes (sigma = zeta Omega, or Omega (zeta - sqrt(zeta^2 - 1))
         when overdamped); at least 5, rounded up to whole periods, at least ``min_settle_periods``
-    max_settle_s : cap on that settling time (a washout near 0 rad/s would need hours)
+    max_settle_s : cap on that settling time for runaway cost (a washout near 0 rad/s would need
+        hours); it trims only the time constants beyond :data:`MIN_SETTLE_TIME_CONSTANTS` (5): when
+        even 5/sigma exceeds it, :func:`omct` refuses with a ValueError naming the slowest pole's
+        parameter, never settling less than the rule
     analysis_periods : whole periods over which the first harmonic is fitted
     amplitudes : optional ``{test number: 12 amplitudes (SI, as default_amplitude)}`` replacing the
         defaults of those tests
@@ -164,7 +171,7 @@ class OmctSettings:
     fade_periods: int = 2
     settle_time_constants: float = 8.0
     min_settle_periods: int = 3
-    max_settle_s: float = 600.0
+    max_settle_s: float = 3600.0
     analysis_periods: int = 4
     amplitudes: Mapping[int, Sequence[float]] = field(default_factory=dict)
     tolerance: float = 1e-6
@@ -176,10 +183,11 @@ class OmctSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo or v > 100:
                 raise ValueError(f"{name} must be an integer in [{lo}, 100], got {v!r}")
-        if not (math.isfinite(self.settle_time_constants) and 5.0 <= self.settle_time_constants <= 50.0):
-            raise ValueError(f"settle_time_constants = {self.settle_time_constants} is outside [5, 50]")
-        if not (math.isfinite(self.max_settle_s) and 0.0 < self.max_settle_s <= 3600.0):
-            raise ValueError(f"max_settle_s = {self.max_settle_s} is outside (0, 3600]")
+        lo_tc = MIN_SETTLE_TIME_CONSTANTS
+        if not (math.isfinite(self.settle_time_constants) and lo_tc <= self.settle_time_constants <= 50.0):
+            raise ValueError(f"settle_time_constants = {self.settle_time_constants} is outside [{lo_tc:g}, 50]")
+        if not (math.isfinite(self.max_settle_s) and 0.0 < self.max_settle_s <= 36000.0):
+            raise ValueError(f"max_settle_s = {self.max_settle_s} is outside (0, 36000]")
         if not (0.0 <= self.tolerance < 0.1):
             raise ValueError(f"tolerance = {self.tolerance} is outside [0, 0.1)")
         amps: dict[int, tuple[float, ...]] = {}
@@ -196,6 +204,37 @@ class OmctSettings:
         if test in self.amplitudes:
             return float(self.amplitudes[test][k])
         return default_amplitude(test, FREQUENCIES_RAD_S[k])
+
+
+def amplitudes_from_json(d: Any, where: str = "amplitudes") -> dict[int, tuple[float, ...]]:
+    """An amplitude table in the JSON form of the API's ``"amplitudes"``: ``{"<test number 1..10>":
+    [12 positive amplitudes, SI: rad for tests 1-3, 7-8; m/s^2 of specific force for 4-6, 9-10]}``,
+    one value per OMCT frequency; tests left out keep :func:`default_amplitude`.  Every error names
+    the field (``amplitudes.4[3]``)."""
+    if not isinstance(d, Mapping):
+        raise ValueError(f"{where} must be a JSON object {{\"<test number 1..10>\": [12 amplitudes, SI]}}, "
+                         f"got {type(d).__name__}")
+    out: dict[int, tuple[float, ...]] = {}
+    for key, vals in d.items():
+        try:
+            num = int(key)
+        except (TypeError, ValueError):
+            num = -1
+        if num not in _BY_NUMBER or str(num) != str(key).strip():
+            raise ValueError(f"{where}: unknown test number {key!r} (tests are 1..10)")
+        fw = f"{where}.{num}"
+        if not isinstance(vals, list) or len(vals) != len(FREQUENCIES_RAD_S):
+            got = f"{len(vals)} values" if isinstance(vals, list) else type(vals).__name__
+            raise ValueError(f"{fw} must be a list of 12 amplitudes (one per OMCT frequency), got {got}")
+        unit = "rad" if _BY_NUMBER[num].rotational_input else "m/s^2"
+        row = []
+        for i, v in enumerate(vals):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(float(v)) and v > 0):
+                raise ValueError(f"{fw}[{i}] = {v!r} must be a positive number ({unit}, at "
+                                 f"{FREQUENCIES_RAD_S[i]:.3f} rad/s)")
+            row.append(float(v))
+        out[num] = tuple(row)
+    return out
 
 
 # ----------------------------------------------------------------------------- analytic references
@@ -489,14 +528,30 @@ def _decay_rate(omega: float, zeta: float) -> float:
 
 
 def settle_time(params: ParameterSet, sim: Simulator, settings: OmctSettings) -> float:
-    """Settling time after the fade-in, s (before rounding up to whole periods)."""
-    rates = [_decay_rate(w, sim.damping) for w in params.washouts]
-    for tc in (sim.tilt_surge, sim.tilt_sway):
+    """Settling time after the fade-in, s (before rounding up to whole periods).
+
+    ``settle_time_constants / sigma`` of the slowest pole, trimmed to ``max_settle_s`` but never below
+    ``5 / sigma`` (:data:`MIN_SETTLE_TIME_CONSTANTS`): when the rule itself exceeds ``max_settle_s``
+    this raises a ValueError naming the parameter of that pole (``sim`` is the simulator the set
+    runs on, i.e. with the set's tilt applied).
+    """
+    poles: list[tuple[float, str]] = []
+    for ax, w in zip(AXES, params.washouts, strict=True):
+        poles.append((_decay_rate(w, sim.damping), f"axes.{ax}.washout = {w:g} rad/s (damping {sim.damping:g})"))
+    for tc, ax in ((sim.tilt_surge, "surge"), (sim.tilt_sway, "sway")):
         if tc.enabled:
-            rates.append(_decay_rate(tc.lowpass_omega_rad_s, tc.lowpass_damping))
-    sigma = min(rates)
+            poles.append((_decay_rate(tc.lowpass_omega_rad_s, tc.lowpass_damping),
+                          f"tilt.{ax}.lowpass_omega_rad_s = {tc.lowpass_omega_rad_s:g} rad/s "
+                          f"(damping {tc.lowpass_damping:g})"))
+    sigma, what = min(poles, key=lambda p: p[0])
     if not math.isfinite(sigma):
         return 0.0
+    rule = MIN_SETTLE_TIME_CONSTANTS / sigma
+    if rule > settings.max_settle_s:
+        raise ValueError(
+            f"{what}: the OMCT must settle {MIN_SETTLE_TIME_CONSTANTS:g}/sigma = {rule:.0f} s (sigma = {sigma:.3g} 1/s, "
+            f"the slowest pole's decay rate) before its analysis, more than max_settle_s = "
+            f"{settings.max_settle_s:g} s; raise the washout (or OmctSettings.max_settle_s, up to 36000 s)")
     return min(settings.max_settle_s, settings.settle_time_constants / sigma)
 
 

@@ -16,11 +16,13 @@ from motioncore import fidelity
 from motioncore.omct import (
     FREQUENCIES_RAD_S,
     KP_INDEX,
+    MIN_SETTLE_TIME_CONSTANTS,
     TESTS,
     Criteria,
     OmctSettings,
     load_criteria,
     omct,
+    settle_time,
     shipped_criteria,
     unwrap_deg,
     washout_response,
@@ -295,6 +297,50 @@ def test_runs_share_inputs_and_skip_the_tail() -> None:
     assert r.simulator.settling_tail_s == 0.0
     assert [t.number for t in r.tests] == list(range(1, 11))
     assert [t.gain_unit for t in r.tests][6:] == ["g/rad", "g/rad", "rad/g", "rad/g"]
+
+
+def _slow_pitch(omega: float) -> mc.ParameterSet:
+    w = list(STANDARD.washouts)
+    w[4] = omega
+    return replace(STANDARD, washouts=tuple(w), name=f"pitch washout {omega}")
+
+
+@pytest.mark.parametrize("omega", [0.01, 0.02, 0.05, 0.3])
+@pytest.mark.parametrize("cap", [100.0, 600.0, 800.0, 3600.0])
+@pytest.mark.parametrize("n_tc", [5.0, 8.0, 20.0])
+def test_settling_never_undercuts_five_time_constants(omega: float, cap: float, n_tc: float) -> None:
+    """The issue: settling of at least 5 / (zeta Omega_min); max_settle_s trims only what is beyond,
+    and when the rule itself exceeds it the OMCT refuses, naming the parameter (Omega = 0.01 rad/s at
+    the VMS's zeta = 0.7 needs 714 s: a 600 s cap used to cut it silently)."""
+    ps = _slow_pitch(omega)
+    sim = ps.apply(VMS)
+    rule = 5.0 / (0.7 * min(omega, *STANDARD.washouts))   # tilt low-passes (1, 0.5 rad/s, zeta 1) are faster here
+    st = OmctSettings(settle_time_constants=n_tc, max_settle_s=cap)
+    if rule > cap:
+        with pytest.raises(ValueError, match=r"axes\.pitch\.washout = 0\.0\d rad/s .*max_settle_s"):
+            settle_time(ps, sim, st)
+        with pytest.raises(ValueError, match=r"axes\.pitch\.washout"):
+            omct(ps, VMS, settings=st)
+    else:
+        t = settle_time(ps, sim, st)
+        assert t >= rule * (1.0 - 1e-12)
+        assert t == pytest.approx(min(cap, rule * n_tc / 5.0), rel=1e-12)
+
+
+def test_slow_washout_runs_settle_the_full_rule() -> None:
+    """End to end (Omega = 0.01 rad/s on pitch, the default settings): every run's analysis window
+    starts after the fade-in plus at least 5 / (zeta Omega) = 714 s."""
+    ps = _slow_pitch(0.01)
+    st = OmctSettings(settle_time_constants=MIN_SETTLE_TIME_CONSTANTS)
+    r = omct(ps, VMS, settings=st)
+    rule = 5.0 / (0.7 * 0.01)
+    fade_and_analysis = sum((st.fade_periods + st.analysis_periods) * 2 * math.pi / w for w in W) * 6
+    # 72 runs (6 distinct inputs x 12 frequencies), each at least fade + rule + analysis long
+    assert r.steps * 0.01 >= 72 * rule + fade_and_analysis - 72 * 0.01
+    # the slow pitch washout has settled: pure-filter test 1 matches the discrete washout response
+    pf = omct(ps, VMS.pure_filter(), settings=st).test(1)
+    ref = washout_response_discrete(STANDARD.gains[4], 0.01, 0.7, W, 0.01, output="angle")
+    assert np.asarray(pf.gain) == pytest.approx(np.abs(ref), rel=1e-4)
 
 
 # ------------------------------------------------------------------------ criteria
