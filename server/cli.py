@@ -214,7 +214,7 @@ def _write_omct_csv(d: dict[str, Any], path: str) -> None:
 
 
 def cmd_omct(args: argparse.Namespace) -> int:
-    from motioncore.omct import OmctSettings, load_criteria, omct
+    from motioncore.omct import OmctSettings, amplitudes_from_json, load_criteria, omct
 
     from .param_meta import load_parameter_set
 
@@ -229,10 +229,25 @@ def cmd_omct(args: argparse.Namespace) -> int:
             criteria = load_criteria(args.criteria)
         except (ValueError, OSError) as e:
             raise UsageError(f"criteria: {e}") from None
+    amplitudes: dict[int, tuple[float, ...]] = {}
+    if args.amplitudes:
+        try:
+            with open(args.amplitudes, encoding="utf-8") as f:
+                text = f.read()
+        except OSError as e:
+            raise UsageError(f"amplitudes {args.amplitudes}: {e.strerror}") from None
+        try:
+            amplitudes = amplitudes_from_json(json.loads(text))
+        except json.JSONDecodeError as e:
+            raise UsageError(f"amplitudes {args.amplitudes}: invalid JSON ({e.msg} at line {e.lineno} "
+                             f"column {e.colno})") from None
+        except ValueError as e:
+            raise UsageError(f"{args.amplitudes}: {e}") from None
     if args.pure_filter:
         sim = sim.pure_filter()
     try:
-        res = omct(params, sim, settings=OmctSettings(rotational_input=args.rotational_input), criteria=criteria)
+        settings = OmctSettings(rotational_input=args.rotational_input, amplitudes=amplitudes)
+        res = omct(params, sim, settings=settings, criteria=criteria)
     except ValueError as e:  # e.g. the set's tilt does not fit this simulator
         raise UsageError(f"params: {e}") from None
     d = _omct_out(res.to_dict(), args.units)
@@ -981,6 +996,11 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--criteria", default=None,
                    help="criterion bands: a JSON file (docs/omct.md) or a shipped name (example-illustrative, an "
                         "invented illustration, not ICAO); default none (in_band null)")
+    o.add_argument("--amplitudes", default=None, metavar="FILE",
+                   help="input amplitude table, JSON {\"<test 1..10>\": [12 values, one per frequency]} as the API's "
+                        "\"amplitudes\", always SI whatever --units (rad for tests 1-3, 7-8; m/s^2 of specific force "
+                        "for 4-6, 9-10; docs/omct.md); tests left out keep the defaults (default: min(1 deg, "
+                        "(10 deg/s^2)/w^2) rotational, 0.05 g * min(1, (w/2)^2) translational)")
     o.add_argument("--out", default=None, help="also write one CSV row per test and frequency to this file")
     o.add_argument("--pure-filter", action="store_true",
                    help="tilt, coordination, limiter and pilot offset off: tests 1-6 are then the paper's filter H(jw)")

@@ -307,3 +307,63 @@ def test_optimize_family_bad_input(files: tuple[str, ...], extra: tuple[str, ...
     p = run("optimize", *files, *extra, "--out", str(tmp_path / "x.json"))
     assert p.returncode == 2 and message in p.stderr, p.stderr
     assert not (tmp_path / "x.json").exists()
+
+
+# ------------------------------------------------------------------------ omct --amplitudes
+def test_omct_amplitudes_file_is_the_input_table(tmp_path: Path) -> None:
+    from motioncore.omct import FREQUENCIES_RAD_S, default_amplitude
+
+    deg = math.pi / 180.0
+    table = {"1": [10.0 * deg] * 12, "4": [0.02 * 9.80665] * 12}   # SI: rad for test 1, m/s^2 for test 4
+    f = tmp_path / "amps.json"
+    f.write_text(json.dumps(table))
+    p = run("omct", "--params", STANDARD, "--amplitudes", str(f), "--units", "si")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    t = {x["number"]: x for x in d["tests"]}
+    assert t[1]["amplitude"] == pytest.approx(table["1"], rel=1e-12)
+    assert t[4]["amplitude"] == pytest.approx(table["4"], rel=1e-12)
+    # tests 7 and 9 have no row: the defaults, not test 1's or test 4's table
+    assert t[7]["amplitude"] == pytest.approx([default_amplitude(7, w) for w in FREQUENCIES_RAD_S], rel=1e-12)
+    assert t[9]["amplitude"] == pytest.approx([default_amplitude(9, w) for w in FREQUENCIES_RAD_S], rel=1e-12)
+    # 10 deg of pitch at every frequency drives the pitch acceleration limiter (the defaults do not)
+    assert any(t[1]["nonlinear"][8:]) and not any(t[7]["nonlinear"])
+    assert any("limiter acceleration pitch" in r for r in t[1]["nonlinear_reasons"][-1])
+    # --units paper prints the same table in deg (the file is SI either way)
+    p = run("omct", "--params", STANDARD, "--amplitudes", str(f))
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["tests"][0]["amplitude"] == pytest.approx([10.0] * 12, rel=1e-12)
+
+
+def test_omct_help_documents_amplitudes() -> None:
+    p = run("omct", "--help")
+    assert p.returncode == 0
+    h = " ".join(p.stdout.split())
+    assert "--amplitudes FILE" in h and "SI" in h and "m/s^2" in h and "rad for tests 1-3, 7-8" in h
+    assert "default: min(1 deg" in h
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        ('{"11": [0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]}',
+         "amplitudes: unknown test number '11'"),
+        ('{"pitch": [0.01]}', "amplitudes: unknown test number 'pitch'"),
+        ('{"2": [0.01, 0.01]}', "amplitudes.2 must be a list of 12 amplitudes"),
+        ('{"2": 0.01}', "amplitudes.2 must be a list of 12 amplitudes"),
+        ('{"5": [0.1, 0.1, 0.1, -0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]}', "amplitudes.5[3] = -0.1"),
+        ('{"5": [0.1, 0.1, 0.1, true, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]}', "amplitudes.5[3] = True"),
+        ('{"5": [0.1, 0.1, 0.1, "x", 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]}', "m/s^2, at 0.398 rad/s"),
+        ("[0.01, 0.02]", "amplitudes must be a JSON object"),
+        ("{not json", "invalid JSON"),
+        (None, "No such file"),
+    ],
+)
+def test_omct_bad_amplitudes_exit_2_naming_the_field(tmp_path: Path, content: str | None, needle: str) -> None:
+    f = tmp_path / "amps.json"
+    if content is not None:
+        f.write_text(content)
+    p = run("omct", "--params", STANDARD, "--amplitudes", str(f))
+    assert p.returncode == 2, p.stdout
+    assert needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "Traceback" not in p.stderr and p.stdout == ""
