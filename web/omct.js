@@ -14,6 +14,7 @@ import { escapeHtml } from "./html.js";
 const DEBOUNCE_MS = 250;
 const BAND = "rgba(46, 160, 90, 0.16)";
 const BAND_LINE = "rgba(46, 140, 80, 0.55)";
+const LONE_HALF_WIDTH = 10 ** 0.04;   // a band at a lone frequency: a box of +-0.04 decade around it
 const GAIN_FLOOR = 1e-3;   // log-scale gain plot: smaller gains (e.g. exactly 0) sit on the floor
 // modified-Sinacori ellipses (domain 1.3): [a, b in deg] per boundary
 const ELLIPSES = {
@@ -161,7 +162,8 @@ export class OmctTab {
     const note = this.sec.querySelector("#omct-crit-note");
     note.hidden = !d.criteria;
     if (d.criteria) {
-      note.textContent = `Criteria "${d.criteria.name}"${d.criteria.illustrative ? " — an invented illustration of the file format, not an ICAO or published boundary" : ""}.`;
+      note.textContent = `Criteria "${d.criteria.name}"${d.criteria.illustrative ? " — an invented illustration of the file format, not an ICAO or published boundary" : ""}. ` +
+        "Phase bands are compared modulo 360°, so each is drawn shifted by whole turns to where the curve sits.";
     }
     await Plotly.react(this.bodeEl, figs.bode.data, figs.bode.layout, PLOT_CONFIG);
     await Plotly.react(this.kpEl, figs.kp.data, figs.kp.layout, PLOT_CONFIG);
@@ -191,17 +193,75 @@ function refs(i) {
   return i === 1 ? { x: "x", y: "y", xl: "xaxis", yl: "yaxis" } : { x: `x${i}`, y: `y${i}`, xl: `xaxis${i}`, yl: `yaxis${i}` };
 }
 
-function bandTraces(points, key, r, logFloor) {
-  const pts = points.filter((p) => p[key]);
+/** The polygon of a band over consecutive band points (a narrow box around a lone point). */
+function bandShape(run, lo, hi) {
+  if (run.length === 1) {
+    const w = run[0].frequency_rad_s;
+    return { x: [w / LONE_HALF_WIDTH, w, w * LONE_HALF_WIDTH, w * LONE_HALF_WIDTH, w, w / LONE_HALF_WIDTH],
+             y: [lo[0], lo[0], lo[0], hi[0], hi[0], hi[0]] };
+  }
+  const f = run.map((p) => p.frequency_rad_s);
+  return { x: [...f, ...f.slice().reverse()], y: [...lo, ...hi.slice().reverse()] };
+}
+
+function bandTrace(shape, r, name, extra = {}) {
+  return {
+    type: "scatter", mode: "lines", ...shape, fill: "toself", fillcolor: BAND, line: { color: BAND_LINE, width: 0.8 },
+    hoverinfo: "skip", xaxis: r.x, yaxis: r.y, name, meta: "criterion-band", ...extra,
+  };
+}
+
+function gainBandTraces(points, r) {
+  const pts = points.filter((p) => p.gain);
   if (!pts.length) return [];
-  const lo = pts.map((p) => (logFloor ? Math.max(p[key].lower, GAIN_FLOOR) : p[key].lower));
-  const hi = pts.map((p) => p[key].upper);
-  const f = pts.map((p) => p.frequency_rad_s);
-  return [{
-    type: "scatter", mode: "lines", x: [...f, ...f.slice().reverse()], y: [...lo, ...hi.slice().reverse()],
-    fill: "toself", fillcolor: BAND, line: { color: BAND_LINE, width: 0.8 }, hoverinfo: "skip",
-    xaxis: r.x, yaxis: r.y, name: "criterion", meta: "criterion-band",
-  }];
+  return [bandTrace(bandShape(pts, pts.map((p) => Math.max(p.gain.lower, GAIN_FLOOR)), pts.map((p) => p.gain.upper)),
+                    r, "criterion")];
+}
+
+// Phase bands are compared modulo 360 deg (motioncore.omct._in_band: in band when some phase + 360 n
+// lies in [lower, upper]), while the curves are unwrapped and may sit whole turns away from the
+// band's literal values. So each band point is drawn shifted by 360 n to the copy nearest to where a
+// curve (A, and B where it needs another turn) sits at that frequency: an in-band point then lies
+// inside its shaded band and an out-of-band point outside every band drawn at its frequency.
+// Consecutive band points with the same shift form one polygon; a lone point is a narrow box.
+
+/** The n of the band copy [lo + 360 n, hi + 360 n] nearest to phase ph (containing it when in band). */
+export function phaseShift(lo, hi, ph) {
+  const n0 = Math.ceil((ph - hi) / 360);   // smallest n with hi + 360 n >= ph
+  const dist = (n) => Math.max(0, lo + 360 * n - ph, ph - hi - 360 * n);
+  return dist(n0 - 1) < dist(n0) ? n0 - 1 : n0;
+}
+
+function phaseAt(curve, w) {
+  const k = curve.frequencies_rad_s.findIndex((f) => Math.abs(f / w - 1) < 0.01);
+  return k < 0 ? null : curve.phase_deg[k];
+}
+
+function phaseBandTraces(points, r, curves) {
+  const pts = points.filter((p) => p.phase_deg);
+  // shift(s) needed per band point: one per curve sitting on a different turn
+  const shifts = pts.map((p) => {
+    const need = new Set();
+    for (const c of curves) {
+      const ph = phaseAt(c, p.frequency_rad_s);
+      if (ph !== null) need.add(phaseShift(p.phase_deg.lower, p.phase_deg.upper, ph));
+    }
+    return need.size ? need : new Set([0]);
+  });
+  const all = [...new Set(shifts.flatMap((s) => [...s]))].sort((a, b) => a - b);
+  const out = [];
+  for (const n of all) {
+    let run = [];
+    const flush = () => {
+      if (!run.length) return;
+      const lo = run.map((p) => p.phase_deg.lower + 360 * n), hi = run.map((p) => p.phase_deg.upper + 360 * n);
+      out.push(bandTrace(bandShape(run, lo, hi), r, n ? `criterion (phase ${n > 0 ? "+" : ""}${360 * n}°)` : "criterion"));
+      run = [];
+    };
+    pts.forEach((p, i) => { if (shifts[i].has(n)) run.push(p); else flush(); });
+    flush();
+  }
+  return out;
 }
 
 function setTraces(t, color, hollow, r, rp, label, tag) {
@@ -251,9 +311,9 @@ export function bodeFigure(d, names = { a: "A", b: "B" }) {
     layout[rp.yl] = { domain: [top - gh - gap - ph, top - gh - gap], anchor: rp.x, gridcolor: "#eef1f5",
                       ticks: "outside", ticklen: 2, zerolinecolor: "#c9d1db", title: { text: "deg", standoff: 2, font: { size: 9.5 } } };
     const pts = bands[String(t.number)] ?? [];
-    data.push(...bandTraces(pts, "gain", r, true), ...bandTraces(pts, "phase_deg", rp, false));
-    data.push(...setTraces(t, COLORS.a, false, r, rp, names.a, "a"));
     const tb = d.compare?.tests?.[idx];
+    data.push(...gainBandTraces(pts, r), ...phaseBandTraces(pts, rp, tb ? [t, tb] : [t]));
+    data.push(...setTraces(t, COLORS.a, false, r, rp, names.a, "a"));
     if (tb) data.push(...setTraces(tb, COLORS.b, true, r, rp, names.b, "b"));
     const inb = (tt) => (tt.in_band ? tt.in_band.filter((v) => v !== null) : []);
     const ia = inb(t), ib = tb ? inb(tb) : [];
