@@ -215,7 +215,8 @@ def _leg_report(one: BatchSums, legs: LegLimits, margin: float,
            "binding": binding,
            "limits": {"length_m": list(legs.length), "velocity_m_s": legs.velocity,
                       "acceleration_m_s2": legs.acceleration},
-           "neutral_length_m": list(legs.neutral)}
+           "neutral_length_m": list(legs.neutral),
+           "min_margin": None}   # filled by evaluate() from the histories (the batch path has only sums)
     lines = []
     for k, leg in enumerate(LEGS):
         if stroke[k] > margin * (1 + 1e-12):
@@ -334,6 +335,18 @@ def _leg_times(result: DriveResult) -> dict[str, tuple[float, ...]] | None:
             for k, v in (("stroke", use), ("velocity", rate), ("acceleration", acc))}
 
 
+def _min_margin(result: DriveResult) -> dict[str, Any] | None:
+    """The smallest leg-stroke margin over the run and the settling tail: m, % of the stroke, leg, time."""
+    run, tail = result.leg_margin(), result.leg_margin(tail=True)
+    if run is None or tail is None or run.margin_m.size + tail.margin_m.size == 0:
+        return None
+    m = np.r_[run.margin_m, tail.margin_m]
+    j = int(np.argmin(m))
+    return {"m": float(m[j]), "pct": float(np.r_[run.margin_pct, tail.margin_pct][j]),
+            "leg": LEGS[int(np.r_[run.leg, tail.leg][j]) - 1], "time_s": float(np.r_[result.time, result.tail_time][j]),
+            "in_tail": bool(j >= run.margin_m.size)}
+
+
 def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArray | None = None,
              margin: float = 1.0, floors: tuple[float, ...] = DEFAULT_FLOORS,
              perception: PerceptionConfig | None = DEFAULT_PERCEPTION) -> Metrics:
@@ -358,6 +371,8 @@ def evaluate(result: DriveResult, weights: Mapping[str, float] | str | FloatArra
                           sim.position_limits(), margin, sim.limiter_mode == "operational",
                           neutral_tolerance_of(sim), sim.settling_tail_s, legs=leg_limits_of(sim),
                           when=_leg_times(result))
+    if m.legs is not None:
+        m = replace(m, legs={**m.legs, "min_margin": _min_margin(result)})
     if perception is None or result.time.size < 2:
         return m
     return replace(m, perceived=perceived_error(result.desired, result.produced, 1.0 / sim.rate_hz, w, perception))

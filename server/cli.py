@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import math
 import os
@@ -102,8 +103,10 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
     rad); the rows of the settling tail follow the run's, marked ``in_tail = 1`` (desired = rest).
 
     For a hexapod simulator the cab columns are the platform centroid's displacement from neutral and its
-    3-2-1 angles (converted from the drive's centre of rotation), and ``leg1 [m]`` .. ``leg6 [m]`` follow:
-    the actuator lengths, in metres in both unit systems (strokes are specified in metres)."""
+    3-2-1 angles (converted from the drive's centre of rotation); then at each step the smallest distance
+    of any leg to a length limit (``min leg margin [m]``, as % of the full stroke ``min leg margin [%]``,
+    negative beyond a limit) and that leg's number (``min margin leg [1-6]``); last ``leg1 [m]`` ..
+    ``leg6 [m]``, the actuator lengths.  Metres in both unit systems (strokes are specified in metres)."""
     import numpy as np
 
     from motioncore.hexapod import centroid_displacement
@@ -139,6 +142,10 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
         head.append(f"cab_{a} [{unit}]")
         cols.append(position[:, i] * ((1 / DEG if rot else 1 / FT) if paper else 1.0))
     if geo is not None:
+        run, rest_m = res.leg_margin(), res.leg_margin(tail=True)
+        head += ["min leg margin [m]", "min leg margin [%]", "min margin leg [1-6]"]
+        cols += [np.r_[run.margin_m, rest_m.margin_m], np.r_[run.margin_pct, rest_m.margin_pct],
+                 np.r_[run.leg, rest_m.leg]]
         legs = np.vstack([res.leg_length, res.tail_leg_length])
         for i in range(6):
             head.append(f"leg{i + 1} [m]")
@@ -825,7 +832,7 @@ def _add_optimize_batch_parser(sub: Any) -> None:
                         "(every member, tuning and held out, tuned on its own)")
     b.add_argument("--out", required=True, metavar="DIR",
                    help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")
-    b.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON")
+    b.add_argument("--simulator", default="vms", help=f"shipped name ({_shipped_simulators()}) or a simulator JSON")
     b.add_argument("--start", default=None, help="starting parameter set JSON (default the paper's illustrative set)")
     b.add_argument("--weights", default=None, help="E_MC weights, e.g. surge=10,sway=1 (default the paper's)")
     b.add_argument("--margin", type=_finite, default=1.0, help="fraction of each travel limit allowed (default 1.0)")
@@ -846,6 +853,22 @@ def _finite(s: str) -> float:
     if v != v or v in (float("inf"), float("-inf")):
         raise argparse.ArgumentTypeError(f"{s!r} is not finite")
     return v
+
+
+@functools.cache
+def _shipped_simulators() -> str:
+    """The shipped simulator names, from motioncore's data directory (without importing motioncore: the
+    parser stays quick), e.g. ``hexapod, hexapod-ffs, vms``."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.find_spec("motioncore")
+    names: list[str] = []
+    for loc in (spec.submodule_search_locations or []) if spec is not None else []:
+        data = Path(loc) / "data"
+        if data.is_dir():
+            names += [p.name[: -len(".sim.json")] for p in data.iterdir() if p.name.endswith(".sim.json")]
+    return ", ".join(sorted(set(names))) or "none found"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -879,7 +902,7 @@ def build_parser() -> argparse.ArgumentParser:
             d.add_argument("trajectory", nargs="*",
                            help="trajectory CSV (product section 3), or a foreign log with --mapping; two or more: "
                                 "a family, one set tuned for all of them (--robust); none with --group")
-        d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
+        d.add_argument("--simulator", default="vms", help=f"shipped name ({_shipped_simulators()}) or a simulator JSON (default vms)")
         d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
                                                       "(default: the canonical CSV)")
         d.add_argument("--units", choices=UNIT_SYSTEMS, default="paper",
@@ -958,7 +981,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tradeoff", help="the fidelity-margin curve: the optimum at a sweep of travel margins")
     t.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
     t.add_argument("--start", required=True, help="the user's parameter set JSON (start and per-axis reference)")
-    t.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod, hexapod-ffs) or a simulator JSON "
+    t.add_argument("--simulator", default="vms", help=f"shipped name ({_shipped_simulators()}) or a simulator JSON "
                                                      "(default vms)")
     t.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json")
     t.add_argument("--margins", default="0.6:1.0:0.05",
@@ -977,7 +1000,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     o = sub.add_parser("omct", help="Objective Motion Cueing Test: the ten frequency responses of a parameter set")
     o.add_argument("--params", required=True, help="parameter set JSON (product section 4)")
-    o.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
+    o.add_argument("--simulator", default="vms", help=f"shipped name ({_shipped_simulators()}) or a simulator JSON (default vms)")
     o.add_argument("--criteria", default=None,
                    help="criterion bands: a JSON file (docs/omct.md) or a shipped name (example-illustrative, an "
                         "invented illustration, not ICAO); default none (in_band null)")

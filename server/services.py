@@ -41,7 +41,7 @@ def decimate_indices(n: int, max_points: int) -> tuple[npt.NDArray[np.int64], in
 
 
 def decimate_minmax(time_s: FloatArray, series: Mapping[str, FloatArray],
-                    max_points: int) -> tuple[FloatArray, dict[str, FloatArray]]:
+                    max_points: int, follow: Mapping[str, str] | None = None) -> tuple[FloatArray, dict[str, FloatArray]]:
     """Min/max-preserving decimation of several series sharing one time axis.
 
     The samples are cut into ``max_points // 2`` equal buckets; each bucket yields two points,
@@ -55,6 +55,9 @@ def decimate_minmax(time_s: FloatArray, series: Mapping[str, FloatArray],
     time_s : (N,) s
     series : name -> (N,) values
     max_points : at most this many points per series in the result (>= 2)
+    follow : name -> the name of a series (decimated before it, in ``series``' order) whose picked
+        samples it takes instead of its own min / max (e.g. which leg has the smallest margin: the leg
+        at the sample where the margin is smallest)
     """
     n = int(time_s.size)
     if n <= max_points:
@@ -66,11 +69,17 @@ def decimate_minmax(time_s: FloatArray, series: Mapping[str, FloatArray],
     t_out[0::2] = time_s[starts]
     t_out[1::2] = time_s[np.minimum(starts + width - 1, n - 1)]
     out: dict[str, FloatArray] = {}
+    picks: dict[str, tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]] = {}
+    follow = follow or {}
     for k, v in series.items():
         vv = np.concatenate([v, np.full(pad, v[-1])]) if pad else v
         blk = vv.reshape(b, width)
-        imin = np.argmin(blk, axis=1)
-        imax = np.argmax(blk, axis=1)
+        if k in follow:
+            imin, imax = picks[follow[k]]
+        else:
+            imin = np.argmin(blk, axis=1)
+            imax = np.argmax(blk, axis=1)
+            picks[k] = (imin, imax)
         vmin = blk[np.arange(b), imin]
         vmax = blk[np.arange(b), imax]
         min_first = imin <= imax
@@ -245,6 +254,11 @@ class Services:
                 series[f"leg.{leg}"] = res.leg_length[:, j]
                 if res.tail_leg_length.shape[0] == res.tail_position.shape[0]:
                     tail[f"leg.{leg}"] = res.tail_leg_length[:, j]
+            # the smallest leg-stroke margin per step: m and % keep their minima; the leg follows the m picks
+            for part, lm in ((series, res.leg_margin()), (tail, res.leg_margin(tail=True))):
+                if lm is not None and (part is series or res.tail_leg_length.shape[0] == res.tail_position.shape[0]):
+                    part["margin.m"], part["margin.pct"] = lm.margin_m, lm.margin_pct
+                    part["margin.leg"] = lm.leg.astype(np.float64)
         compare: dict[str, Any] | None = None
         cres = None
         if req.get("compare") is not None:
@@ -264,11 +278,13 @@ class Services:
                         tail[f"cleg.{leg}"] = cres.tail_leg_length[:, j]
             compare = {"params": cparams.to_dict(), "metrics": metrics_dict(cmetrics),
                        "fidelity": fidelity_classes(cparams, res.simulator)}
-        t, dec = decimate_minmax(res.time, series, max_points)
+        margin_follow = {"margin.pct": "margin.m", "margin.leg": "margin.m"}
+        t, dec = decimate_minmax(res.time, series, max_points, margin_follow)
         n, nt = int(res.time.size), int(res.tail_time.size)
         # the tail at the run's density: as many points per second of tail as per second of run
         tail_points = max(10, min(max_points, int(round(max_points * nt / max(n, 1)))))
-        tt, tdec = decimate_minmax(res.tail_time, tail, tail_points) if nt else (res.tail_time, tail)
+        tt, tdec = (decimate_minmax(res.tail_time, tail, tail_points, margin_follow) if nt
+                    else (res.tail_time, tail))
 
         def group(prefix: str, d: Mapping[str, FloatArray] = dec) -> dict[str, FloatArray]:
             return {a: _series(d[f"{prefix}.{a}"]) for a in mc.AXES}
@@ -277,6 +293,12 @@ class Services:
             if f"{prefix}.{LEGS[0]}" not in d:
                 return None
             return {leg: _series(d[f"{prefix}.{leg}"]) for leg in LEGS}
+
+        def margin_series(d: Mapping[str, FloatArray]) -> dict[str, Any] | None:
+            if "margin.m" not in d:
+                return None
+            return {"m": _series(d["margin.m"]), "pct": _series(d["margin.pct"]),
+                    "leg": [int(v) for v in d["margin.leg"]]}
 
         t_end = float(res.time[-1]) if n else 0.0
         out: dict[str, Any] = {
@@ -306,7 +328,9 @@ class Services:
                                       "neutral": [float(v) for v in geo.neutral_lengths],
                                       "velocity_m_s": float(geo.leg_velocity_m_s),
                                       "acceleration_m_s2": float(geo.leg_acceleration_m_s2)},
-                           "units": {"length": "m", "limits": "m, m/s, m/s^2"}}
+                           "min_margin": margin_series(dec), "tail_min_margin": margin_series(tdec),
+                           "units": {"length": "m", "limits": "m, m/s, m/s^2",
+                                     "min_margin": "m | % of the full stroke | leg 1..6"}}
         if compare is not None:
             compare["produced"] = group("cproduced")
             compare["position"] = group("cposition")

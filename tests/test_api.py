@@ -333,6 +333,45 @@ def test_drive_on_a_hexapod_carries_the_leg_histories(client: httpx.Client, traj
     assert v["legs"] is None and v["compare"]["legs"] is None
 
 
+def test_drive_on_a_hexapod_carries_the_smallest_leg_margin(client: httpx.Client, traj_id: str) -> None:
+    req = {"trajectory": traj_id, "params": "paper-illustrative", "simulator": "hexapod"}
+    full = client.post("/api/drive", json=dict(req, max_points=200_000)).json()
+    legs = full["legs"]
+    lo, hi = legs["limits"]["min"], legs["limits"]["max"]
+    for part, key in (("length", "min_margin"), ("tail", "tail_min_margin")):
+        ln = np.column_stack([legs[part][f"leg{k}"] for k in range(1, 7)])
+        dist = np.minimum(ln - lo, hi - ln)           # by hand, from the leg histories and the limits
+        mm = legs[key]
+        np.testing.assert_allclose(mm["m"], dist.min(axis=1), atol=2e-6)
+        np.testing.assert_allclose(mm["pct"], 100 * dist.min(axis=1) / (hi - lo), atol=1e-3)
+        # the named leg has that smallest margin (the JSON rounds lengths: near-ties may name either leg)
+        named = dist[np.arange(dist.shape[0]), np.array(mm["leg"]) - 1]
+        np.testing.assert_allclose(named, dist.min(axis=1), atol=2e-6)
+        assert np.mean(np.array(mm["leg"]) == np.argmin(dist, axis=1) + 1) > 0.99
+    # the overall minimum agrees with the metrics
+    mmin = full["metrics"]["legs"]["min_margin"]
+    allm = np.r_[legs["min_margin"]["m"], legs["tail_min_margin"]["m"]]
+    assert mmin["m"] == pytest.approx(allm.min(), abs=1e-6)
+    assert mmin["leg"] == f"leg{np.r_[legs['min_margin']['leg'], legs['tail_min_margin']['leg']][np.argmin(allm)]}"
+    # decimated with the other series: same length as time, the minimum kept, and the leg named at a
+    # point is the leg that had that margin at full resolution
+    dec = client.post("/api/drive", json=dict(req, max_points=200)).json()
+    dm = dec["legs"]["min_margin"]
+    assert len(dm["m"]) == len(dm["pct"]) == len(dm["leg"]) == len(dec["time"]) < len(full["time"])
+    assert len(dec["legs"]["tail_min_margin"]["m"]) == len(dec["tail"]["time"])
+    assert min(dm["m"]) == pytest.approx(min(legs["min_margin"]["m"]), abs=1e-6)
+    tf = np.array(full["time"])
+    ln = np.column_stack([legs["length"][f"leg{k}"] for k in range(1, 7)])
+    dist = np.minimum(ln - lo, hi - ln)
+    td = dec["time"]
+    for j, (m, k) in enumerate(zip(dm["m"], dm["leg"], strict=True)):
+        b = j - j % 2                                   # each bucket gives two points, at its first and last time
+        inb = np.flatnonzero((tf >= td[b] - 1e-9) & (tf <= td[b + 1] + 1e-9))
+        at = inb[np.argmin(np.abs(dist[inb].min(axis=1) - m))]   # the sample of the bucket with that margin
+        assert abs(dist[at].min() - m) < 2e-6 and dist[at, k - 1] == pytest.approx(m, abs=2e-6), (j, m, k)
+    assert client.post("/api/drive", json=dict(req, simulator="vms")).json()["legs"] is None
+
+
 def test_drive_errors(client: httpx.Client, traj_id: str) -> None:
     r = client.post("/api/drive", json={"trajectory": "nope", "params": "paper-illustrative"})
     assert r.status_code == 404 and "nope" in r.json()["detail"]

@@ -89,6 +89,38 @@ def test_drive_on_a_hexapod_writes_leg_columns_that_match_the_pose(tmp_path: Pat
     np.testing.assert_allclose(hx.leg_lengths(at_centroid, cab), data[:, -6:], atol=2e-8)
 
 
+def test_drive_on_a_hexapod_writes_the_smallest_leg_margin(tmp_path: Path) -> None:
+    import motioncore as mc
+
+    out = tmp_path / "legs.csv"
+    run("drive", "sample_trajectories/b737_crosswind_takeoff.csv", "--params", STANDARD, "--simulator", "hexapod",
+        "--out", str(out))  # paper units: the leg columns stay in metres
+    head = out.read_text().splitlines()[0].split(",")
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    legs = data[:, [head.index(f"leg{i} [m]") for i in range(1, 7)]]
+    m = data[:, head.index("min leg margin [m]")]
+    pct = data[:, head.index("min leg margin [%]")]
+    which = data[:, head.index("min margin leg [1-6]")]
+    geo = mc.load_simulator("hexapod").hexapod
+    assert geo is not None
+    lo, hi = geo.leg_length_limits_m
+    # independently: the distance of each leg column to the nearer limit, the smallest per row
+    dist = np.minimum(legs - lo, hi - legs)
+    np.testing.assert_allclose(m, dist.min(axis=1), atol=2e-8)
+    np.testing.assert_allclose(pct, 100 * dist.min(axis=1) / (hi - lo), atol=1e-5)
+    assert np.array_equal(which, np.argmin(dist, axis=1) + 1)
+    assert data[:, head.index("in_tail [0/1]")].max() == 1      # the tail rows carry it too
+
+
+def test_drive_and_optimize_help_list_the_shipped_simulators() -> None:
+    import motioncore as mc
+
+    for cmd in ("drive", "optimize", "omct", "tradeoff", "optimize-batch"):
+        text = "".join(run(cmd, "--help").stdout.split())   # no whitespace: immune to argparse's wrapping
+        assert f"shippedname({','.join(mc.shipped_simulators())})" in text, cmd
+        assert "hexapod-ffs" in text
+
+
 def test_drive_units_paper_converts_rms_only() -> None:
     si = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "si").stdout)
     paper = json.loads(run("drive", PULSE, "--params", STANDARD, "--units", "paper").stdout)

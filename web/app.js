@@ -61,7 +61,7 @@ const fidelity = new FidelityCharts($("fid-translation"), $("fid-rotation"), onD
 const table = new ParamsTable($("ptable").querySelector("tbody"), onCellEdit);
 const overlays = new Overlays($("overlays"), (t) => viewer.seek(t, true));
 const travel = new TravelPlots($("travel"), (t) => viewer.seek(t, true));
-const legPlots = new LegPlots($("legs"), $("legs-card"), (t) => viewer.seek(t, true));
+const legPlots = new LegPlots($("legs"), $("legs-card"), (t) => viewer.seek(t, true), $("legs-margin"));
 table.attachExtras($("pextras").querySelector("tbody"));
 const metrics = new MetricsPanel({ chart: $("rms-chart"), table: $("rms-table"), emc: $("emc"), bars: $("travel-bars"),
                                    tail: $("tail-table"), violations: $("violations"), legs: $("leg-table") });

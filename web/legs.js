@@ -4,7 +4,9 @@
 // side of that leg's neutral length) and the neutral length (thin grey).  The tail after the run
 // is shaded like the cab travel plot (travel.js).  For a per-axis simulator (drive.legs null)
 // the card is hidden.  Lengths come in m from the server (drive.legs, docs/api.md) and are shown
-// in the page's length unit.
+// in the page's length unit.  Below the plot a readout gives the smallest leg-stroke margin of set
+// A (the nearest any leg comes to a length limit: length and % of the full stroke, which leg, when)
+// and its value at the cursor (drive.legs.min_margin / tail_min_margin); red within 5 %.
 
 import { toDisplay } from "./units.js";
 import { COLORS, GRID_ORDER, TimeGrid, axisRefs, gridLayout, line, tailBands } from "./plots.js";
@@ -17,11 +19,55 @@ const slot = (k) => GRID_ORDER[k];
 
 const len = (v, units) => toDisplay(v, "surge", "position", units);
 
+const NEAR_PCT = 5;   // red within 5 % of the stroke, as in the 3D view
+
+/** The smallest margin over run + tail and the series for the cursor readout, or null. */
+function marginSeries(drive) {
+  const mm = drive?.legs?.min_margin;
+  if (!mm || !mm.m?.length) return null;
+  const tm = drive.legs.tail_min_margin;
+  const withTail = tm && drive.tail?.time?.length === tm.m.length;
+  const t = withTail ? drive.time.concat(drive.tail.time) : drive.time;
+  const cat = (k) => (withTail ? mm[k].concat(tm[k]) : mm[k]);
+  const m = cat("m");
+  let j = 0;
+  for (let i = 1; i < m.length; i++) if (m[i] < m[j]) j = i;
+  return { t, m, pct: cat("pct"), leg: cat("leg"), min: j, tRun: drive.time[drive.time.length - 1] };
+}
+
 export class LegPlots extends TimeGrid {
-  constructor(el, card, onTime) {
+  constructor(el, card, onTime, readout = null) {
     super(el, onTime);
     this.card = card;
+    this.readout = readout;
     this.shown = false;
+    this.margin = null;
+    this.units = null;
+  }
+
+  /** The readout line: smallest margin over the run and the tail, and the margin at the cursor. */
+  showMargin() {
+    const r = this.readout;
+    const s = this.margin;
+    if (!r) return;
+    if (!s) { r.textContent = ""; r.hidden = true; return; }
+    const u = this.units;
+    const one = (i) => `${len(s.m[i], u).toFixed(3)} ${u.length} (${s.pct[i].toFixed(1)} % of the stroke), leg${s.leg[i]}`;
+    let k = 0;   // the sample at (or just before) the cursor
+    const tc = this.cursor ?? 0;
+    while (k + 1 < s.t.length && s.t[k + 1] <= tc) k++;
+    const j = s.min;
+    r.hidden = false;
+    r.dataset.minM = String(s.m[j]);
+    r.dataset.minLeg = String(s.leg[j]);
+    r.innerHTML = "";
+    const a = document.createElement("span");
+    a.className = s.pct[j] < NEAR_PCT ? "near" : "";
+    a.textContent = `Smallest leg margin (set A): ${one(j)} at ${s.t[j].toFixed(2)} s${s.t[j] > s.tRun ? " (settling tail)" : ""}`;
+    const b = document.createElement("span");
+    b.className = s.pct[k] < NEAR_PCT ? "near" : "";
+    b.textContent = ` · at the cursor: ${one(k)}`;
+    r.append(a, b);
   }
 
   /** Draws drive.legs, or hides the card when the simulator has no hexapod geometry. */
@@ -32,8 +78,13 @@ export class LegPlots extends TimeGrid {
       if (this.shown) { Plotly.purge(this.el); this.bound = false; }
       this.shown = false;
       this.tail = null;
+      this.margin = null;
+      this.showMargin();
       return Promise.resolve();
     }
+    this.margin = marginSeries(drive);
+    this.units = units;
+    this.showMargin();
     const wasHidden = this.card.hidden;
     this.card.hidden = false;
     this.shown = true;
@@ -85,6 +136,7 @@ export class LegPlots extends TimeGrid {
 
   setCursor(t) {
     this.cursor = t;
+    if (this.shown) this.showMargin();
     return this.shown ? super.setCursor(t) : Promise.resolve();
   }
 }

@@ -18,6 +18,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from ..hexapod import stroke_margin
 from ..params import ParameterSet, Simulator
 from ..trajectory import Trajectory
 from . import _kernel
@@ -41,10 +42,24 @@ from .config import (
     pack_config,
 )
 
-__all__ = ["DriveResult", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
+__all__ = ["DriveResult", "LegMargin", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
            "FLAG_VELOCITY", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
 
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LegMargin:
+    """Per step of a hexapod drive, the smallest leg-stroke margin (:func:`motioncore.hexapod.stroke_margin`).
+
+    margin_m : (N,) m, min over the legs of min(l - l_min, l_max - l); negative = beyond a limit
+    margin_pct : (N,) the same as % of the full stroke l_max - l_min
+    leg : (N,) int, the leg (1..6) with that margin
+    """
+
+    margin_m: FloatArray
+    margin_pct: FloatArray
+    leg: npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -69,7 +84,8 @@ class DriveResult:
     tail_limiter_flags : (Nt, 6)
     leg_length, leg_rate, leg_acceleration : (N, 6) for a hexapod simulator, the six legs' length (m),
         rate (m/s) and acceleration (m/s^2) over the run (empty (0, 6) otherwise);
-        ``tail_leg_length`` ... the same over the settling tail
+        ``tail_leg_length`` ... the same over the settling tail; :meth:`leg_margin` the smallest
+        leg-stroke margin at each step (m, % of the stroke, which leg)
     """
 
     time: FloatArray
@@ -104,6 +120,18 @@ class DriveResult:
     def position_limited(self) -> npt.NDArray[np.bool_]:
         """(N, 6) True where position limiting acted."""
         return np.asarray((self.limiter_flags & FLAG_POSITION) != 0)
+
+    def leg_margin(self, tail: bool = False) -> LegMargin | None:
+        """For a hexapod simulator, at each step of the run (or of the settling tail, ``tail=True``) the
+        smallest distance of any leg to one of its length limits; None for a per-axis simulator."""
+        geo = self.simulator.hexapod
+        if geo is None:
+            return None
+        ln = self.tail_leg_length if tail else self.leg_length
+        if ln.shape[0] == 0:
+            return LegMargin(np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64))
+        m, pct, leg = stroke_margin(geo, ln)
+        return LegMargin(m, pct, leg + 1)
 
     @property
     def final_position(self) -> FloatArray:

@@ -79,6 +79,16 @@ def test_leg_panel_and_leg_use_follow_the_simulator(page, mt_server) -> None:  #
     # the per-leg table: six legs, the binding one marked
     assert page.evaluate("document.querySelectorAll('#leg-table tbody tr').length") == 6
     assert "◆" in page.inner_text(f"#leg-table tr[data-leg='{b['leg']}']")
+    # the smallest leg-stroke margin readout below the panel: the minimum over run + tail of the series
+    mm = d["legs"]["min_margin"]["m"] + d["legs"]["tail_min_margin"]["m"]
+    legs_at = d["legs"]["min_margin"]["leg"] + d["legs"]["tail_min_margin"]["leg"]
+    j = min(range(len(mm)), key=mm.__getitem__)
+    ro = page.evaluate("""() => { const r = document.getElementById('legs-margin');
+      return { hidden: r.hidden, text: r.innerText, m: Number(r.dataset.minM), leg: Number(r.dataset.minLeg),
+               near: r.querySelector('span').classList.contains('near') }; }""")
+    assert not ro["hidden"] and ro["m"] == pytest.approx(mm[j], abs=1e-9) and ro["leg"] == legs_at[j]
+    assert f"leg{legs_at[j]}" in ro["text"] and f"{mm[j] / FT:.3f}" in ro["text"], ro["text"]
+    assert ro["near"] is (100 * mm[j] / (lim["max"] - lim["min"]) < 5)
     shot(page, "hexapod_dashboard")
 
     # back to the per-axis simulator: the panel and the leg use go away
@@ -88,4 +98,5 @@ def test_leg_panel_and_leg_use_follow_the_simulator(page, mt_server) -> None:  #
     assert page.evaluate(PANEL)["visible"] is False
     assert "binding" not in page.inner_text("#emc")
     assert page.evaluate("document.getElementById('leg-table').hidden") is True
+    assert page.evaluate("document.getElementById('legs-margin').hidden") is True
     assert page.mt_log.problems() == []
