@@ -261,8 +261,22 @@ class ViewerTime(BaseModel):
     t: float = Field(ge=0.0)
 
 
+class ViewerScene3D(BaseModel):
+    """What the 3D view draws now (docs/api.md, '3D viewer')."""
+
+    simulator: str
+    envelope: str              # "box" (± position limits) | "hexapod" (reachable workspace)
+    envelope_segments: int
+    legs: bool                 # the six legs are drawn
+    seq: int                   # the scene request it came from (0: the start-up scene)
+
+
 class ViewerState(BaseModel):
     t: float
     playing: bool
     duration: float
     loaded: bool = False
+    trajectory: str | None = None
+    params: str | None = None
+    simulator: str | None = None
+    scene: ViewerScene3D | None = None

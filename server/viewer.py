@@ -1,7 +1,7 @@
 """The 3D cab viewer: a viser scene beside the FastAPI app.
 
 Scene: the simulator's translational travel envelope as 12 line segments (a box of ±position
-limits), the cab as a frame ``/cab`` with a box child; the page has the one play/pause and time
+limits; for a hexapod the reachable workspace and the six legs), the cab as a frame ``/cab`` with a box child; the page has the one play/pause and time
 control (``set_playing`` / ``set_time``); viser's own panel is minimised.  ``load_scene`` runs the drive and keeps cab positions and attitudes
 at :data:`FPS`; ``set_time`` moves the cab; the page polls ``state`` to keep its cursor in step.
 
@@ -12,7 +12,11 @@ right becomes viser's −y (left is +y) and down becomes −z.  A rotation R bec
 C = diag(1, −1, −1); for a quaternion (w, x, y, z) that is (w, x, −y, −z).
 
 viser runs in its own thread with its own event loop; GUI callbacks run on viser's threads, so
-shared state is guarded by a lock and nothing here touches FastAPI objects.
+shared state is guarded by a lock and nothing here touches FastAPI objects.  Scene loads are
+ticketed in arrival order (:meth:`CabViewer.request_scene`): one overtaken by a newer request is
+dropped, and a load swaps the frames and redraws under the lock, so two quick simulator switches end on
+the last one, never on a mix.  ``state()["scene"]`` says what is drawn (simulator, envelope kind and
+segment count, legs shown).
 """
 
 from __future__ import annotations
@@ -97,6 +101,12 @@ class CabViewer:
         self._frames_leg_rgb: npt.NDArray[np.uint8] | None = None
         self._legs_drawn = False
         self._scene_info: dict[str, Any] = {}
+        # scene requests in arrival order: a load that a newer request has overtaken is dropped, so the
+        # scene always ends on the last one asked for, whatever order concurrent loads finish in
+        self._requested = 0
+        self._applied = 0
+        self._drawn: dict[str, Any] = {"simulator": "vms", "envelope": "box", "envelope_segments": 12, "legs": False,
+                                       "seq": 0}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -159,13 +169,20 @@ class CabViewer:
             log.debug("viser panel not minimised: %s", e)
 
     # scene -----------------------------------------------------------------------------
-    def _envelope(self, limits: FloatArray, geo: Any = None) -> None:
+    def request_scene(self) -> int:
+        """A ticket for a scene load, taken when the request arrives (before it waits for a thread)."""
+        with self._lock:
+            self._requested += 1
+            return self._requested
+
+    def _envelope(self, limits: FloatArray, geo: Any = None, hexapod_seg: FloatArray | None = None) -> int:
         """The travel envelope as orange lines: the box of ± position limits (12 edges), or for a
-        hexapod the reachable translational workspace at neutral attitude (radial bisection)."""
+        hexapod the reachable translational workspace at neutral attitude (radial bisection; viser axes,
+        ``hexapod_seg`` if already computed).  Returns the number of segments drawn."""
         seg = envelope_segments(limits)
         lx, ly, lz = (float(v) for v in limits[:3])
         if geo is not None:
-            seg = core_to_viser_position(envelope_segments_hexapod(geo))
+            seg = core_to_viser_position(envelope_segments_hexapod(geo)) if hexapod_seg is None else hexapod_seg
             lx, ly = (float(v) for v in np.max(np.abs(seg[..., :2]), axis=(0, 1)))
             lz = float(np.max(-seg[..., 2]))
         self.server.scene.add_line_segments("/envelope", points=seg, colors=(230, 120, 20),
@@ -174,10 +191,20 @@ class CabViewer:
         self.server.scene.add_grid("/envelope_floor", width=2 * lx, height=2 * ly, cell_size=max(0.25, lx / 4),
                                    position=(0.0, 0.0, -lz), cell_color=(205, 210, 218),
                                    section_color=(170, 176, 188))
+        return int(seg.shape[0])
 
     def load_scene(self, traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulator,
-                   info: dict[str, Any] | None = None) -> dict[str, Any]:
-        """Run the drive and show it: frames at :data:`FPS`, envelope of ``sim``; the cab goes to t = 0."""
+                   info: dict[str, Any] | None = None, ticket: int | None = None) -> dict[str, Any]:
+        """Run the drive and show it: frames at :data:`FPS`, envelope of ``sim``; the cab goes to t = 0.
+
+        ``ticket`` (:meth:`request_scene`, taken when the request arrived; a new one if None): a load
+        overtaken by a newer request is not drawn (the state returned is the scene as it stands).
+        """
+        if ticket is None:
+            ticket = self.request_scene()
+        with self._lock:
+            if ticket < self._requested:   # a newer scene was asked for: it will answer for this one
+                return self.state()
         res = mc.drive(traj, params, sim)
         t0 = float(res.time[0])
         tt = res.time - t0
@@ -192,7 +219,13 @@ class CabViewer:
             fpose = np.hstack([pos, ang])
             legs = core_to_viser_position(leg_segments(sim.hexapod, fpose))
             rgb = leg_colours(sim.hexapod, mc.hexapod.leg_lengths(sim.hexapod, fpose))
-        with self._lock:
+        env_geo = sim.hexapod
+        if env_geo is not None:
+            env_seg = core_to_viser_position(envelope_segments_hexapod(env_geo))   # before the lock: the bisection
+        with self._lock:   # frames and drawing under one lock: two loads cannot interleave their writes
+            if ticket <= self._applied or ticket < self._requested:
+                return self.state()
+            self._applied = ticket
             self._frames_legs, self._frames_leg_rgb = legs, rgb
             self._frames_t, self._frames_pos, self._frames_wxyz = ft, core_to_viser_position(pos), wxyz
             self._duration = duration
@@ -200,11 +233,19 @@ class CabViewer:
             self._playing = False
             self._t = 0.0
             self._scene_info = dict(info or {})
-        new_limits = sim.position_limits()
-        reaim = not np.allclose(new_limits[:3], self._limits[:3])
-        self._limits = new_limits
+            new_limits = sim.position_limits()
+            reaim = not np.allclose(new_limits[:3], self._limits[:3])
+            self._limits = new_limits
+            self._draw_scene(sim, new_limits, env_seg if env_geo is not None else None, ticket)
+            self._show_locked(0.0)
+        if reaim:
+            for client in self.server.get_clients().values():
+                self._aim(client)
+        return self.state()
+
+    def _draw_scene(self, sim: mc.Simulator, new_limits: FloatArray, env_seg: FloatArray | None, ticket: int) -> None:
         with self.server.atomic():
-            self._envelope(new_limits, sim.hexapod)
+            n_env = self._envelope(new_limits, sim.hexapod, env_seg)
             # a hexapod's cab is drawn as its moving platform (a thin slab over the platform joints, at the
             # centroid, which sits -c below the centre of rotation), so legs and envelope stay visible
             if sim.hexapod is not None:
@@ -216,18 +257,19 @@ class CabViewer:
             else:
                 self.server.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=CAB_DIMENSIONS_M,
                                           opacity=0.85)
-        if reaim:
-            for client in self.server.get_clients().values():
-                self._aim(client)
-        self._show(0.0)
-        return self.state()
+        self._drawn = {"simulator": sim.name, "envelope": "hexapod" if sim.hexapod is not None else "box",
+                       "envelope_segments": n_env, "legs": self._legs_drawn, "seq": ticket}
 
     def _show(self, t: float) -> None:
+        # under the lock: a frame of the previous scene (the playback thread) cannot land after a new load
         with self._lock:
-            i = int(np.clip(round(t * FPS), 0, self._frames_t.size - 1))
-            p, q = self._frames_pos[i], self._frames_wxyz[i]
-            legs = None if self._frames_legs is None else self._frames_legs[i]
-            rgb = None if self._frames_leg_rgb is None else self._frames_leg_rgb[i]
+            self._show_locked(t)
+
+    def _show_locked(self, t: float) -> None:
+        i = int(np.clip(round(t * FPS), 0, self._frames_t.size - 1))
+        p, q = self._frames_pos[i], self._frames_wxyz[i]
+        legs = None if self._frames_legs is None else self._frames_legs[i]
+        rgb = None if self._frames_leg_rgb is None else self._frames_leg_rgb[i]
         with self.server.atomic():
             self._cab.position = np.asarray(p, dtype=np.float64)
             self._cab.wxyz = np.asarray(q, dtype=np.float64)
@@ -256,8 +298,9 @@ class CabViewer:
 
     def state(self) -> dict[str, Any]:
         with self._lock:
+            scene = dict(self._drawn, legs=self._legs_drawn)
             return {"t": round(self._t, 4), "playing": self._playing, "duration": self._duration,
-                    "loaded": self._loaded, **self._scene_info}
+                    "loaded": self._loaded, **self._scene_info, "scene": scene}
 
     def _run(self) -> None:
         last = time.monotonic()

@@ -509,8 +509,14 @@ subscribe(["drive", "units"], function drawn() { drawDrive(); });
 // the release: while a point is held or a newer answer is on its way it waits, and drawPanels()
 // re-runs it.  A drive for another simulator than the one chosen hides it until that one's answer.
 let legsStale = false;
+const HINT_BOX = "Orange box: travel envelope (± position limits). Bars: |position| / limit now; red within 5 % of a limit.";
+const HINT_HEXAPOD = "Orange mesh: reachable envelope of the platform from neutral (level, every leg within its stroke). " +
+  "Legs coloured by stroke use (grey-blue to amber), red within 5 % of a length limit. " +
+  "Bars: |position| / per-axis limit now (for reference; the legs are the limits).";
 subscribe(["drive", "units", "sim"], function legs() {
   const d = S.drive;
+  // the 3D view's legend follows what the viewer draws for this simulator (hexapod: legs + workspace)
+  if (d && d.simulatorId === S.sim) $("viewer-hint").textContent = d.legs ? HINT_HEXAPOD : HINT_BOX;
   if (!d || d.simulatorId !== S.sim) { legsStale = false; legPlots.render(null, S.units); return; }
   if (fidelity.dragging || driveClient.busy) { legsStale = true; return; }
   legsStale = false;

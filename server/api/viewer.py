@@ -36,13 +36,14 @@ async def viewer_info(st: StateDep, request: Request) -> dict[str, Any]:
 async def viewer_scene(st: StateDep, body: ViewerScene) -> dict[str, Any]:
     """Load the cab motion of (trajectory, params, simulator) into the viewer; the cab goes to t = 0."""
     v = _viewer(st)
+    ticket = v.request_scene()   # in arrival order, before the request waits for a heavy thread
 
     def load() -> dict[str, Any]:
         traj = st.services.trajectories.get(body.trajectory)
         params = st.services.parameter_set(body.params)
         sim = st.services.simulator(body.simulator)
         return v.load_scene(traj, params, sim, {"trajectory": body.trajectory, "params": params.name,
-                                                "simulator": sim.name})
+                                                "simulator": sim.name}, ticket)
 
     return await run_heavy(load)
 
