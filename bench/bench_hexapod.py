@@ -16,7 +16,9 @@ times wander; the ratios are what count):
    on a quiet machine is recorded in bench/results/optimize.json: the hexapod's wall time scaled by
    (recorded yardstick / yardstick now) estimates it on a quiet machine.  Target <= 3 s.
 
-Run: .venv/bin/python bench/bench_hexapod.py
+Run: .venv/bin/python bench/bench_hexapod.py            (measure; records the git commit and the load average)
+     .venv/bin/python bench/bench_hexapod.py --table    (print the docs/hexapod.md 'Figures' table from the JSON)
+     .venv/bin/python bench/bench_hexapod.py --write-docs   (write it into docs/hexapod.md between its markers)
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -58,8 +61,82 @@ def interleaved(fns: dict[str, Any], repeats: int) -> dict[str, list[float]]:
     return out
 
 
+def git_commit() -> dict[str, Any]:
+    """The commit measured and whether the tree had uncommitted changes (None: not a git checkout)."""
+    def git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": git("rev-parse", "HEAD"), "dirty": None if status is None else bool(status)}
+
+
+def _fmt_load(v: Any) -> str:
+    return "/".join(f"{x:.1f}" for x in v) if v else "not recorded"
+
+
+def table(res: dict[str, Any]) -> str:
+    """The 'Figures' table of docs/hexapod.md, from a saved result (bench/results/hexapod.json)."""
+    d, b, o = res["drive_10k_steps"], res["batch_40_sets_b737"], res["optimize_b737_hexapod"]
+    legs, box, y = o["legs"], o["box"], o["yardstick_vms_shuttle"]
+    g = res.get("git") or {}
+    commit = (g["commit"][:10] if g.get("commit") else "not recorded") + (" (uncommitted changes)" if g.get("dirty") else "")
+    load = res.get("load_average") or {}
+    walls = ", ".join(f"{v:.2f}" for v in legs["wall_s"])
+    rows = [
+        f"Commit {commit}; machine {res.get('machine', '?')}; load average (1/5/15 min) at start "
+        f"{_fmt_load(res.get('load_average_at_start'))}, at the end {_fmt_load(res.get('load_average_at_end'))}"
+        + ("; per phase " + ", ".join(f"{k} {_fmt_load(v)}" for k, v in load.items()) if load else "") + ".",
+        "",
+        "| what | measured | target |",
+        "|---|---|---|",
+        f"| drive + leg kinematics (kernel), 10,000 steps, vs the drive alone, min / median ratio | "
+        f"{d['ratio_kernel_legs_min']:.2f} × / {d['ratio_kernel_legs_median']:.2f} × | ≤ {d['target_ratio']:g} × |",
+        f"| drive alone, then `hexapod.leg_kinematics` (numpy), min / median ratio | "
+        f"{d['ratio_numpy_pass_min']:.1f} × / {d['ratio_numpy_pass_median']:.1f} × | — |",
+        f"| optimiser batch, 40 sets, B737, legs vs box, min / median ratio | "
+        f"{b['ratio_min']:.2f} × / {b['ratio_median']:.2f} × | — |",
+        f"| hexapod optimisation of the B737 JSBSim sample ({legs['evaluations']:,} drives) after a warm-up, "
+        f"{len(legs['wall_s'])} repeats, min / median (all) | {legs['wall_s_min']:.2f} / {legs['wall_s_median']:.2f} s "
+        f"({walls}) | ≤ {o['target_wall_s']:g} s |",
+        f"| … the same with the per-axis box, min / median | {box['wall_s_min']:.2f} / {box['wall_s_median']:.2f} s | |",
+        f"| … the vms Shuttle yardstick (bench_optimize.py; {y['recorded_quiet_wall_s_min']:.2f} s recorded on a "
+        f"quiet machine), min | {min(y['wall_s']):.2f} s | |",
+        f"| hexapod optimisation scaled to a quiet machine (min × recorded / yardstick min) | "
+        f"{o['legs_wall_s_min_scaled_to_quiet_machine']:.2f} s | ≤ {o['target_wall_s']:g} s |",
+        f"| re-driven on the hexapod: legs optimum / box optimum feasible in leg space, max stroke use | "
+        f"{legs['feasible_in_leg_space']} / {box['feasible_in_leg_space']}, "
+        f"{legs['max_leg_stroke_use']:.3f} / {box['max_leg_stroke_use']:.3f} | |",
+    ]
+    return "\n".join(rows)
+
+
+DOC = ROOT / "docs" / "hexapod.md"
+BEGIN = "<!-- figures: begin (written by bench/bench_hexapod.py --write-docs from bench/results/hexapod.json) -->"
+END = "<!-- figures: end -->"
+
+
+def write_docs(res: dict[str, Any]) -> None:
+    """Replace the block between BEGIN and END in docs/hexapod.md by :func:`table` of ``res``."""
+    text = DOC.read_text(encoding="utf-8")
+    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
+    DOC.write_text(text[:i] + "\n" + table(res) + "\n" + text[j:], encoding="utf-8")
+
+
 def main() -> None:
-    res: dict[str, Any] = {"machine": os.uname().machine, "load_average_at_start": os.getloadavg()}
+    if "--table" in sys.argv[1:] or "--write-docs" in sys.argv[1:]:
+        saved = json.loads((ROOT / "bench" / "results" / "hexapod.json").read_text())
+        if "--write-docs" in sys.argv[1:]:
+            write_docs(saved)
+            print(f"wrote the figures into {DOC}")
+        else:
+            print(table(saved))
+        return
+    res: dict[str, Any] = {"machine": os.uname().machine, "git": git_commit(), "load_average_at_start": os.getloadavg(),
+                           "load_average": {}}
     hexa = mc.load_simulator("hexapod")
     assert hexa.hexapod is not None
     box = replace(hexa, hexapod=None)
@@ -92,6 +169,7 @@ def main() -> None:
                                     / statistics.median(runs["drive_alone"]))
     d["target_ratio"] = 1.5
     res["drive_10k_steps"] = d
+    res["load_average"]["after_drive_10k"] = os.getloadavg()
     print("drive 10k:", json.dumps(d, indent=1))
 
     # 2. the optimiser's batch ----------------------------------------------------------------
@@ -103,6 +181,7 @@ def main() -> None:
     b["ratio_min"] = min(runs["batch_legs"]) / min(runs["batch_box"])
     b["ratio_median"] = statistics.median(runs["batch_legs"]) / statistics.median(runs["batch_box"])
     res["batch_40_sets_b737"] = b
+    res["load_average"]["after_batch"] = os.getloadavg()
     print("batch:", json.dumps(b, indent=1))
 
     # 3. a hexapod optimisation of a JSBSim sample ---------------------------------------------
@@ -139,6 +218,7 @@ def main() -> None:
     opt["target_wall_s"] = 3.0
     opt["wall_ratio_legs_over_box_min"] = min(walls["legs"]) / min(walls["box"])
     res["optimize_b737_hexapod"] = opt
+    res["load_average"]["after_optimize"] = os.getloadavg()
     res["load_average_at_end"] = os.getloadavg()
     res["note"] = ("shared 2-core VM with other jobs running (see load averages): absolute times wander by 2x and "
                    "more; the side-by-side ratios are the figures to read")

@@ -10,6 +10,7 @@ Run from the repository root::
     .venv/bin/python examples/03_hexapod.py                  # the B737 take-off (JSBSim), table only
     .venv/bin/python examples/03_hexapod.py --all            # also the other flown samples
     .venv/bin/python examples/03_hexapod.py --plot           # also docs/img/hexapod_box_vs_legs.png
+    .venv/bin/python examples/03_hexapod.py --excursions     # the excursion table of docs/hexapod.md
 
 The plot needs matplotlib (not a project dependency), imported only with ``--plot``.
 """
@@ -114,6 +115,37 @@ def plot(row: dict[str, Any], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+# the vendor-class single-axis excursions of domain section 9.3 (6DOF2000E class): [negative, positive]
+VENDOR_CLASS = {"surge": (0.241, 0.259), "sway": (0.259, 0.259), "heave": (0.178, 0.178),
+                "roll": (21.0, 21.0), "pitch": (22.0, 22.0), "yaw": (22.0, 22.0)}   # m, deg
+
+
+def excursion_table() -> str:
+    """The markdown table of docs/hexapod.md ('Shipped'): the shipped ``hexapod``'s single-axis
+    excursions (motioncore.hexapod.single_axis_excursions) against the vendor class, and the worst
+    relative error per axis."""
+    geo = mc.load_simulator("hexapod").hexapod
+    assert geo is not None
+    ex = hx.single_axis_excursions(geo)
+    lines = ["| axis | vendor class (§9.3) | this geometry (−/+) | worst error |", "|---|---|---|---|"]
+    for i, axis in enumerate(mc.AXES):
+        rot = i >= 3
+        got = np.degrees(ex[i]) if rot else ex[i]
+        ref = np.array(VENDOR_CLASS[axis])
+        err = float(np.max(np.abs(got - ref) / ref)) * 100
+        u, f = ("°", "{:.1f}") if rot else (" m", "{:.3f}")
+        vendor = (f"±{f.format(ref[0])}{u}" if ref[0] == ref[1]
+                  else f"−{f.format(ref[0])} / +{f.format(ref[1])}{u}")
+        if abs(got[0] - got[1]) < 0.5 * 10 ** (-1 if rot else -3):
+            mine = f"±{f.format(got[0])}{u}"
+        elif axis == "heave":   # z down: negative heave is up
+            mine = f"−{f.format(got[0])} (up) / +{f.format(got[1])} (down){u}"
+        else:
+            mine = f"−{f.format(got[0])} / +{f.format(got[1])}{u}"
+        lines.append(f"| {axis} | {vendor} | {mine} | {err:.1f} % |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--all", action="store_true", help="also the other flown samples")
@@ -122,7 +154,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ap.add_argument("--write-sets", action="store_true",
                     help="write the first trajectory's two optimised sets to sample_trajectories/"
                          "<name>_hexapod_{box,legs}.json (checked by tests/test_hexapod.py)")
+    ap.add_argument("--excursions", action="store_true",
+                    help="print only the single-axis excursion table of docs/hexapod.md (no optimisation)")
     args = ap.parse_args(argv)
+    if args.excursions:
+        print(excursion_table())
+        return []
     names = list(SAMPLES) if args.all else ["b737_crosswind_takeoff"]
     rows = [compare(n) for n in names]
     print(table(rows))

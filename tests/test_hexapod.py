@@ -336,3 +336,43 @@ def test_the_box_optimum_overdrives_a_leg_where_the_leg_optimum_fits() -> None:
     assert max(on_legs.legs["stroke"].values()) > 1.1                  # ... but a leg beyond its end stop
     assert all(v <= 1.0 for a, v in on_legs.travel.items() if a in mc.AXES)
     assert mc.evaluate(mc.drive(tr, leg_set, HEX)).feasible
+
+
+def test_docs_excursion_table_is_what_the_code_gives() -> None:
+    """docs/hexapod.md's excursion table is the output of examples/03_hexapod.py --excursions (computed from
+    the shipped geometry, not hand-typed)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("hexapod_example", root / "examples" / "03_hexapod.py")
+    assert spec is not None and spec.loader is not None
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    doc = [ln.strip() for ln in (root / "docs" / "hexapod.md").read_text(encoding="utf-8").splitlines()]
+    table = ex.excursion_table().splitlines()
+    i = doc.index(table[0])
+    assert doc[i:i + len(table)] == table
+    # and the errors it prints are the relative errors of the excursions against the vendor class
+    e = hx.single_axis_excursions(GEO)
+    worst = [float(row.split("|")[4].strip().rstrip(" %")) for row in table[2:]]
+    vendor = np.array([ex.VENDOR_CLASS[a] for a in mc.AXES]) * np.array([1, 1, 1, D, D, D])[:, None]
+    assert worst == pytest.approx(np.max(np.abs(e - vendor) / vendor, axis=1) * 100, abs=0.05)
+
+
+def test_docs_figures_are_the_saved_benchmark() -> None:
+    """docs/hexapod.md 'Figures' is bench_hexapod.table() of bench/results/hexapod.json (re-run the benchmark,
+    then `bench/bench_hexapod.py --write-docs`)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("bench_hexapod", root / "bench" / "bench_hexapod.py")
+    assert spec is not None and spec.loader is not None
+    b = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(b)
+    text = (root / "docs" / "hexapod.md").read_text(encoding="utf-8")
+    block = text[text.index(b.BEGIN) + len(b.BEGIN):text.index(b.END)].strip()
+    saved = json.loads((root / "bench" / "results" / "hexapod.json").read_text())
+    assert block == b.table(saved)
+    assert f"{saved['drive_10k_steps']['ratio_kernel_legs_min']:.2f} ×" in block
