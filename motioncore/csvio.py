@@ -107,7 +107,10 @@ class TrajectoryError(ValueError):
         self.row = row
         self.column = column
         self.fix = fix
-        self.more: tuple[TrajectoryError, ...] = tuple(p for m in more for p in m.problems)
+        # fresh single-problem copies: a raised error's traceback (and the frames, with the arrays of a
+        # refused parse, it holds) is not kept alive by the error that combines it
+        self.more: tuple[TrajectoryError, ...] = tuple(
+            TrajectoryError(p.problem, row=p.row, column=p.column, fix=p.fix) for m in more for p in m.problems)
         msg = self.single_message()
         if self.more:
             shown = [m.single_message() for m in self.more[: _SHOWN_PROBLEMS - 1]]

@@ -423,10 +423,13 @@ def import_log(data: Source, mapping: str | os.PathLike[str] | Mapping[str, obje
                 header_probs[0] = TrajectoryError(p.problem, row=p.row, column=p.column, fix=f"{p.fix}; {hint}")
         return Layout(tuple(idx[ch] for ch in _CHANNELS if ch in idx), exact_width=False, empty_ok=True)
 
+    failed: TrajectoryError | None = None
     try:
         table = read_table(data, layout, max_bytes=max_bytes, max_rows=max_rows, reader=reader)
     except TrajectoryError as e:
-        raise TrajectoryError.combine([*header_probs, e]) from None
+        failed = TrajectoryError.combine([*header_probs, e])
+    if failed is not None:  # raised outside the handler: no __context__ keeping the reader's frames
+        raise failed
     present = [ch for ch in _CHANNELS if ch in idx]
     names = table.names
     values, lines = table.values, table.lines
@@ -473,12 +476,16 @@ def import_log(data: Source, mapping: str | os.PathLike[str] | Mapping[str, obje
             table_v[:, k] *= cm.scale
             warn.append(f"column {source[ch]!r} multiplied by {cm.scale:g} (mapping scale)")
     rename = dict(zip(canon, (source[ch] for ch in _CHANNELS), strict=True))
+    failed = None
     try:
         traj = from_table(canon, table_v, name=name, line_numbers=lines, warnings=warn,
                           rate_window_s=m.rate_smoothing_s, header_row=table.header.line,
                           max_accel_g=max_accel_g, max_angular_accel_deg_s2=max_angular_accel_deg_s2, consume=True)
     except TrajectoryError as e:
-        raise e.with_columns(lambda c: rename.get(c, c)) from None
+        failed = e.with_columns(lambda c: rename.get(c, c))
+    if failed is not None:  # as above: the table's arrays are not kept by the error
+        del table_v, values, table
+        raise failed
     msgs = []
     for w in traj.warnings:
         for c, s in rename.items():

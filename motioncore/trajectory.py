@@ -127,14 +127,16 @@ def parse_trajectory(
         seen.append(h)
         return Layout(tuple(range(len(h.cells))), exact_width=True, empty_ok=False)
 
+    combined: TrajectoryError | None = None
     try:
         table = read_table(data, layout, max_bytes=max_bytes, max_rows=max_rows, reader=reader)
     except TrajectoryError as e:
-        if seen:  # what is wrong with the header too, in the same message
-            probs = header_problems(seen[0].cells, header_row=seen[0].line, missing_fix=_hint(seen[0]))
-            if probs:
-                raise TrajectoryError.combine([*probs, e]) from None
-        raise
+        probs = header_problems(seen[0].cells, header_row=seen[0].line, missing_fix=_hint(seen[0])) if seen else []
+        if not probs:
+            raise
+        combined = TrajectoryError.combine([*probs, e])  # what is wrong with the header too, in one message
+    if combined is not None:  # raised outside the handler: no __context__ keeping the reader's frames
+        raise combined
     head = table.header
     warn = [] if head.delimiter == "," else [f"columns are separated by {delimiter_name(head.delimiter)}, not commas"]
     return from_table(list(head.cells), table.values, name=name, line_numbers=table.lines, warnings=warn,

@@ -7,20 +7,27 @@ off glibc:
 
 * :func:`configure_allocator` fixes the mmap threshold (1 MiB) at server start, so every large
   array is its own mapping and is unmapped when freed;
-* :func:`release_memory` calls ``malloc_trim(0)`` after a large request, returning free pages of
-  every arena.
+* :func:`release_memory` runs ``gc.collect()`` (a refused parse's frames can sit in a reference
+  cycle with the arrays they hold) and then ``malloc_trim(0)`` after a large request, returning free
+  pages of every arena.
+
+And :func:`drop_frames`: an exception that travels on after a large parse (a refusal, a store fault)
+must not carry the frames, and with them the arrays, of the code that raised it.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 import logging
 import sys
 from functools import lru_cache
-from typing import Any
+from typing import Any, TypeVar
 
 log = logging.getLogger("motiontune.memory")
+
+E = TypeVar("E", bound=BaseException)
 
 M_TRIM_THRESHOLD = -1
 M_MMAP_THRESHOLD = -3
@@ -53,7 +60,22 @@ def configure_allocator() -> bool:
 
 
 def release_memory() -> None:
-    """Return the allocator's free pages to the OS (``malloc_trim(0)``)."""
+    """Free what only reference cycles still hold (``gc.collect()``), then return the allocator's free
+    pages to the OS (``malloc_trim(0)``)."""
+    gc.collect()
     libc = _libc()
     if libc is not None:
         libc.malloc_trim(0)
+
+
+def drop_frames(exc: E) -> E:
+    """``exc`` with no traceback on it or on any exception of its chain (``__cause__``/``__context__``),
+    so that raising it on keeps no frame, nor the locals (parsed arrays, blobs) of those frames; the
+    messages stay."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        e.__traceback__ = None
+        e = e.__cause__ if e.__cause__ is not None else e.__context__
+    return exc

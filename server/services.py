@@ -386,7 +386,8 @@ def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any
 
             return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
         return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
-    except mc.TrajectoryError as e:
-        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
-    except ValueError as e:
-        raise ApiInvalid(str(e).splitlines()[0] if str(e) else "invalid trajectory") from None
+    except ValueError as e:  # TrajectoryError is one
+        problem = str(e).splitlines()[0] if str(e) else "invalid trajectory"
+    # raised outside the handler: ``raise ... from None`` inside it would still keep the parser's
+    # error as ``__context__``, and with its traceback the frames holding the parsed arrays
+    raise ApiInvalid(problem)

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import sqlite3
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Query, UploadFile
@@ -11,7 +12,7 @@ from motioncore.trajectory import MAX_BYTES
 
 from ..apierror import ApiInvalid
 from ..concurrency import run_heavy
-from ..memory import release_memory
+from ..memory import drop_frames, release_memory
 from ..models import TrajectoryDetail, TrajectoryPublic
 from ..services import ROUND_DECIMALS, parse_mapping, parse_upload
 from ..state import StateDep
@@ -54,12 +55,18 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     stem = stem[: -len(".csv")] if stem.lower().endswith(".csv") else stem
     nm = (name or "").strip() or stem or "trajectory"
     mp = parse_mapping(mapping)
+    traj: Any = None
+    fault: BaseException | None = None
     try:
         traj = await run_in_threadpool(parse_upload, data, nm, mp)
         meta = await run_in_threadpool(st.store.add_trajectory, traj, filename)
-        del traj
+    except (sqlite3.Error, OSError) as e:  # a store fault after the parse: the store's frames hold the arrays
+        fault = drop_frames(e)  # (its handler logs the message only)
     finally:
+        traj = None  # nor does this frame, when a traceback keeps it
         await run_in_threadpool(release_memory)  # the parse's pages go back to the OS, accepted or not
+    if fault is not None:
+        raise fault
     return meta.to_dict()
 
 
