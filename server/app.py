@@ -17,12 +17,14 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
+
 from . import hardening
 from .api import api_router
 from .api.trajectories import UPLOAD_BODY_LIMIT
 from .pages import pages_router, vendor_plotly
 from .security import BodyLimit, TokenMiddleware
-from .services import Services
+from .services import Services, bound_setting
 from .state import AppState, Settings
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
@@ -99,7 +101,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                samples_dir: str | os.PathLike[str] | None = None,
                max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
                warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
-               dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0) -> FastAPI:
+               dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
+               max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> FastAPI:
     """The motiontune app.
 
     Parameters
@@ -115,6 +118,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     dask_scheduler : a Dask scheduler address (``tcp://HOST:PORT``; default ``MOTIONTUNE_DASK_SCHEDULER``):
         group optimise jobs evaluate their members on that cluster (connected per job, in the job's
         worker process, ``dask_connect_timeout`` seconds to reach it); unset, everything runs in process
+    max_accel_g, max_angular_accel_deg_s2 : the physical bounds uploads are checked against (g, deg/s^2;
+        default ``MOTIONTUNE_MAX_ACCEL_G`` / ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``, else 100 g and 10,000 deg/s^2)
     """
     if test_jobs is None:
         test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
@@ -125,7 +130,10 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         samples_dir=Path(samples_dir or os.environ.get("MOTIONTUNE_SAMPLES_DIR") or REPO_ROOT / "sample_trajectories"),
         max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up,
         dask_scheduler=dask_scheduler or os.environ.get("MOTIONTUNE_DASK_SCHEDULER") or None,
-        dask_connect_timeout=dask_connect_timeout)
+        dask_connect_timeout=dask_connect_timeout,
+        max_accel_g=bound_setting(max_accel_g, "MOTIONTUNE_MAX_ACCEL_G", MAX_ACCEL_G),
+        max_angular_accel_deg_s2=bound_setting(max_angular_accel_deg_s2, "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
+                                               MAX_ANGULAR_ACCEL_DEG_S2))
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
     app.include_router(api_router)

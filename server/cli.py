@@ -45,7 +45,7 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
 
     mapping = getattr(args, "mapping", None)
     try:
-        traj = mc.read_trajectory(args.trajectory, mapping=mapping)
+        traj = mc.read_trajectory(args.trajectory, mapping=mapping, **_bounds(args))
     except (ValueError, OSError) as e:
         raise UsageError(f"trajectory {args.trajectory}: {e}") from None
     sim = _load_simulator(args.simulator)
@@ -450,7 +450,7 @@ def cmd_group(args: argparse.Namespace) -> int:
         new = []
         for path, is_held in [(p, False) for p in args.trajectories] + [(p, True) for p in held]:
             try:
-                traj = mc.read_trajectory(path, mapping=args.mapping)
+                traj = mc.read_trajectory(path, mapping=args.mapping, **_bounds(args))
             except (ValueError, OSError) as e:
                 raise UsageError(f"trajectory {path}: {e}") from None
             new.append((traj, os.path.basename(path), is_held))
@@ -563,7 +563,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     hosts = tuple(h.strip() for h in ",".join(args.allow_host or []).split(",") if h.strip())
     return serve(host=args.host, port=args.port, data_dir=args.data_dir, token=token,
                  viewer_port=args.viewer_port, allowed_hosts=hosts, dask_scheduler=args.dask_scheduler,
-                 dask_connect_timeout=args.dask_connect_timeout)
+                 dask_connect_timeout=args.dask_connect_timeout, max_accel_g=args.max_accel_g,
+                 max_angular_accel_deg_s2=args.max_angular_accel_deg_s2)
 
 
 # --- Dask: --workers / --scheduler, optimize-batch (issue 12) --------------------------------------------
@@ -724,7 +725,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
         trajs = []
         for path in files:  # read every input first: a bad file stops the batch before any work is done
             try:
-                trajs.append(mc.read_trajectory(path))
+                trajs.append(mc.read_trajectory(path, **_bounds(args)))
             except (ValueError, OSError) as e:
                 raise UsageError(f"trajectory {path}: {e}") from None
         stems = [os.path.splitext(os.path.basename(f))[0] for f in files]
@@ -835,6 +836,7 @@ def _add_optimize_batch_parser(sub: Any) -> None:
     b.add_argument("--units", choices=UNIT_SYSTEMS, default="paper", help="units of the RMS figures in the JSONs")
     b.add_argument("--data-dir", default=None, help="the store that holds trajectory groups (for a group name)")
     _add_dask_options(b, "(one task per trajectory)")
+    _add_bound_options(b, "a trajectory")
     b.set_defaults(func=cmd_optimize_batch)
 
 
@@ -846,6 +848,40 @@ def _finite(s: str) -> float:
     if v != v or v in (float("inf"), float("-inf")):
         raise argparse.ArgumentTypeError(f"{s!r} is not finite")
     return v
+
+
+def _positive(s: str) -> float:
+    v = _finite(s)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"{s!r} is not > 0")
+    return v
+
+
+def _add_bound_options(p: argparse.ArgumentParser, what: str) -> None:
+    """The physical bounds a trajectory is checked against (product section 3; domain [R] defaults)."""
+    p.add_argument("--max-accel-g", type=_positive, default=None, metavar="G",
+                   help=f"refuse {what} whose |specific force| exceeds G g, naming the row and column "
+                        "(default 100, or MOTIONTUNE_MAX_ACCEL_G)")
+    p.add_argument("--max-angular-accel-deg-s2", type=_positive, default=None, metavar="A",
+                   help=f"refuse {what} whose |angular acceleration| (also of a differentiated rate) exceeds A "
+                        "deg/s^2 (default 10000, or MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2)")
+
+
+def _bounds(args: argparse.Namespace) -> dict[str, Any]:
+    """``max_accel_g`` / ``max_angular_accel_deg_s2`` for the readers: the options, else the environment,
+    else the library's defaults."""
+    from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
+
+    from .services import bound_setting
+
+    try:
+        return {"max_accel_g": bound_setting(getattr(args, "max_accel_g", None), "MOTIONTUNE_MAX_ACCEL_G",
+                                             MAX_ACCEL_G),
+                "max_angular_accel_deg_s2": bound_setting(getattr(args, "max_angular_accel_deg_s2", None),
+                                                          "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
+                                                          MAX_ANGULAR_ACCEL_DEG_S2)}
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -868,6 +904,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "evaluate their members on that cluster (workers with the same environment)")
     s.add_argument("--dask-connect-timeout", type=_finite, default=10.0, metavar="S",
                    help="seconds a group job waits to reach --dask-scheduler and find a worker (default 10)")
+    _add_bound_options(s, "uploads")
     s.set_defaults(func=cmd_serve)
 
     for name in ("drive", "optimize"):
@@ -880,6 +917,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="trajectory CSV (product section 3), or a foreign log with --mapping; two or more: "
                                 "a family, one set tuned for all of them (--robust); none with --group")
         d.add_argument("--simulator", default="vms", help="shipped name (vms, hexapod) or a simulator JSON (default vms)")
+        _add_bound_options(d, "a trajectory")
         d.add_argument("--mapping", default=None, help="column mapping of a foreign log: jsbsim | flightgear | MAP.json "
                                                       "(default: the canonical CSV)")
         d.add_argument("--units", choices=UNIT_SYSTEMS, default="paper",
@@ -947,6 +985,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="members reported after tuning, never tuned on")
     gc.add_argument("--description", default="", help="free text")
     gc.add_argument("--mapping", default=None, help="column mapping of foreign logs: jsbsim | flightgear | MAP.json")
+    _add_bound_options(gc, "a member")
     gd = gs.add_parser("delete", help="delete a group (its trajectories stay unless --with-trajectories)")
     gd.add_argument("name", help="group name (or id)")
     gd.add_argument("--with-trajectories", action="store_true",
@@ -973,6 +1012,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "off: the pure cost of the margin")
     t.add_argument("--out", default=None, metavar="DIR",
                    help="also write DIR/tradeoff.csv (one row per margin) and DIR/params_<margin>.json")
+    _add_bound_options(t, "a trajectory")
     t.set_defaults(func=cmd_tradeoff)
 
     o = sub.add_parser("omct", help="Objective Motion Cueing Test: the ten frequency responses of a parameter set")

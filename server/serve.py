@@ -16,10 +16,13 @@ import sys
 from typing import Any
 from urllib.parse import quote
 
+from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
+
 from .app import create_app
 from .datalock import DataDirBusy, DataDirLock
 from .httpserver import uvicorn_limits
 from .security import check_token
+from .services import bound_setting
 from .state import AppState
 
 __all__ = ["serve", "is_loopback", "check_dask_setting"]
@@ -52,13 +55,17 @@ def check_dask_setting(address: str | None, timeout: float) -> str | None:
 
 def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike[str] = "data",
           token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = (),
-          dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0) -> int:
+          dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
+          max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> int:
     """Run the server (blocking); returns the process exit code.
 
     A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
     refuses to start (exit 2).  ``dask_scheduler`` (``--dask-scheduler`` or
     ``MOTIONTUNE_DASK_SCHEDULER``, ``tcp://HOST:PORT``): group optimise jobs evaluate their members on
     that Dask cluster; a malformed address, or no ``distributed`` installed, refuses to start (exit 2).
+    ``max_accel_g`` / ``max_angular_accel_deg_s2`` (or ``MOTIONTUNE_MAX_ACCEL_G`` /
+    ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``; default 100 g, 10,000 deg/s^2): the physical bounds uploads
+    are refused beyond (422, naming the row and column); not a positive number, exit 2.
     """
     import uvicorn
 
@@ -74,6 +81,13 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     why = check_dask_setting(dask_scheduler, dask_connect_timeout)
     if why:
         sys.stderr.write(f"motiontune serve: {why}\n")
+        return 2
+    try:
+        max_accel_g = bound_setting(max_accel_g, "MOTIONTUNE_MAX_ACCEL_G", MAX_ACCEL_G)
+        max_angular_accel_deg_s2 = bound_setting(max_angular_accel_deg_s2, "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
+                                                 MAX_ANGULAR_ACCEL_DEG_S2)
+    except ValueError as e:
+        sys.stderr.write(f"motiontune serve: {e}\n")
         return 2
     why = check_token(token, exposed=not is_loopback(host)) if token else None
     if why:
@@ -91,7 +105,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     # behind the same token check (server/viewer_proxy.py)
     app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
                      allowed_hosts=allowed_hosts, bound_host=host, dask_scheduler=dask_scheduler,
-                     dask_connect_timeout=dask_connect_timeout)
+                     dask_connect_timeout=dask_connect_timeout, max_accel_g=max_accel_g,
+                     max_angular_accel_deg_s2=max_angular_accel_deg_s2)
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
                             timeout_graceful_shutdown=3, **uvicorn_limits())  # timeouts, connection cap

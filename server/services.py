@@ -8,6 +8,8 @@ and may be CPU-bound: routes call it through ``run_in_threadpool``.
 from __future__ import annotations
 
 import json
+import math
+import os
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -374,18 +376,42 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
     return obj
 
 
-def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any] | None) -> mc.Trajectory:
-    """Parse an upload — bytes or the spooled file object — (canonical CSV, or a foreign log through
-    ``mapping``), with the upload
-    limits (size, rows) checked by the parser while it reads."""
-    from motioncore.trajectory import MAX_BYTES, MAX_ROWS
+def bound_setting(value: float | None, env: str, default: float) -> float:
+    """A physical bound of the server's configuration: ``value`` (a command-line option), else the
+    environment variable ``env``, else ``default``; a positive finite number (ValueError otherwise,
+    naming the setting)."""
+    what = env
+    if value is None:
+        raw = os.environ.get(env, "").strip()
+        if not raw:
+            return default
+        try:
+            value = float(raw)
+        except ValueError:
+            raise ValueError(f"{env}: {raw!r} is not a number") from None
+    else:
+        what = "--" + env.removeprefix("MOTIONTUNE_").lower().replace("_", "-")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{what}: must be a positive finite number, got {value:g}")
+    return float(value)
 
+
+def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any] | None, *,
+                 max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> mc.Trajectory:
+    """Parse an upload — bytes or the spooled file object — (canonical CSV, or a foreign log through
+    ``mapping``), with the upload limits (size, rows) checked by the parser while it reads, and the
+    physical bounds of the server's settings (None: the library's defaults, 100 g and 10,000 deg/s^2)."""
+    from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2, MAX_BYTES, MAX_ROWS
+
+    bounds: dict[str, Any] = {
+        "max_accel_g": MAX_ACCEL_G if max_accel_g is None else max_accel_g,
+        "max_angular_accel_deg_s2": MAX_ANGULAR_ACCEL_DEG_S2 if max_angular_accel_deg_s2 is None else max_angular_accel_deg_s2}
     try:
         if mapping is not None:
             from motioncore.importers import import_log
 
-            return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
-        return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS)
+            return import_log(data, mapping, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS, **bounds)
+        return mc.parse_trajectory(data, name=name, max_bytes=MAX_BYTES, max_rows=MAX_ROWS, **bounds)
     except ValueError as e:  # TrajectoryError is one
         problem = str(e).splitlines()[0] if str(e) else "invalid trajectory"
     # raised outside the handler: ``raise ... from None`` inside it would still keep the parser's

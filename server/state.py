@@ -35,6 +35,10 @@ class Settings:
     dask_scheduler: str | None = None
     """``--dask-scheduler`` / ``MOTIONTUNE_DASK_SCHEDULER``: group optimise jobs run their members' evaluations there."""
     dask_connect_timeout: float = 10.0
+    max_accel_g: float = 100.0
+    """``--max-accel-g`` / ``MOTIONTUNE_MAX_ACCEL_G``: uploads with |specific force| beyond it are refused (422)."""
+    max_angular_accel_deg_s2: float = 10_000.0
+    """``--max-angular-accel-deg-s2`` / ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``: the same for angular acceleration."""
     extra: dict[str, Any] = field(default_factory=dict)
 
 

@@ -545,3 +545,65 @@ def test_half_open_connection_is_closed(srv: ServerProcess) -> None:
         waited = time.monotonic() - t0
     assert data == b"" and HEADER_TIMEOUT_S - 1 <= waited <= HEADER_TIMEOUT_S + 5, (data[:100], waited)
     assert httpx.get(srv.url + "/api/health").status_code == 200
+
+
+# --------------------------------------------------------------------------------------------
+# physical bounds: server and CLI configuration
+def _spike_csv(surge_ft_s2: float, pitch_deg_s2: float) -> bytes:
+    """10 s at 100 Hz, at rest but for one row (line 302: row 300 after the header) with a surge and pitch spike."""
+    lines = [HEADER_CANON]
+    for i in range(1000):
+        s, p = (surge_ft_s2, pitch_deg_s2) if i == 300 else (0.0, 0.0)
+        lines.append(f"{i / 100:.2f},{s:g},0,-32.174,0,{p:g},0\n")
+    return "".join(lines).encode()
+
+
+HEADER_CANON = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
+
+
+def test_physical_bounds_are_server_configuration(tmp_path: Path) -> None:
+    """--max-accel-g / MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2 reach the upload parser; the defaults stay 100 g,
+    10,000 deg/s^2."""
+    ten_g = 10 * 32.174  # ft/s^2: under the default 100 g, over a configured 5 g
+    s = ServerProcess(tmp_path / "data", args=("--max-accel-g", "5"),
+                      env={"MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2": "500"}).start()
+    try:
+        with httpx.Client(base_url=s.url, timeout=60) as c:
+            r = c.post("/api/trajectories", files={"file": ("spike.csv", _spike_csv(ten_g, 0), "text/csv")})
+            assert r.status_code == 422, r.text
+            d = r.json()["detail"]
+            assert "row 302" in d and "'surge [ft/s^2]'" in d and "physical bound of 5 g" in d, d
+            r = c.post("/api/trajectories", files={"file": ("spin.csv", _spike_csv(0, 800), "text/csv")})
+            assert r.status_code == 422, r.text
+            d = r.json()["detail"]
+            assert "row 302" in d and "'pitch [deg/s^2]'" in d and "500 deg/s^2" in d, d
+            ok = c.post("/api/trajectories", files={"file": ("calm.csv", _spike_csv(4 * 32.174, 400), "text/csv")})
+            assert ok.status_code == 201, ok.text
+    finally:
+        s.stop()
+    d = ServerProcess(tmp_path / "data2").start()  # defaults: the same spikes pass
+    try:
+        with httpx.Client(base_url=d.url, timeout=60) as c:
+            r = c.post("/api/trajectories", files={"file": ("spike.csv", _spike_csv(ten_g, 800), "text/csv")})
+            assert r.status_code == 201, r.text
+    finally:
+        d.stop()
+    bad = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--max-accel-g", "0", "--data-dir",
+                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--max-accel-g" in bad.stderr, bad.stderr
+
+
+def test_physical_bounds_reach_the_cli_reader(tmp_path: Path) -> None:
+    csv = tmp_path / "spike.csv"
+    csv.write_bytes(_spike_csv(10 * 32.174, 0))
+    pset = tmp_path / "p.json"
+    pset.write_text(json.dumps(PSET))
+    base = [sys.executable, "-m", "server.cli", "drive", str(csv), "--params", str(pset)]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MOTIONTUNE_MAX_")}
+    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 2 and "row 302" in r.stderr and "5 g" in r.stderr, r.stderr
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120,
+                       env={**env, "MOTIONTUNE_MAX_ACCEL_G": "5"})
+    assert r.returncode == 2 and "5 g" in r.stderr, r.stderr
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0, r.stderr

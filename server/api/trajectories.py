@@ -58,7 +58,8 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     traj: Any = None
     fault: BaseException | None = None
     try:
-        traj = await run_in_threadpool(parse_upload, data, nm, mp)
+        traj = await run_in_threadpool(parse_upload, data, nm, mp, max_accel_g=st.settings.max_accel_g,
+                                       max_angular_accel_deg_s2=st.settings.max_angular_accel_deg_s2)
         meta = await run_in_threadpool(st.store.add_trajectory, traj, filename)
     except (sqlite3.Error, OSError) as e:  # a store fault after the parse: the store's frames hold the arrays
         fault = drop_frames(e)  # (its handler logs the message only)
