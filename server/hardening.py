@@ -2,8 +2,8 @@
 same-origin middleware (see :mod:`server.security`, :mod:`server.errors`).
 
 - ``install_routes(app)``: ``/docs`` (Swagger UI) and ``/redoc`` from the files the
-  ``fastapi-offline`` wheel ships, served under ``/docs/static`` (no CDN; the pages work offline),
-  and the error handlers.
+  ``fastapi-offline`` wheel ships, served under ``/docs/static`` (no CDN; the pages work offline;
+  ReDoc's bundle from ``/docs/redoc.js``, without its CDN-hosted branding logo), and the error handlers.
 - ``install_inner(app)``: the JSON guard (nesting depth, lone surrogates) inside the token check.
 - ``install_outer(app, allowed_hosts, bound_host)``: the Host allow-list, same-origin writes and the
   security headers, outermost.
@@ -13,14 +13,16 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import sqlite3
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
-from fastapi.responses import HTMLResponse
+from fastapi.responses import HTMLResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 from .errors import JsonDepthMiddleware, install_error_handlers, storage_message
@@ -67,8 +69,35 @@ def install_routes(app: FastAPI) -> None:
     @app.get("/redoc", include_in_schema=False)
     async def redoc() -> HTMLResponse:
         return get_redoc_html(openapi_url=app.openapi_url or "/openapi.json", title=title,
-                              redoc_js_url=f"{DOCS_STATIC}/redoc.standalone.js",
-                              redoc_favicon_url=f"{DOCS_STATIC}/favicon.png", with_google_fonts=False)
+                              redoc_js_url=REDOC_JS, redoc_favicon_url=f"{DOCS_STATIC}/favicon.png",
+                              with_google_fonts=False)
+
+    @app.get(REDOC_JS, include_in_schema=False)
+    async def redoc_js() -> Response:
+        return Response(redoc_bundle(static), media_type="text/javascript",
+                        headers={"Cache-Control": "public, max-age=3600"})
+
+
+REDOC_JS = "/docs/redoc.js"
+"""ReDoc's bundle as served: the shipped one without its built-in branding link, whose logo it loads
+from ReDoc's CDN (no option turns it off): the page then references nothing off-site."""
+
+_REDOC_BRANDING = re.compile(
+    r'(\w+)\.createElement\("a",\{target:"_blank",rel:"noopener noreferrer",href:"https://redocly\.com/redoc/"\},'
+    r'\1\.createElement\(\w+,null\),"API docs by Redocly"\)')
+_OFF_SITE_ASSET = re.compile(r'"https://cdn\.redoc\.ly/[^"]*"')
+
+
+@lru_cache(maxsize=1)
+def redoc_bundle(static: Path) -> bytes:
+    """``redoc.standalone.js`` with the branding link (and its CDN logo) replaced by nothing; any other
+    CDN asset URL left in it becomes an empty string (no request)."""
+    js = (static / "redoc.standalone.js").read_text(encoding="utf-8")
+    js, n = _REDOC_BRANDING.subn("null", js)
+    if n != 1:
+        log.warning("ReDoc's branding link was not found in its bundle (a new ReDoc?): only its CDN URLs are blanked")
+    js = _OFF_SITE_ASSET.sub('""', js)
+    return js.encode("utf-8")
 
 
 def install_inner(app: FastAPI) -> None:

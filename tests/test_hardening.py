@@ -196,11 +196,20 @@ def test_security_headers_per_route(client: httpx.Client) -> None:
 
 
 def test_docs_served_from_local_files(client: httpx.Client) -> None:
+    import re
+
     for p in ("/docs", "/redoc"):
         html = client.get(p).text
         assert "cdn." not in html and "googleapis" not in html, p
+        # every src/href of the page is on this server
+        refs = re.findall(r'(?:src|href)="([^"]*)"', html)
+        assert refs and all(r.startswith("/") and not r.startswith("//") for r in refs), (p, refs)
     assert client.get("/docs/static/swagger-ui-bundle.js").status_code == 200
-    assert client.get("/docs/static/redoc.standalone.js").status_code == 200
+    js = client.get("/docs/redoc.js")  # the bundle /redoc loads: without the CDN logo built into ReDoc
+    assert js.status_code == 200 and js.headers["content-type"].startswith("text/javascript")
+    assert 'src="/docs/redoc.js"' in client.get("/redoc").text
+    assert "cdn.redoc.ly" in client.get("/docs/static/redoc.standalone.js").text  # the shipped bundle has it ...
+    assert "cdn." not in js.text and "API docs by Redocly" not in js.text  # ... the served one not
 
 
 @needs_browser
@@ -224,6 +233,8 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
     assert "motiontune" in pg.inner_text(".swagger-ui .info .title")
     pg.goto(srv.url + "/redoc")
     pg.wait_for_selector("h1", timeout=20_000)
+    pg.wait_for_selector(".menu-content", timeout=20_000)  # the side menu, where ReDoc's logo was
+    pg.wait_for_timeout(1000)
     pg.goto(srv.url + "/")
     deadline = time.monotonic() + 30  # polled from here: wait_for_function evaluates strings (eval), which
     while pg.evaluate("document.querySelectorAll('.js-plotly-plot').length") == 0:  # the CSP forbids
@@ -238,9 +249,8 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
             pg.wait_for_timeout(200)
         pg.wait_for_timeout(1500)
     ctx.close()
-    # ReDoc's built-in "powered by" logo is on its CDN: the CSP blocking it is the policy at work
-    csp = [e for e in errors if ("Content Security Policy" in e or "Refused to" in e) and "cdn.redoc.ly" not in e]
-    assert csp == [], csp
+    csp = [e for e in errors if "Content Security Policy" in e or "Refused to" in e]
+    assert csp == [], csp  # nothing off-site is even tried (ReDoc's CDN logo included)
     assert blocked == [], blocked
 
 
