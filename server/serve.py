@@ -129,7 +129,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
         print(f"motiontune dashboard: http://{shown}:{bound}{q}", flush=True)
         print(f"motiontune API docs:  http://{shown}:{bound}/docs", flush=True)
         if st is not None and st.viewer is not None and st.viewer.url:
-            print(f"motiontune 3D viewer: {st.viewer.url}", flush=True)
+            # the relay (token, Host and Origin checked), not viser's own port, which serves only its
+            # static client and refuses every websocket but the relay's
+            print(f"motiontune 3D viewer: http://{shown}:{bound}/viewer/", flush=True)
         else:
             print("motiontune 3D viewer: not running", flush=True)
 

@@ -17,9 +17,13 @@ shared state is guarded by a lock and nothing here touches FastAPI objects.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
+import secrets
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -33,6 +37,42 @@ __all__ = ["CabViewer", "euler321_to_wxyz", "core_to_viser_position", "core_to_v
            "FPS"]
 
 log = logging.getLogger("motiontune.viewer")
+
+RELAY_HEADER = "X-Motiontune-Relay"
+_serve_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def _relay_only(key: str) -> Iterator[None]:
+    """While viser starts its websocket server, wrap the server's request hook: a websocket upgrade
+    without ``RELAY_HEADER: key`` (anything but this server's /viewer relay, which checks the token,
+    Host and Origin) is answered 403; plain GETs (viser's static client files) pass.  viser looks
+    ``websockets.asyncio.server.serve`` up when it starts (ViserServer() returns once it is bound),
+    so the wrapper is in place only for that call."""
+    import http
+
+    import websockets.asyncio.server as wss
+
+    orig = wss.serve
+
+    def serve(*args: Any, process_request: Any = None, **kwargs: Any) -> Any:
+        def check(connection: Any, request: Any) -> Any:
+            if request.headers.get("Upgrade", "").lower() == "websocket":
+                if not secrets.compare_digest(request.headers.get(RELAY_HEADER, ""), key):
+                    return connection.respond(http.HTTPStatus.FORBIDDEN,
+                                              "the 3D viewer is reached through /viewer/ on the motiontune port\n")
+                return None
+            return process_request(connection, request) if process_request is not None else None
+
+        return orig(*args, process_request=check, **kwargs)
+
+    with _serve_lock:
+        wss.serve = serve  # type: ignore[assignment,misc]
+        try:
+            yield
+        finally:
+            wss.serve = orig  # type: ignore[misc]
+
 
 FloatArray = npt.NDArray[np.float64]
 FPS = 30.0
@@ -84,6 +124,8 @@ class CabViewer:
         self.public_host = public_host
         self.server: Any = None
         self.port: int | None = None
+        self.relay_key = secrets.token_urlsafe(24)
+        """Sent by the /viewer relay in :data:`RELAY_HEADER`; viser refuses a websocket without it."""
         self._lock = threading.RLock()
         self._t = 0.0
         self._playing = False
@@ -108,7 +150,11 @@ class CabViewer:
     def start(self) -> None:
         import viser
 
-        srv = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
+        # viser's websocket takes only this server's relay; its banner (printed whatever ``verbose``)
+        # would show its own port as the viewer's address: `serve` prints /viewer/ instead
+        logging.getLogger("websockets.server").setLevel(logging.WARNING)  # nor its "listening on" line
+        with _relay_only(self.relay_key), contextlib.redirect_stdout(io.StringIO()):
+            srv = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.server = srv
         self.port = int(srv.get_port())
         srv.scene.set_up_direction("+z")
@@ -124,7 +170,7 @@ class CabViewer:
         srv.scene.add_box("/cab/body", color=(70, 130, 200), dimensions=CAB_DIMENSIONS_M, opacity=0.85)
         self._thread = threading.Thread(target=self._run, name="motiontune-viewer-play", daemon=True)
         self._thread.start()
-        log.info("3D viewer on %s", self.url)
+        log.debug("viser on 127.0.0.1:%s (its websocket: the /viewer relay only)", self.port)
 
     def stop(self) -> None:
         self._stop.set()

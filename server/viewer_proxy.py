@@ -17,6 +17,7 @@ from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
 
 from .apierror import ApiBusy
+from .viewer import RELAY_HEADER
 
 log = logging.getLogger("motiontune.viewer")
 
@@ -48,7 +49,8 @@ async def viewer_socket(ws: WebSocket) -> None:
     protocols = [p.strip() for p in ws.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
     try:
         upstream = await connect(f"ws://127.0.0.1:{st.viewer.port}", subprotocols=protocols or None,  # type: ignore[arg-type]
-                                 max_size=None, compression=None, open_timeout=10)
+                                 max_size=None, compression=None, open_timeout=10,
+                                 additional_headers={RELAY_HEADER: st.viewer.relay_key})
     except (OSError, TimeoutError) as e:
         log.warning("3D viewer relay: cannot reach viser: %s", e)
         await ws.close(code=1011)

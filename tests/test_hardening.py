@@ -121,6 +121,34 @@ def test_viewer_websocket_refuses_foreign_origin(client: httpx.Client) -> None:
         assert len(ws.recv(timeout=10)) > 0
 
 
+def test_viser_port_refuses_every_websocket_but_the_relay(client: httpx.Client, srv: ServerProcess) -> None:
+    """viser's own port: its static client is served, but a websocket without the relay's key is 403,
+    whatever its Origin and Host; /viewer (checked) still reaches it; serve prints /viewer/, not the port."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    v = client.get("/api/viewer").json()
+    if not v.get("enabled"):
+        pytest.skip("the 3D viewer is not running")
+    direct = f"ws://127.0.0.1:{v['port']}"
+    assert httpx.get(v["direct_url"], timeout=10).status_code == 200  # the static client (no data)
+    for headers in ({"Origin": "http://evil.example"}, {"Host": "rebind.evil.example"}, {},
+                    {"X-Motiontune-Relay": "guess"}):
+        with pytest.raises(InvalidStatus) as e:
+            with connect(direct, subprotocols=["viser-v1.1.1"], additional_headers=headers,  # type: ignore[list-item]
+                         open_timeout=10) as ws:
+                ws.recv(timeout=5)
+        assert e.value.response.status_code == 403, headers
+    own = str(client.base_url).rstrip("/")
+    url = own.replace("http://", "ws://") + "/viewer"
+    with connect(url, subprotocols=["viser-v1.1.1"],  # type: ignore[list-item]
+                 additional_headers={"Origin": own}, open_timeout=10, max_size=None) as ws:
+        assert len(ws.recv(timeout=10)) > 0
+    log = srv.read_log()
+    assert f"3D viewer: {srv.url}/viewer/" in log, log
+    assert f":{v['port']}" not in log, log
+
+
 class _Page(http.server.BaseHTTPRequestHandler):
     html = b""
 

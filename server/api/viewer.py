@@ -24,7 +24,8 @@ def _viewer(st: AppState) -> CabViewer:
 async def viewer_info(st: StateDep, request: Request) -> dict[str, Any]:
     """Where the 3D viewer is: ``url`` (embed it in an iframe) is ``/viewer/`` on this server, which
     relays to the viser server (listening on 127.0.0.1 only, ``port``) behind the same access
-    check as the API; ``direct_url`` is viser's own address, reachable from this machine only."""
+    check as the API; ``direct_url`` is viser's own address, reachable from this machine only: it serves
+    viser's static client files, and refuses every websocket but the relay's (403)."""
     v = st.viewer
     if v is None or v.port is None:
         return {"url": None, "port": None, "direct_url": None, "enabled": False}
