@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import httpx
+from runinfo import loadavg, run_info
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "bench" / "results" / "load.json"
@@ -106,6 +107,7 @@ def main() -> int:
     clients = max(1, min(args.clients, 200))
     seconds = max(2.0, min(args.seconds, 120.0))
     tree = Path(args.tree).resolve()
+    load0 = loadavg()
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     tmp = Path(tempfile.mkdtemp(prefix="mt-load-"))
@@ -139,10 +141,8 @@ def main() -> int:
         except (ProcessLookupError, PermissionError):
             pass
         shutil.rmtree(tmp, ignore_errors=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True,
-                            text=True).stdout.strip()
-    res.update({"tree": str(tree), "commit": commit, "dirty": tree == ROOT, "cpus": os.cpu_count(),
-                "python": platform.python_version()})
+    info = run_info(tree, load0)
+    res.update({"tree": str(tree), "commit": info["git_commit"], **info, "python": platform.python_version()})
     print(json.dumps({args.label: res}, indent=2))
     OUT.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(OUT.read_text()) if OUT.exists() else {}

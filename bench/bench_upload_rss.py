@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_csv import make_files  # noqa: E402
 from mt_server import ServerProcess  # noqa: E402
+from runinfo import loadavg, run_info  # noqa: E402
 
 MB = 1024 * 1024
 
@@ -107,6 +108,7 @@ def case(files: list[Path], tmp: Path, label: str) -> dict[str, Any]:
 
 
 def main() -> None:
+    load0 = loadavg()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         f = make_files(tmp)
@@ -119,6 +121,7 @@ def main() -> None:
                       "memory_returns_within_10_percent": all(v["after_over_idle_fraction"] <= 0.10
                                                               for k, v in res.items() if isinstance(v, dict)
                                                               and "after_over_idle_fraction" in v)}
+    res["run"] = run_info(ROOT, load0)
     print(json.dumps(res, indent=2))
     out = Path(__file__).parent / "results" / "upload_rss.json"
     out.write_text(json.dumps(res, indent=2) + "\n")
