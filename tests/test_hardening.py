@@ -121,6 +121,34 @@ def test_viewer_websocket_refuses_foreign_origin(client: httpx.Client) -> None:
         assert len(ws.recv(timeout=10)) > 0
 
 
+def test_viser_port_refuses_every_websocket_but_the_relay(client: httpx.Client, srv: ServerProcess) -> None:
+    """viser's own port: its static client is served, but a websocket without the relay's key is 403,
+    whatever its Origin and Host; /viewer (checked) still reaches it; serve prints /viewer/, not the port."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    v = client.get("/api/viewer").json()
+    if not v.get("enabled"):
+        pytest.skip("the 3D viewer is not running")
+    direct = f"ws://127.0.0.1:{v['port']}"
+    assert httpx.get(v["direct_url"], timeout=10).status_code == 200  # the static client (no data)
+    for headers in ({"Origin": "http://evil.example"}, {"Host": "rebind.evil.example"}, {},
+                    {"X-Motiontune-Relay": "guess"}):
+        with pytest.raises(InvalidStatus) as e:
+            with connect(direct, subprotocols=["viser-v1.1.1"], additional_headers=headers,  # type: ignore[list-item]
+                         open_timeout=10) as ws:
+                ws.recv(timeout=5)
+        assert e.value.response.status_code == 403, headers
+    own = str(client.base_url).rstrip("/")
+    url = own.replace("http://", "ws://") + "/viewer"
+    with connect(url, subprotocols=["viser-v1.1.1"],  # type: ignore[list-item]
+                 additional_headers={"Origin": own}, open_timeout=10, max_size=None) as ws:
+        assert len(ws.recv(timeout=10)) > 0
+    log = srv.read_log()
+    assert f"3D viewer: {srv.url}/viewer/" in log, log
+    assert f":{v['port']}" not in log, log
+
+
 class _Page(http.server.BaseHTTPRequestHandler):
     html = b""
 
@@ -196,11 +224,20 @@ def test_security_headers_per_route(client: httpx.Client) -> None:
 
 
 def test_docs_served_from_local_files(client: httpx.Client) -> None:
+    import re
+
     for p in ("/docs", "/redoc"):
         html = client.get(p).text
         assert "cdn." not in html and "googleapis" not in html, p
+        # every src/href of the page is on this server
+        refs = re.findall(r'(?:src|href)="([^"]*)"', html)
+        assert refs and all(r.startswith("/") and not r.startswith("//") for r in refs), (p, refs)
     assert client.get("/docs/static/swagger-ui-bundle.js").status_code == 200
-    assert client.get("/docs/static/redoc.standalone.js").status_code == 200
+    js = client.get("/docs/redoc.js")  # the bundle /redoc loads: without the CDN logo built into ReDoc
+    assert js.status_code == 200 and js.headers["content-type"].startswith("text/javascript")
+    assert 'src="/docs/redoc.js"' in client.get("/redoc").text
+    assert "cdn.redoc.ly" in client.get("/docs/static/redoc.standalone.js").text  # the shipped bundle has it ...
+    assert "cdn." not in js.text and "API docs by Redocly" not in js.text  # ... the served one not
 
 
 @needs_browser
@@ -224,6 +261,8 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
     assert "motiontune" in pg.inner_text(".swagger-ui .info .title")
     pg.goto(srv.url + "/redoc")
     pg.wait_for_selector("h1", timeout=20_000)
+    pg.wait_for_selector(".menu-content", timeout=20_000)  # the side menu, where ReDoc's logo was
+    pg.wait_for_timeout(1000)
     pg.goto(srv.url + "/")
     deadline = time.monotonic() + 30  # polled from here: wait_for_function evaluates strings (eval), which
     while pg.evaluate("document.querySelectorAll('.js-plotly-plot').length") == 0:  # the CSP forbids
@@ -238,9 +277,8 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
             pg.wait_for_timeout(200)
         pg.wait_for_timeout(1500)
     ctx.close()
-    # ReDoc's built-in "powered by" logo is on its CDN: the CSP blocking it is the policy at work
-    csp = [e for e in errors if ("Content Security Policy" in e or "Refused to" in e) and "cdn.redoc.ly" not in e]
-    assert csp == [], csp
+    csp = [e for e in errors if "Content Security Policy" in e or "Refused to" in e]
+    assert csp == [], csp  # nothing off-site is even tried (ReDoc's CDN logo included)
     assert blocked == [], blocked
 
 
@@ -545,3 +583,65 @@ def test_half_open_connection_is_closed(srv: ServerProcess) -> None:
         waited = time.monotonic() - t0
     assert data == b"" and HEADER_TIMEOUT_S - 1 <= waited <= HEADER_TIMEOUT_S + 5, (data[:100], waited)
     assert httpx.get(srv.url + "/api/health").status_code == 200
+
+
+# --------------------------------------------------------------------------------------------
+# physical bounds: server and CLI configuration
+def _spike_csv(surge_ft_s2: float, pitch_deg_s2: float) -> bytes:
+    """10 s at 100 Hz, at rest but for one row (line 302: row 300 after the header) with a surge and pitch spike."""
+    lines = [HEADER_CANON]
+    for i in range(1000):
+        s, p = (surge_ft_s2, pitch_deg_s2) if i == 300 else (0.0, 0.0)
+        lines.append(f"{i / 100:.2f},{s:g},0,-32.174,0,{p:g},0\n")
+    return "".join(lines).encode()
+
+
+HEADER_CANON = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
+
+
+def test_physical_bounds_are_server_configuration(tmp_path: Path) -> None:
+    """--max-accel-g / MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2 reach the upload parser; the defaults stay 100 g,
+    10,000 deg/s^2."""
+    ten_g = 10 * 32.174  # ft/s^2: under the default 100 g, over a configured 5 g
+    s = ServerProcess(tmp_path / "data", args=("--max-accel-g", "5"),
+                      env={"MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2": "500"}).start()
+    try:
+        with httpx.Client(base_url=s.url, timeout=60) as c:
+            r = c.post("/api/trajectories", files={"file": ("spike.csv", _spike_csv(ten_g, 0), "text/csv")})
+            assert r.status_code == 422, r.text
+            d = r.json()["detail"]
+            assert "row 302" in d and "'surge [ft/s^2]'" in d and "physical bound of 5 g" in d, d
+            r = c.post("/api/trajectories", files={"file": ("spin.csv", _spike_csv(0, 800), "text/csv")})
+            assert r.status_code == 422, r.text
+            d = r.json()["detail"]
+            assert "row 302" in d and "'pitch [deg/s^2]'" in d and "500 deg/s^2" in d, d
+            ok = c.post("/api/trajectories", files={"file": ("calm.csv", _spike_csv(4 * 32.174, 400), "text/csv")})
+            assert ok.status_code == 201, ok.text
+    finally:
+        s.stop()
+    d = ServerProcess(tmp_path / "data2").start()  # defaults: the same spikes pass
+    try:
+        with httpx.Client(base_url=d.url, timeout=60) as c:
+            r = c.post("/api/trajectories", files={"file": ("spike.csv", _spike_csv(ten_g, 800), "text/csv")})
+            assert r.status_code == 201, r.text
+    finally:
+        d.stop()
+    bad = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--max-accel-g", "0", "--data-dir",
+                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--max-accel-g" in bad.stderr, bad.stderr
+
+
+def test_physical_bounds_reach_the_cli_reader(tmp_path: Path) -> None:
+    csv = tmp_path / "spike.csv"
+    csv.write_bytes(_spike_csv(10 * 32.174, 0))
+    pset = tmp_path / "p.json"
+    pset.write_text(json.dumps(PSET))
+    base = [sys.executable, "-m", "server.cli", "drive", str(csv), "--params", str(pset)]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MOTIONTUNE_MAX_")}
+    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 2 and "row 302" in r.stderr and "5 g" in r.stderr, r.stderr
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120,
+                       env={**env, "MOTIONTUNE_MAX_ACCEL_G": "5"})
+    assert r.returncode == 2 and "5 g" in r.stderr, r.stderr
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0, r.stderr
