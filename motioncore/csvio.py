@@ -495,8 +495,8 @@ class _Rules:
 
     def _bad_row(self, err: TrajectoryError, line: int) -> None:
         self.bad_rows += 1
-        if len(self.bad) < _SHOWN_PROBLEMS - 1:
-            self.bad.append(err)
+        if len(self.bad) < _SHOWN_PROBLEMS - 1:  # a copy: the caught error's traceback holds the reader's frames
+            self.bad.append(TrajectoryError(err.problem, row=err.row, column=err.column, fix=err.fix))
         if self.bad_rows >= MAX_BAD_ROWS:
             raise TrajectoryError.combine([*self.bad_summary(), TrajectoryError(
                 f"reading stopped after {MAX_BAD_ROWS:,} bad rows", row=line,
