@@ -206,6 +206,17 @@ class OmctSettings:
         return default_amplitude(test, FREQUENCIES_RAD_S[k])
 
 
+def _test_number(key: object, where: str) -> int:
+    """The OMCT test number a JSON key names (``"1"`` .. ``"10"``), or a ValueError naming ``where``."""
+    try:
+        num = int(str(key))
+    except ValueError:
+        num = -1
+    if num not in _BY_NUMBER or str(num) != str(key).strip():
+        raise ValueError(f"{where}: unknown test number {key!r} (tests are 1..10)")
+    return num
+
+
 def amplitudes_from_json(d: Any, where: str = "amplitudes") -> dict[int, tuple[float, ...]]:
     """An amplitude table in the JSON form of the API's ``"amplitudes"``: ``{"<test number 1..10>":
     [12 positive amplitudes, SI: rad for tests 1-3, 7-8; m/s^2 of specific force for 4-6, 9-10]}``,
@@ -216,12 +227,7 @@ def amplitudes_from_json(d: Any, where: str = "amplitudes") -> dict[int, tuple[f
                          f"got {type(d).__name__}")
     out: dict[int, tuple[float, ...]] = {}
     for key, vals in d.items():
-        try:
-            num = int(key)
-        except (TypeError, ValueError):
-            num = -1
-        if num not in _BY_NUMBER or str(num) != str(key).strip():
-            raise ValueError(f"{where}: unknown test number {key!r} (tests are 1..10)")
+        num = _test_number(key, where)
         fw = f"{where}.{num}"
         if not isinstance(vals, list) or len(vals) != len(FREQUENCIES_RAD_S):
             got = f"{len(vals)} values" if isinstance(vals, list) else type(vals).__name__
@@ -331,12 +337,7 @@ class Criteria:
         out: dict[int, tuple[CriterionPoint, ...]] = {}
         for key, pts in tests.items():
             where = f"criteria.tests.{key}"
-            try:
-                num = int(key)
-            except (TypeError, ValueError):
-                num = -1
-            if num not in _BY_NUMBER or str(num) != str(key).strip():
-                raise ValueError(f"{where}: unknown test number {key!r} (tests are 1..10)")
+            num = _test_number(key, where)
             if not isinstance(pts, list) or not pts:
                 raise ValueError(f"{where} must be a non-empty list of bands")
             seen: set[int] = set()
