@@ -60,6 +60,13 @@ class GuardedH11Protocol(H11Protocol):
         if getattr(self, "_head_timer", None) is not None and self.cycle is not self._timed_cycle:
             self._disarm()  # a request head arrived
 
+    def handle_websocket_upgrade(self, event: Any) -> None:
+        # the connection becomes a websocket: the head arrived, and the transport is no longer this
+        # protocol's to close (uvicorn upgrades before making a request cycle, so handle_events alone
+        # would leave the timer armed and close a live websocket after header_timeout_s)
+        self._disarm()
+        super().handle_websocket_upgrade(event)
+
     def on_response_complete(self) -> None:
         super().on_response_complete()
         if not self.transport.is_closing():

@@ -585,6 +585,26 @@ def test_half_open_connection_is_closed(srv: ServerProcess) -> None:
     assert httpx.get(srv.url + "/api/health").status_code == 200
 
 
+def test_a_websocket_outlives_the_header_read_timeout(client: httpx.Client) -> None:
+    """The header-read timer stops once a request head arrives, also when it upgrades to a websocket
+    (the 3D view's socket used to be closed by it after HEADER_TIMEOUT_S)."""
+    from websockets.sync.client import connect
+
+    from server.httpserver import HEADER_TIMEOUT_S
+
+    if not client.get("/api/viewer").json().get("enabled"):
+        pytest.skip("the 3D viewer is not running")
+    url = str(client.base_url).replace("http://", "ws://").rstrip("/") + "/viewer"
+    with connect(url, subprotocols=["viser-v1.1.1"],  # type: ignore[list-item]
+                 open_timeout=10, max_size=None) as ws:
+        assert len(ws.recv(timeout=10)) > 0
+        deadline = time.monotonic() + HEADER_TIMEOUT_S + 3
+        while time.monotonic() < deadline:  # keep reading what viser sends, as the page does
+            with contextlib.suppress(TimeoutError):
+                ws.recv(timeout=0.5)
+        assert ws.ping().wait(timeout=5), "no pong: the websocket was closed"
+
+
 # --------------------------------------------------------------------------------------------
 # physical bounds: server and CLI configuration
 def _spike_csv(surge_ft_s2: float, pitch_deg_s2: float) -> bytes:
