@@ -49,6 +49,8 @@ def main() -> int:
                 page.frame_locator("#viewer-frame").locator("canvas").first.wait_for(timeout=60_000)
                 time.sleep(2)
                 _close_webgl_notice(page)
+                page.evaluate("window.scrollTo(0, 0)")
+                page.wait_for_timeout(500)
                 page.screenshot(path=str(OUT / "first_screen.png"))
                 # an optimisation from the page: its result becomes set B
                 b_before = page.evaluate("window.__mt.state.b && window.__mt.state.b.id")
@@ -57,8 +59,11 @@ def main() -> int:
                 wait_js(page, "document.getElementById('opt-status').textContent.startsWith('done')", timeout=600_000)
                 wait_js(page, "(id) => window.__mt.state.b && window.__mt.state.b.id !== id && "
                               "window.__mt.state.drive.compare", b_before, timeout=60_000)
+                page.evaluate("window.scrollTo(0, 0)")
+                page.set_viewport_size({"width": VIEWPORT["width"], "height": 1400})  # charts, cards and the result
                 page.wait_for_timeout(1500)
-                page.screenshot(path=str(OUT / "optimised_comparison.png"), full_page=True)
+                page.screenshot(path=str(OUT / "optimised_comparison.png"))
+                page.set_viewport_size(VIEWPORT)
                 # the 3D view, expanded, at 62 s
                 page.click("#viewer-expand")
                 page.evaluate("() => { const s = document.getElementById('time-slider'); s.value = '62'; "
