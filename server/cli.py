@@ -41,6 +41,17 @@ def _load_simulator(name: str) -> Any:
         raise UsageError(f"simulator: {e}") from None
 
 
+def _load_params(path: str, what: str) -> Any:
+    """The parameter set at ``path`` (product section 4, or an optimiser's output); bad input is a UsageError
+    naming ``what`` (params, start)."""
+    from .param_meta import load_parameter_set
+
+    try:
+        return load_parameter_set(path)
+    except (ValueError, OSError) as e:
+        raise UsageError(f"{what}: {e}") from None
+
+
 def _load_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
     import motioncore as mc
 
@@ -174,13 +185,9 @@ def _write_drive_csv(res: Any, path: str, units: str) -> None:
 def cmd_drive(args: argparse.Namespace) -> int:
     import motioncore as mc
 
-    from .param_meta import load_parameter_set
 
     traj, sim = _load_inputs(args)
-    try:
-        params = load_parameter_set(args.params)
-    except ValueError as e:
-        raise UsageError(f"params: {e}") from None
+    params = _load_params(args.params, "params")
     if args.pure_filter:
         sim = sim.pure_filter()
     try:
@@ -236,13 +243,9 @@ def _write_omct_csv(d: dict[str, Any], path: str) -> None:
 def cmd_omct(args: argparse.Namespace) -> int:
     from motioncore.omct import OmctSettings, amplitudes_from_json, load_criteria, omct
 
-    from .param_meta import load_parameter_set
 
     sim = _load_simulator(args.simulator)
-    try:
-        params = load_parameter_set(args.params)
-    except ValueError as e:
-        raise UsageError(f"params: {e}") from None
+    params = _load_params(args.params, "params")
     criteria = None
     if args.criteria:
         try:
@@ -351,7 +354,6 @@ def _group_targets(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any],
 def cmd_optimize(args: argparse.Namespace) -> int:
     import motioncore as mc
 
-    from .param_meta import load_parameter_set
 
     if args.extended and not args.tune_tilt:
         raise UsageError("--extended (tune the residual tilt, the default) contradicts --no-tune-tilt")
@@ -390,10 +392,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise UsageError("--robust needs two or more trajectories (a family to tune one set on) or --group")
     start = None
     if args.start:
-        try:
-            start = load_parameter_set(args.start)
-        except ValueError as e:
-            raise UsageError(f"start: {e}") from None
+        start = _load_params(args.start, "start")
     try:
         weights = mc.parse_weights(args.weights)
     except ValueError as e:
@@ -518,7 +517,6 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
     import motioncore as mc
     from motioncore.tradeoff import parse_margins, tradeoff
 
-    from .param_meta import load_parameter_set
 
     try:
         margins = parse_margins(args.margins)
@@ -526,10 +524,7 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UsageError(str(e)) from None
     traj, sim = _load_inputs(args)
-    try:
-        start = load_parameter_set(args.start)
-    except ValueError as e:
-        raise UsageError(f"start: {e}") from None
+    start = _load_params(args.start, "start")
     last = [0.0]
 
     def progress(p: dict[str, Any]) -> None:
@@ -739,7 +734,6 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
     import motioncore as mc
     from motioncore.distributed import optimize_many
 
-    from .param_meta import load_parameter_set
 
     if not (0 < args.margin <= 1):
         raise UsageError(f"--margin must be in (0, 1], got {args.margin}")
@@ -767,10 +761,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
     sim = _load_simulator(args.simulator)
     start = None
     if args.start:
-        try:
-            start = load_parameter_set(args.start)
-        except (ValueError, OSError) as e:
-            raise UsageError(f"start: {e}") from None
+        start = _load_params(args.start, "start")
     try:
         weights = mc.parse_weights(args.weights)
     except ValueError as e:
