@@ -221,14 +221,14 @@ class CabViewer:
             self._requested += 1
             return self._requested
 
-    def _envelope(self, limits: FloatArray, geo: Any = None, hexapod_seg: FloatArray | None = None) -> int:
+    def _envelope(self, limits: FloatArray, hexapod_seg: FloatArray | None = None) -> int:
         """The travel envelope as orange lines: the box of ± position limits (12 edges), or for a
-        hexapod the reachable translational workspace at neutral attitude (radial bisection; viser axes,
-        ``hexapod_seg`` if already computed).  Returns the number of segments drawn."""
+        hexapod ``hexapod_seg``, the reachable translational workspace at neutral attitude (radial
+        bisection, in viser axes).  Returns the number of segments drawn."""
         seg = envelope_segments(limits)
         lx, ly, lz = (float(v) for v in limits[:3])
-        if geo is not None:
-            seg = core_to_viser_position(envelope_segments_hexapod(geo)) if hexapod_seg is None else hexapod_seg
+        if hexapod_seg is not None:
+            seg = hexapod_seg
             lx, ly = (float(v) for v in np.max(np.abs(seg[..., :2]), axis=(0, 1)))
             lz = float(np.max(-seg[..., 2]))
         self.server.scene.add_line_segments("/envelope", points=seg, colors=(230, 120, 20),
@@ -265,9 +265,8 @@ class CabViewer:
             fpose = np.hstack([pos, ang])
             legs = core_to_viser_position(leg_segments(sim.hexapod, fpose))
             rgb = leg_colours(sim.hexapod, mc.hexapod.leg_lengths(sim.hexapod, fpose))
-        env_geo = sim.hexapod
-        if env_geo is not None:
-            env_seg = core_to_viser_position(envelope_segments_hexapod(env_geo))   # before the lock: the bisection
+        env_seg = (core_to_viser_position(envelope_segments_hexapod(sim.hexapod))  # before the lock: the bisection
+                   if sim.hexapod is not None else None)
         with self._lock:   # frames and drawing under one lock: two loads cannot interleave their writes
             if ticket <= self._applied or ticket < self._requested:
                 return self.state()
@@ -282,7 +281,7 @@ class CabViewer:
             new_limits = sim.position_limits()
             reaim = not np.allclose(new_limits[:3], self._limits[:3])
             self._limits = new_limits
-            self._draw_scene(sim, new_limits, env_seg if env_geo is not None else None, ticket)
+            self._draw_scene(sim, new_limits, env_seg, ticket)
             self._show_locked(0.0)
         if reaim:
             for client in self.server.get_clients().values():
@@ -291,7 +290,7 @@ class CabViewer:
 
     def _draw_scene(self, sim: mc.Simulator, new_limits: FloatArray, env_seg: FloatArray | None, ticket: int) -> None:
         with self.server.atomic():
-            n_env = self._envelope(new_limits, sim.hexapod, env_seg)
+            n_env = self._envelope(new_limits, env_seg)
             # a hexapod's cab is drawn as its moving platform (a thin slab over the platform joints, at the
             # centroid, which sits -c below the centre of rotation), so legs and envelope stay visible
             if sim.hexapod is not None:
