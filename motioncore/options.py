@@ -13,9 +13,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .units import AXES
+
+if TYPE_CHECKING:
+    from .perception import PerceptionConfig
 
 __all__ = ["OptimizeOptions", "METHODS", "OBJECTIVES", "ROBUST_MODES", "FIDELITY_LEVELS"]
 
@@ -74,6 +77,11 @@ class OptimizeOptions:
     cue_floor : in (0, 1], default 0.5
     robust, cvar_level : how a family's members combine ("mean", "worst", "cvar"; the CVaR level
         in (0, 1)); ignored for one trajectory
+    perception : the vestibular models of ``objective="perceived"`` (motioncore.perception): None (the
+        default, :data:`~motioncore.perception.DEFAULT_PERCEPTION`, Young-Meiry otolith), an otolith
+        model's name (``"young_meiry"``, ``"telban_cardullo"``), a JSON object as
+        :meth:`PerceptionConfig.from_dict` reads it, or a :class:`PerceptionConfig`.  Stored as a
+        ``PerceptionConfig`` (None stays None); ``to_dict`` writes its JSON form.  Ignored for "emc"
     """
 
     margin: float = 1.0
@@ -95,6 +103,7 @@ class OptimizeOptions:
     cue_floor: float = 0.5
     robust: str = "mean"
     cvar_level: float = 0.8
+    perception: PerceptionConfig | str | Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         m = _num("margin", self.margin)
@@ -155,6 +164,14 @@ class OptimizeOptions:
             raise ValueError(f"cvar_level must be in (0, 1) (e.g. 0.8: the mean of the worst 20 %), "
                              f"got {self.cvar_level!r}")
         set_(self, "cvar_level", cv)
+        set_(self, "perception", _perception_of(self.perception))
+
+    @property
+    def perception_config(self) -> PerceptionConfig:
+        """The perception configuration in force (the default when ``perception`` is None)."""
+        from .perception import DEFAULT_PERCEPTION, PerceptionConfig
+
+        return self.perception if isinstance(self.perception, PerceptionConfig) else DEFAULT_PERCEPTION
 
     @property
     def min_fidelity_map(self) -> dict[str, str]:
@@ -174,6 +191,7 @@ class OptimizeOptions:
         d["min_fidelity"] = dict(self.min_fidelity)
         if isinstance(self.no_worse, tuple):
             d["no_worse"] = list(self.no_worse)
+        d["perception"] = None if self.perception is None else self.perception_config.to_dict()
         return d
 
     @classmethod
@@ -182,3 +200,25 @@ class OptimizeOptions:
         if not isinstance(d, Mapping):
             raise ValueError(f"options must be a JSON object, got {type(d).__name__}")
         return cls().replace(**dict(d))
+
+
+def _perception_of(v: Any) -> PerceptionConfig | None:
+    """``OptimizeOptions.perception`` validated: None, or a :class:`PerceptionConfig` (from a model
+    name, a JSON object or itself); a clear ValueError otherwise."""
+    from .perception import OTOLITH_MODELS, PerceptionConfig
+
+    if v is None or isinstance(v, PerceptionConfig):
+        return v
+    if isinstance(v, str):
+        key = v.replace("-", "_")
+        if key not in OTOLITH_MODELS:
+            raise ValueError(f"perception must be an otolith model name, one of {sorted(OTOLITH_MODELS)}, "
+                             f"or a perception object, got {v!r}")
+        return PerceptionConfig().with_otolith(key)
+    if isinstance(v, Mapping):
+        try:
+            return PerceptionConfig.from_dict(v)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"perception: {e}") from None
+    raise ValueError(f"perception must be null, an otolith model name ({sorted(OTOLITH_MODELS)}) or an object, "
+                     f"got {type(v).__name__}")

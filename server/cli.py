@@ -356,7 +356,8 @@ def _group_targets(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any],
 _OPTION_FLAGS = {"margin": "--margin", "seed": "--seed", "population": "--population",
                  "generations": "--generations", "no_worse_tolerance": "--per-axis-tolerance",
                  "min_fidelity": "--min-fidelity", "cue_floor": "--cue-floor", "cvar_level": "--cvar-level",
-                 "tol": "--tol", "stall_generations": "--stall-generations", "no_worse": "--no-per-axis"}
+                 "tol": "--tol", "stall_generations": "--stall-generations", "no_worse": "--no-per-axis",
+                 "perception": "--otolith"}
 
 
 def _options(args: argparse.Namespace, **fields: Any) -> Any:
@@ -375,6 +376,8 @@ def _options(args: argparse.Namespace, **fields: Any) -> Any:
         kw["no_worse_tolerance"] = args.per_axis_tolerance
     if getattr(args, "robust", None) is not None:
         kw["robust"] = args.robust
+    if getattr(args, "otolith", None) is not None:
+        kw["perception"] = args.otolith
     kw.update(fields)
     try:
         return OptimizeOptions(**kw)
@@ -394,6 +397,8 @@ def _add_search_options(p: argparse.ArgumentParser, generations: bool = True) ->
     p.add_argument("--cue-floor", type=_finite, default=None, metavar="F",
                    help=f"keep every cue: per axis the result's Sinacori gain K = |H(j1)| >= F x the start set's "
                         f"(default {d.cue_floor:g}; in (0, 1])")
+    p.add_argument("--otolith", choices=("young_meiry", "telban_cardullo"), default=None,
+                   help="otolith model of --objective perceived (docs/perception.md; default young_meiry)")
     p.add_argument("--no-keep-cues", dest="keep_cues", action="store_false",
                    help="let an axis' cue fall below --cue-floor x its start K (the result still lists such axes "
                         "in cues_lost)")

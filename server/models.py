@@ -265,6 +265,8 @@ class JobCreate(BaseModel):
     objective: Literal["emc", "perceived"] = Field(
         default="emc", description="what is minimised: emc (the paper's E_MC) or perceived (the same form on what the "
                                    "otolith and canal models sense); the constraints are the same")
+    otolith_model: Literal["young_meiry", "telban_cardullo"] | None = Field(
+        default=None, description="objective perceived: the otolith model (docs/perception.md; default young_meiry)")
     margins: list[float] | str | None = Field(
         default=None, description="tradeoff jobs: the travel margins, a list of fractions or start:stop:step "
                                   "(stop included), e.g. \"0.6:1.0:0.05\" (the default)")
@@ -277,7 +279,8 @@ class JobCreate(BaseModel):
             no_worse=None if self.per_axis else False, no_worse_tolerance=self.per_axis_tolerance,
             min_fidelity={str(a): str(v) for a, v in (self.min_fidelity or {}).items()}, tune_tilt=self.tune_tilt,
             tune_initial_position=self.tune_initial_position, objective=self.objective,
-            keep_cues=self.keep_cues, cue_floor=self.cue_floor, robust=self.robust, cvar_level=self.cvar_level)
+            keep_cues=self.keep_cues, cue_floor=self.cue_floor, robust=self.robust, cvar_level=self.cvar_level,
+            perception=self.otolith_model)
 
 
 class JobPublic(BaseModel):

@@ -42,7 +42,7 @@ from .config import (
     pack_config,
 )
 
-__all__ = ["DriveResult", "DriveStream", "LegMargin", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
+__all__ = ["DriveResult", "DriveStream", "LegMargin", "drive", "drive_batch", "drive_batch_cut", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
            "FLAG_VELOCITY", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -254,6 +254,27 @@ def drive_batch_resampled(u: FloatArray, vectors: FloatArray, sim: Simulator,
         out = np.empty((p.shape[0], N_SUMS))
     _kernel.run_batch(u, p, cfgs, out)
     return BatchSums.from_array(out)
+
+
+def drive_batch_cut(u: FloatArray, vectors: FloatArray, configs: npt.NDArray[np.void], cuts: FloatArray,
+                    out: FloatArray | None = None) -> tuple[BatchSums, npt.NDArray[np.int64]]:
+    """:func:`drive_batch_resampled` with a cut-off per set (``cuts`` (M, ``_kernel.CUT_SIZE``), see
+    :func:`motioncore.drive._kernel.run_cut`): a run stops as soon as it is sure to exceed its E_MC
+    bound, its travel caps or its squared-error caps.  Returns the sums (partial where stopped) and
+    (M,) the steps run before each stop (0: ran to the end)."""
+    p = np.ascontiguousarray(np.atleast_2d(np.asarray(vectors, dtype=np.float64)))
+    c = np.ascontiguousarray(np.asarray(cuts, dtype=np.float64))
+    if p.shape[1] != 12:
+        raise ValueError(f"vectors must be (M, 12), got {p.shape}")
+    if c.shape != (p.shape[0], _kernel.CUT_SIZE):
+        raise ValueError(f"cuts must be ({p.shape[0]}, {_kernel.CUT_SIZE}), got {c.shape}")
+    if configs.dtype != CFG_DTYPE or configs.shape != (p.shape[0],):
+        raise ValueError(f"configs must be ({p.shape[0]},) records of CFG_DTYPE, got {configs.shape} {configs.dtype}")
+    if out is None or out.shape != (p.shape[0], N_SUMS):
+        out = np.empty((p.shape[0], N_SUMS))
+    stopped = np.zeros(p.shape[0], dtype=np.int64)
+    _kernel.run_batch_cut(u, p, configs, c, out, stopped)
+    return BatchSums.from_array(out), stopped
 
 
 SumsTask = tuple[FloatArray, FloatArray, npt.NDArray[np.void]]

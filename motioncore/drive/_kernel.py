@@ -601,10 +601,26 @@ def _leg_constants(c: Any) -> Any:
     return lconst
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+CUT_SIZE = 19
+"""Length of a cut-off record (:func:`run_cut`): [E_MC bound, 6 E_MC coefficients, 6 travel caps,
+6 squared-error caps]."""
+_CUT_EVERY = 64
+"""The cut-off is tested every this many steps (and at the first)."""
+
+
+@njit(cache=True)
 def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
         prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any,
         llen: Any, lrate: Any, lacc: Any) -> None:
+    """:func:`run_cut` without a cut-off: the whole run and tail, always."""
+    run_cut(u, gains, washouts, cfg, store, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc,
+            np.empty(CUT_SIZE), False)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def run_cut(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
+            prod: Any, pos: Any, vel: Any, acc: Any, tilt: Any, flags: Any, sums: Any,
+            llen: Any, lrate: Any, lacc: Any, cut: Any, cut_on: bool) -> int:
     """Drive the trajectory ``u`` (N, 6), then ``cfg.n_tail`` rest steps, with one parameter set.
 
     ``cfg`` is a (1,) record array of :data:`~motioncore.drive.config.CFG_DTYPE`.  When ``store``
@@ -618,6 +634,14 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
 
     Each step is :func:`_step` (the stream's too); its state is a named tuple of scalars, which
     live in registers.
+
+    The cut-off (``cut_on``; the optimiser's, docs/optimizer.md 'Cut-off'): ``cut`` (CUT_SIZE,) =
+    [b, c_0..c_5, xcap_0..xcap_5, qcap_0..qcap_5].  At the first step and every ``_CUT_EVERY`` steps
+    the run stops early, returning the number of steps run, as soon as sum_i c_i sq_i > b (the E_MC
+    so far above the bound; the squared errors only grow), or the max |position| of an axis so far
+    (run or tail) exceeds xcap_i, or an axis' squared error so far exceeds qcap_i.  Every such test
+    only grows, so a stopped run's final values would pass it too.  The sums are then partial.
+    Returns 0 when the run went to the end.
     """
     n = u.shape[0]
     c = cfg[0]
@@ -731,6 +755,16 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
             sums[pp + 3] += 1.0 if f3 & FLAG_POSITION else 0.0
             sums[pp + 4] += 1.0 if f4 & FLAG_POSITION else 0.0
             sums[pp + 5] += 1.0 if f5 & FLAG_POSITION else 0.0
+        if cut_on and k % _CUT_EVERY == 0 and k < last:
+            fp = 0.0
+            stop = False
+            for i in range(6):
+                fp += cut[1 + i] * sums[SUM_SQ + i]
+                if (sums[SUM_MAX + i] > cut[7 + i] or sums[SUM_TAIL_MAX + i] > cut[7 + i]
+                        or sums[SUM_SQ + i] > cut[13 + i]):
+                    stop = True
+            if stop or fp > cut[0]:
+                return k + 1
 
     if legs_on:
         for i in range(6):
@@ -738,6 +772,7 @@ def run(u: Any, gains: Any, washouts: Any, cfg: Any, store: bool,
             sums[SUM_LEG_TAIL_STROKE + i] = m_tail[i]
             sums[SUM_LEG_VEL + i] = m_vel[i]
             sums[SUM_LEG_ACC + i] = m_acc[i]
+    return 0
 
 
 @njit(cache=True, parallel=True)
@@ -754,6 +789,20 @@ def run_batch(u: Any, params: Any, cfgs: Any, out: Any) -> None:
     for p in prange(m):
         run(u, params[p, :6], params[p, 6:], cfgs[p:p + 1], False, dummy6, dummy6, dummy6, dummy6, dummy2, dflags,
             out[p], dummy6, dummy6, dummy6)
+
+
+@njit(cache=True, parallel=True)
+def run_batch_cut(u: Any, params: Any, cfgs: Any, cuts: Any, out: Any, stopped: Any) -> None:
+    """:func:`run_batch` with a cut-off record per parameter set (``cuts`` (M, CUT_SIZE), see
+    :func:`run_cut`; a row whose bound is +inf and caps +inf never stops): ``stopped`` (M,) int64
+    receives each run's return (0 = ran to the end, else the steps run before it stopped)."""
+    m = params.shape[0]
+    dummy6 = np.empty((1, 6))
+    dummy2 = np.empty((1, 2))
+    dflags = np.empty((1, 6), dtype=np.uint8)
+    for p in prange(m):
+        stopped[p] = run_cut(u, params[p, :6], params[p, 6:], cfgs[p:p + 1], False, dummy6, dummy6, dummy6,
+                             dummy6, dummy2, dflags, out[p], dummy6, dummy6, dummy6, cuts[p], True)
 
 
 # ------------------------------------------------------------------ the stream: one step per call

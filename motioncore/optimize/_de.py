@@ -16,7 +16,7 @@ FloatArray = npt.NDArray[np.float64]
 def _global(prob: Problem, z_start: FloatArray, population: int, generations: int, rng: np.random.Generator,
             consider: Callable[[FloatArray, FloatArray, FloatArray], None], report: Callable[[int], None],
             state: dict[str, float], tol: float = 1e-4,
-            stall_generations: int = 20) -> tuple[int, str, FloatArray, FloatArray, FloatArray]:
+            stall_generations: int = 20, cut: bool = True) -> tuple[int, str, FloatArray, FloatArray, FloatArray]:
     """JADE-like DE (current-to-pbest/1/bin, archive, adaptive F and CR) run to its convergence
     criterion (docs/optimizer.md, 'Convergence'): once more than half the population is feasible, it
     stops when
@@ -25,7 +25,12 @@ def _global(prob: Problem, z_start: FloatArray, population: int, generations: in
       ``stall_generations`` generations, or
     * ``"collapsed"``: the feasible members' objective spread (max - min) is at most ``tol`` x |best|;
 
-    ``"max_iterations"`` when it reaches ``generations`` first.  Returns (generations run, the
+    ``"max_iterations"`` when it reaches ``generations`` first.
+
+    ``cut`` (default on): a trial whose parent is feasible is evaluated with the parent's objective as
+    its cut-off bound (:meth:`Problem.evaluate`): its drive stops as soon as it is sure to lose to
+    the parent.  A trial that loses changes nothing (not the population, the archive, the adaptation
+    nor the best so far), so the search takes the same path with or without it, only faster.  Returns (generations run, the
     reason, the final population (P, d), its objective (P,) and violation (P,))."""
     d = prob.dim
     seeds = [z_start]
@@ -59,7 +64,8 @@ def _global(prob: Problem, z_start: FloatArray, population: int, generations: in
         cross = rng.random((population, d)) < cr[:, None]
         cross[np.arange(population), rng.integers(0, d, population)] = True
         trial = np.where(cross, mutant, pop)
-        ft, ct = prob.evaluate(trial)
+        # the cut-off: a trial facing a feasible parent is only wanted if it beats it (Deb's rules)
+        ft, ct = prob.evaluate(trial, np.where(v <= 0, f, np.nan) if cut else None)
         vt = _violation(ct)
         win = _better(ft, vt, f, v) | ((ft == f) & (vt == v))
         consider(trial, ft, ct)

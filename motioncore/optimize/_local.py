@@ -113,7 +113,8 @@ def _polish(prob: Problem, z0: FloatArray, f0: float,
         if delta < 1e-4:
             break
         cand = np.clip(np.vstack([best_z + delta * np.eye(d), best_z - delta * np.eye(d)]), 0.0, 1.0)
-        f, c = prob.evaluate(cand)
+        # cut-off at the best so far: a candidate is only wanted if it is feasible and improves
+        f, c = prob.evaluate(cand, np.full(cand.shape[0], best_f))
         ok = np.max(c, axis=1) <= 0
         rounds += 1
         if np.any(ok & (f < best_f - 1e-12)):

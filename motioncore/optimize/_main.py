@@ -190,13 +190,14 @@ def _optimize_once(
         "min_fidelity": levels, "margin": margin, "settling_tail_s": sim.settling_tail_s,
         "neutral_tolerance": sim.neutral_tolerance, "tune_tilt": tune_tilt,
         "tune_initial_position": tune_initial_position, "objective": objective,
+        "perception": opts.perception_config.otolith_model if objective == "perceived" else None,
     }
     if family:
         rules["robust"] = {"mode": robust, "cvar_level": cvar_level, "members": len(members),
                            "weights": [float(x) for x in mw]}
 
     prob = Problem(traj, sim, w, margin, b, tune_tilt, tune_initial_position, cancel, objective=objective,
-                   robust=robust, cvar_level=cvar_level, member_weights=member_weights, executor=executor)
+                   perception=opts.perception_config, robust=robust, cvar_level=cvar_level, member_weights=member_weights, executor=executor)
     if rule_axes:
         prob.add_no_worse(ref_metrics.rms, rule_axes, no_worse_tolerance)
     if levels:
@@ -267,6 +268,9 @@ def _optimize_once(
                 status = "max_iterations"
     except _Cancelled:
         status = "cancelled"
+    if prob.full_steps:
+        convergence["cut_off"] = {"steps_full": prob.full_steps, "steps_run": prob.stopped_steps,
+                                  "saved": 1.0 - prob.stopped_steps / prob.full_steps}
 
     params = prob.params_of(best_z, name="optimized",
                             notes=f"motiontune optimize ({method}): seed {seed}, margin {margin:g}, "

@@ -11,8 +11,17 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import fidelity
-from ..drive import BatchSums, LocalExecutor, SumsExecutor, batch_configs, drive, drive_batch_resampled
-from ..drive.config import N_SUMS
+from ..drive import (
+    BatchSums,
+    LocalExecutor,
+    SumsExecutor,
+    batch_configs,
+    drive,
+    drive_batch_cut,
+    drive_batch_resampled,
+)
+from ..drive._kernel import CUT_SIZE
+from ..drive.config import N_SUMS, tail_steps
 from ..metrics import (
     DEFAULT_FLOORS,
     constraint_names,
@@ -36,6 +45,12 @@ CancelFn = Callable[[], bool]
 _LOCAL_MAXITER = 100
 _LOCAL_OPTION_KEYS = ("maxiter", "initial_tr_radius", "initial_barrier_parameter", "barrier_tol")
 AT_BOUND_FRACTION = 0.01
+"""A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
+CUT_SLACK = 1e-9
+"""The cut-off stops a run only when it is past its bound or a cap by more than this relative
+amount, so that rounding can never make a stopped run one that would have won."""
+_NO_CUT = 1e300
+"""No bound / no cap in a cut-off record (the kernel's arithmetic assumes finite values)."""
 """A parameter within this fraction of its search range (searched scale) from a bound is flagged."""
 
 
@@ -197,6 +212,9 @@ class Problem:
         self._cfg_cache: dict[int, npt.NDArray[np.void]] = {}
         self._out_cache: dict[int, FloatArray] = {}
         self._pdenoms: dict[int, FloatArray] = {}
+        self.sim_tail = tail_steps(sim)
+        self.full_steps = 0     # drive steps the cut-off runs would have taken without it
+        self.stopped_steps = 0  # drive steps they took
 
     # constraints beyond feasibility --------------------------------------------------------
     def add_no_worse(self, start_rms: Mapping[str, float], axes: Sequence[str], tolerance: float) -> None:
@@ -303,30 +321,113 @@ class Problem:
         self.evaluations += m * len(self.member_u)
         return [BatchSums.from_array(r) for r in out]
 
-    def member_objectives(self, z: FloatArray, sums: Sequence[BatchSums]) -> FloatArray:
-        """(M, K) each member's objective (E_MC, or the perceived error) for the batch ``z``."""
+    def member_objectives(self, z: FloatArray, sums: Sequence[BatchSums],
+                          rows: npt.NDArray[np.bool_] | None = None) -> FloatArray:
+        """(M, K) each member's objective (E_MC, or the perceived error) for the batch ``z``; the
+        perceived error only of ``rows`` (default all; the others, cut off, get +inf)."""
         if self.objective == "emc":
             return np.column_stack([emc_of(s, d, self.weights) for s, d in zip(sums, self.member_denom, strict=True)])
-        return np.column_stack([self._perceived(z, k) for k in range(len(self.member_u))])
+        return np.column_stack([self._perceived(z, k, rows) for k in range(len(self.member_u))])
 
-    def evaluate(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def evaluate(self, z: FloatArray, bound: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """(objective (M,), constraints (M, K)) of the batch ``z``.
+
+        ``bound`` (M,), optional: the cut-off (docs/optimizer.md, 'Cut-off').  A row with a finite or
+        +inf bound is wanted only if it is feasible with an objective <= its bound; its drive stops as
+        soon as it is sure to be neither (its E_MC so far is above the bound, a travel or a per-axis
+        RMS cap is exceeded, or a closed-form rule is violated before it starts).  Such a row's values
+        are partial, but it still loses under Deb's rules to a feasible set with that objective: its
+        constraints show the violation, or its objective is above the bound.  NaN: the whole run."""
         z = np.atleast_2d(z)
+        cut = bound is not None and self.legs is None and self.executor is None
         if self.family or self.executor is not None:
-            return self._evaluate_members(z)
-        s = self.sums(z)
-        f = emc_of(s, self.denom, self.weights) if self.objective == "emc" else self._perceived(z)
+            return self._evaluate_members(z, np.asarray(bound, dtype=np.float64) if cut else None)
+        rules = self._rule_constraints(z)
+        if cut:
+            ss, dead = self._sums_cut(z, np.asarray(bound, dtype=np.float64), rules)
+            s = ss[0]
+        else:
+            s, dead = self.sums(z), None
+        if self.objective == "emc":
+            f = emc_of(s, self.denom, self.weights)
+        else:
+            f = self._perceived(z, rows=None if dead is None else ~dead)
         cons = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)]
         if self._rms_cap is not None:
             keep = np.isfinite(self._rms_cap)
             rms = np.sqrt(s.sq_error[:, keep] / max(self.n, 1))
             cons.append(rms / self._rms_cap[keep] - 1.0)
-        cons += self._rule_constraints(z)
+        cons += rules
         return f, np.concatenate(cons, axis=1)
 
-    def _evaluate_members(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`evaluate` over the members (a family, or one trajectory through an executor)."""
-        sums = self.member_sums(z)
-        f = robust_objective(self.member_objectives(z, sums), self.member_weights, self.robust, self.cvar_level)
+    def _sums_cut(self, z: FloatArray, bound: FloatArray,
+                  rules: list[FloatArray]) -> tuple[list[BatchSums], npt.NDArray[np.bool_]]:
+        """The batch drive on every member, in this process, with the cut-off of ``bound`` (see
+        :meth:`evaluate`).  Returns the sums per member (partial where stopped) and (M,) whether a row
+        was stopped.
+
+        The members run one after the other, so a row's bound for member k is what is left of it after
+        members 0..k-1: the objective (any robust mode) is at least the weighted mean of the members'
+        objectives, each >= 0, so member k stops once sum_{j<k} w_j f_j + w_k f_k(so far) > bound; the
+        per-axis rule caps the weighted mean RMS the same way; travel is capped on every member (the
+        envelope is the max); a row stopped on one member stops at the first step of the next."""
+        if self.cancel is not None and self.cancel():
+            raise _Cancelled
+        y = self.to_physical(z)
+        m = y.shape[0]
+        vec = np.ascontiguousarray(y[:, :12])
+        cfgs = self._configs(y)
+        on = ~np.isnan(bound)
+        slack = 1.0 + CUT_SLACK
+        emc = self.objective == "emc"
+        b = np.where(on & np.isfinite(bound), bound * slack + CUT_SLACK, np.inf)
+        dead = np.zeros(m, dtype=bool)
+        if rules:  # a closed-form rule is broken: stopped at the first step
+            dead = np.any(np.concatenate(rules, axis=1) > 0, axis=1) & on
+        f_acc = np.zeros(m)
+        rms_acc = np.zeros((m, 6))
+        cap = self._rms_cap
+        out: list[BatchSums] = []
+        for k, (u, wk, n_k, den) in enumerate(zip(self.member_u, self.member_weights, self.member_n,
+                                                    self.member_denom, strict=True)):
+            # finite sentinels: the kernel is compiled with fastmath "ninf" (no infinities in its arithmetic)
+            cuts = np.full((m, CUT_SIZE), _NO_CUT)
+            cuts[:, 1:7] = 0.0
+            if emc and wk > 0:
+                left = (b - f_acc) / wk
+                cuts[:, 0] = np.where(on & np.isfinite(left), left, _NO_CUT)
+                cuts[on, 1:7] = self.weights / den
+            cuts[on, 7:13] = self.margin * self.limits * slack
+            if cap is not None and wk > 0:
+                room = (cap * slack - rms_acc) / wk  # (M, 6): what this member's RMS may still add
+                q = np.where(room > 0, room * room * max(n_k, 1), -1.0)
+                cuts[on, 13:19] = np.where(np.isfinite(cap), q, _NO_CUT)[on]
+            cuts[dead, 0] = -1.0  # E_MC >= 0 > -1: stops at the first step
+            cuts[dead, 1:7] = 1.0
+            key = -(k + 1) * 100000 - m  # one buffer per member and batch size (the sums are views of it)
+            if key not in self._out_cache:
+                self._out_cache[key] = np.empty((m, N_SUMS))
+            sk, stopped = drive_batch_cut(u, vec, cfgs, cuts, self._out_cache[key])
+            dead |= stopped > 0
+            if emc:
+                f_acc += wk * emc_of(sk, den, self.weights)
+            rms_acc += wk * np.sqrt(sk.sq_error / max(n_k, 1))
+            self.stopped_steps += int(np.sum(np.where(stopped > 0, stopped, n_k + self.sim_tail)))
+            self.full_steps += m * (n_k + self.sim_tail)
+            out.append(sk)
+        self.evaluations += m * len(self.member_u)
+        return out, dead
+
+    def _evaluate_members(self, z: FloatArray, bound: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """:meth:`evaluate` over the members (a family, or one trajectory through an executor); the
+        cut-off (``bound``) only in this process (no executor)."""
+        rules = self._rule_constraints(z)
+        if bound is not None:
+            sums, dead = self._sums_cut(z, bound, rules)
+        else:
+            sums, dead = self.member_sums(z), None
+        f = robust_objective(self.member_objectives(z, sums, None if dead is None else ~dead), self.member_weights,
+                             self.robust, self.cvar_level)
         feas = [constraints_of(s, self.limits, self.margin, self.tolerance, self.operational, self.legs)
                 for s in sums]
         cons = [np.maximum.reduce(feas)]
@@ -335,20 +436,22 @@ class Problem:
             rms = sum(wk * np.sqrt(s.sq_error[:, keep] / max(n, 1))
                       for wk, s, n in zip(self.member_weights, sums, self.member_n, strict=True))
             cons.append(np.asarray(rms) / self._rms_cap[keep] - 1.0)
-        cons += self._rule_constraints(z)
+        cons += rules
         return f, np.concatenate(cons, axis=1)
 
-    def _perceived(self, z: FloatArray, k: int = 0) -> FloatArray:
+    def _perceived(self, z: FloatArray, k: int = 0, rows: npt.NDArray[np.bool_] | None = None) -> FloatArray:
         """(M,) perceived-motion error on member ``k``: each candidate driven with its histories (the
         batch kernel keeps sums only), then the vestibular models on its error (motioncore.perception).
         For a family this loops over the members: K x the cost of one trajectory, in this process."""
         if k not in self._pdenoms:
             self._pdenoms[k] = perceived_denominators(self.member_u[k], 1.0 / self.sim.rate_hz, self.perception)
-        out = np.empty(z.shape[0])
+        out = np.full(z.shape[0], np.inf)  # a row cut off (``rows`` False) is infeasible: no value needed
         for i in range(z.shape[0]):
+            if rows is not None and not rows[i]:
+                continue
             res = drive(self.member_trajs[k], self.params_of(z[i:i + 1], "candidate", ""), self.sim)
             out[i] = perceived_error(res.desired, res.produced, 1.0 / self.sim.rate_hz, self.weights,
-                                     self.perception, denom=self._pdenoms[k]).error
+                                     self.perception, denom=self._pdenoms[k], felt=False).error
         return out
 
     def params_of(self, z: FloatArray, name: str, notes: str) -> ParameterSet:
