@@ -101,6 +101,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--only", default=None, help="only the cases whose name contains this")
+    ap.add_argument("--skip", default=None, help="leave out the cases whose name contains this")
+    ap.add_argument("--merge", default=None, help="a JSON of an earlier run whose rows go first (e.g. with --only)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "seed_matrix.json"))
     a = ap.parse_args()
     load0 = loadavg()
@@ -109,7 +111,7 @@ def main() -> None:
     mc.optimize(manoeuvre(), mc.load_simulator("vms"), seed=99, generations=1)  # warm-up (numba cache)
     rows = []
     for case in cases():
-        if a.only and a.only not in case["name"]:
+        if (a.only and a.only not in case["name"]) or (a.skip and a.skip in case["name"]):
             continue
         runs = [run_one(case, s) for s in a.seeds]
         emcs = [r["emc"] for r in runs if r["feasible"]]
@@ -126,6 +128,8 @@ def main() -> None:
         print(f"{row['case']:<55} E_MC {emc_txt}  spread {spread_txt}  "
               f"{'/'.join(r['status'] for r in runs)}  cues_lost {[r['cues_lost'] for r in runs]}  "
               f"relaxed {row['any_relaxed']}  {'OK' if row['ok'] else 'NOT OK'}", flush=True)
+    if a.merge:
+        rows = json.loads(Path(a.merge).read_text(encoding="utf-8"))["rows"] + rows
     res = {"seeds": a.seeds, "spread_target": SPREAD_TARGET, "rows": rows, "run": run_info(ROOT, load0)}
     out = Path(a.out)
     out.parent.mkdir(exist_ok=True)

@@ -27,8 +27,10 @@ def test_round_trip_through_json_keeps_every_field() -> None:
                         stall_generations=7, polish=False, polish_starts=2, tune_tilt=False,
                         tune_initial_position=True, no_worse=("surge", "heave"), no_worse_tolerance=0.05,
                         min_fidelity={"pitch": "high", "surge": "medium"}, objective="perceived",
-                        keep_cues=False, cue_floor=0.3, robust="cvar", cvar_level=0.6)
+                        keep_cues=False, cue_floor=0.3, robust="cvar", cvar_level=0.6,
+                        perception="telban_cardullo")
     d = json.loads(json.dumps(o.to_dict()))
+    assert d["perception"]["otolith_model"] == "telban_cardullo"
     assert d["no_worse"] == ["surge", "heave"] and d["min_fidelity"] == {"surge": "medium", "pitch": "high"}
     back = OptimizeOptions.from_dict(d)
     assert back == o
@@ -59,6 +61,10 @@ def test_round_trip_through_json_keeps_every_field() -> None:
     ("objective", "comfort", "objective must be one of"),
     ("robust", "median", "robust must be one of"),
     ("cvar_level", 1.0, "cvar_level must be in (0, 1)"),
+    ("perception", "otto", "perception must be an otolith model name"),
+    ("perception", {"weber_fraction": 2.0}, "perception: perception.weber_fraction"),
+    ("perception", {"vestibule": 1}, "perception: perception: unknown key(s) ['vestibule']"),
+    ("perception", 3, "perception must be null, an otolith model name"),
 ])
 def test_a_bad_value_names_its_field(field: str, value: object, needle: str) -> None:
     with pytest.raises(ValueError) as e:
@@ -88,3 +94,23 @@ def test_keywords_override_the_options_object() -> None:
     r = mc.optimize(tr, mc.load_simulator("vms"), options=o, seed=2)
     assert r.seed == 2 and r.options["seed"] == 2 and r.options["cue_floor"] == 0.7
     assert r.rules["keep_cues"]["cue_floor"] == 0.7
+
+
+def test_the_perception_model_reaches_the_perceived_objective() -> None:
+    """OptimizeOptions.perception is what the perceived objective senses with: the same search (seed,
+    a tiny budget) under the two otolith models finds different objective values; JobCreate's
+    otolith_model builds the same options."""
+    from motioncore.signals import double_pulse_trajectory
+    from server.models import JobCreate
+
+    tr = double_pulse_trajectory("surge", duration_s=8.0)
+    kw = dict(objective="perceived", population=8, generations=2, polish=False, tune_tilt=False, seed=1)
+    a = mc.optimize(tr, mc.load_simulator("vms"), **kw)
+    b = mc.optimize(tr, mc.load_simulator("vms"), perception="telban_cardullo", **kw)
+    assert a.rules["perception"] == "young_meiry" and b.rules["perception"] == "telban_cardullo"
+    # the start set's perceived error under each model (the history's first best): different models
+    assert abs(a.history[0]["best_emc"] - b.history[0]["best_emc"]) > 1e-3 * abs(a.history[0]["best_emc"])
+    assert b.options["perception"]["otolith_model"] == "telban_cardullo"
+    job = JobCreate(trajectory="t", objective="perceived", otolith_model="telban_cardullo")
+    assert job.optimize_options().perception_config.otolith_model == "telban_cardullo"
+    assert JobCreate(trajectory="t").optimize_options().perception is None

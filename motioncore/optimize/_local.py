@@ -23,24 +23,55 @@ def _last_c(prob: Problem, z: FloatArray) -> FloatArray:
 
 
 
-def _fd(prob: Problem, h: float = 1e-4) -> Callable[[FloatArray], tuple[float, FloatArray, FloatArray, FloatArray]]:
-    """Objective, constraints and their forward-difference gradients from one batch of 1 + d drives."""
-    cache: dict[bytes, tuple[float, FloatArray, FloatArray, FloatArray]] = {}
+class _FD:
+    """Objective, constraints and their forward-difference gradients, each computed when first asked
+    for at a point and kept for the last few points.  The values at a point are one drive; the
+    gradients the d drives of its steps (one batch).  A line search's trial point that is rejected
+    so costs one drive, not 1 + d; the numbers are the same as from one batch of 1 + d (each row of
+    the batch kernel is independent of the others)."""
 
-    def fg(z: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-        key = np.round(z, 14).tobytes()
-        if key not in cache:
+    KEEP = 4
+
+    def __init__(self, prob: Problem, h: float = 1e-4):
+        self.prob, self.h = prob, h
+        self._val: dict[bytes, tuple[float, FloatArray]] = {}
+        self._grad: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+
+    @staticmethod
+    def _key(z: FloatArray) -> bytes:
+        return np.round(z, 14).tobytes()
+
+    def _remember(self, store: dict[bytes, Any], key: bytes, value: Any) -> None:
+        store[key] = value
+        while len(store) > self.KEEP:
+            del store[next(iter(store))]
+
+    def value(self, z: FloatArray) -> tuple[float, FloatArray]:
+        key = self._key(z)
+        if key not in self._val:
+            f, c = self.prob.evaluate(np.clip(z, 0.0, 1.0)[None, :])
+            self._remember(self._val, key, (float(f[0]), c[0]))
+        return self._val[key]
+
+    def grad(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        key = self._key(z)
+        if key not in self._grad:
+            f0, c0 = self.value(z)
             zz = np.clip(z, 0.0, 1.0)
-            steps = np.where(zz + h <= 1.0, h, -h)
-            batch = np.vstack([zz, zz + np.diag(steps)])
-            f, c = prob.evaluate(batch)
-            gf = (f[1:] - f[0]) / steps
-            gc = ((c[1:] - c[0]) / steps[:, None]).T
-            cache.clear()
-            cache[key] = (float(f[0]), c[0], gf, gc)
-        return cache[key]
+            steps = np.where(zz + self.h <= 1.0, self.h, -self.h)
+            f, c = self.prob.evaluate(zz + np.diag(steps))
+            self._remember(self._grad, key, ((f - f0) / steps, ((c - c0) / steps[:, None]).T))
+        return self._grad[key]
 
-    return fg
+    def __call__(self, z: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        """(f, c, grad f, jacobian c) at ``z`` (all four: values and gradients)."""
+        f, c = self.value(z)
+        gf, gc = self.grad(z)
+        return f, c, gf, gc
+
+
+def _fd(prob: Problem, h: float = 1e-4) -> _FD:
+    return _FD(prob, h)
 
 
 POLISH_FTOL = 1e-6
@@ -70,14 +101,15 @@ def _slsqp(prob: Problem, z0: FloatArray, f0: float) -> tuple[FloatArray, float,
 
     d = prob.dim
     fg = _fd(prob)
-    f_start, c_start, _, _ = fg(z0)
+    f_start, c_start = fg.value(z0)
     best_z, best_f, best_c = z0.copy(), f0, c_start
     info: dict[str, Any] = {"kkt": False, "iterations": 0, "message": "not run", "emc": float(f0)}
     scale = max(abs(f0), 1e-12) if np.isfinite(f0) else 1.0
     try:
-        res = minimize(lambda z: fg(z)[0] / scale, z0, jac=lambda z: fg(z)[2] / scale, method="SLSQP",
+        res = minimize(lambda z: fg.value(z)[0] / scale, z0, jac=lambda z: fg.grad(z)[0] / scale, method="SLSQP",
                        bounds=[(0.0, 1.0)] * d,
-                       constraints=[{"type": "ineq", "fun": lambda z: -fg(z)[1], "jac": lambda z: -fg(z)[3]}],
+                       constraints=[{"type": "ineq", "fun": lambda z: -fg.value(z)[1],
+                                     "jac": lambda z: -fg.grad(z)[1]}],
                        options={"maxiter": POLISH_MAXITER, "ftol": POLISH_FTOL})
         zr = np.clip(res.x, 0.0, 1.0)
         fr, cr = prob.evaluate(zr[None, :])
@@ -140,20 +172,21 @@ def _local(prob: Problem, z0: FloatArray, consider: Callable[[FloatArray, FloatA
     opts["maxiter"] = int(opts["maxiter"])
     d = prob.dim
     fg = _fd(prob)
-    f0, c0, _, _ = fg(z0)
+    f0, c0 = fg.value(z0)
     consider(z0[None, :], np.array([f0]), c0[None, :])
     its = [0]
 
     def cb(xk: FloatArray, *args: Any) -> bool:
         its[0] += 1
-        fk, ck, _gf, _gc = fg(xk)
+        fk, ck = fg.value(xk)
         consider(np.asarray(xk)[None, :], np.array([fk]), ck[None, :])
         report(its[0])
         return False
 
-    res = minimize(lambda z: fg(z)[0], z0, jac=lambda z: fg(z)[2], method="trust-constr",
+    res = minimize(lambda z: fg.value(z)[0], z0, jac=lambda z: fg.grad(z)[0], method="trust-constr",
                    bounds=SBounds(np.zeros(d), np.ones(d)),
-                   constraints=[NonlinearConstraint(lambda z: fg(z)[1], -np.inf, 0.0, jac=lambda z: fg(z)[3])],
+                   constraints=[NonlinearConstraint(lambda z: fg.value(z)[1], -np.inf, 0.0,
+                                                    jac=lambda z: fg.grad(z)[1])],
                    callback=cb, options=opts)
     zr = np.clip(res.x, 0.0, 1.0)
     f, c = prob.evaluate(zr[None, :])

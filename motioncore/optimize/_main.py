@@ -268,6 +268,7 @@ def _optimize_once(
                 status = "max_iterations"
     except _Cancelled:
         status = "cancelled"
+    convergence["drive_steps"] = prob.steps
     if prob.full_steps:
         convergence["cut_off"] = {"steps_full": prob.full_steps, "steps_run": prob.stopped_steps,
                                   "saved": 1.0 - prob.stopped_steps / prob.full_steps}

@@ -215,6 +215,7 @@ class Problem:
         self.sim_tail = tail_steps(sim)
         self.full_steps = 0     # drive steps the cut-off runs would have taken without it
         self.stopped_steps = 0  # drive steps they took
+        self.steps = 0          # drive steps of every batch (the search's work, load-independent)
 
     # constraints beyond feasibility --------------------------------------------------------
     def add_no_worse(self, start_rms: Mapping[str, float], axes: Sequence[str], tolerance: float) -> None:
@@ -301,6 +302,7 @@ class Problem:
             self._out_cache[m] = np.empty((m, N_SUMS))
         s = drive_batch_resampled(self.u, y[:, :12], self.sim, self._configs(y), self._out_cache[m])
         self.evaluations += m
+        self.steps += m * (self.n + self.sim_tail)
         return s
 
     def member_sums(self, z: FloatArray) -> list[BatchSums]:
@@ -319,6 +321,7 @@ class Problem:
             if r.shape != (m, N_SUMS):
                 raise RuntimeError(f"the executor returned sums of shape {r.shape}, expected {(m, N_SUMS)}")
         self.evaluations += m * len(self.member_u)
+        self.steps += m * sum(n_k + self.sim_tail for n_k in self.member_n)
         return [BatchSums.from_array(r) for r in out]
 
     def member_objectives(self, z: FloatArray, sums: Sequence[BatchSums],
@@ -412,7 +415,9 @@ class Problem:
             if emc:
                 f_acc += wk * emc_of(sk, den, self.weights)
             rms_acc += wk * np.sqrt(sk.sq_error / max(n_k, 1))
-            self.stopped_steps += int(np.sum(np.where(stopped > 0, stopped, n_k + self.sim_tail)))
+            run = int(np.sum(np.where(stopped > 0, stopped, n_k + self.sim_tail)))
+            self.stopped_steps += run
+            self.steps += run
             self.full_steps += m * (n_k + self.sim_tail)
             out.append(sk)
         self.evaluations += m * len(self.member_u)
