@@ -45,7 +45,8 @@ class DriveStream:
     the next step, or copy them; ``out.position`` and ``out["position"]`` are both (6,)): ``position``, ``velocity``, ``acceleration`` (the cab pose
     relative to neutral, as ``DriveResult.position`` ...), ``produced``, ``desired``, ``tilt`` (pitch,
     roll), ``flags`` (limiter), ``legs``, ``leg_rate``, ``leg_acceleration`` (hexapod), ``k`` and
-    ``time`` (s, k dt).
+    ``time`` (s, k dt).  ``s.position`` is a (6,) view of ``out.position`` made once (reading a record
+    field makes a new array each time; the live loop reads this one).
     """
 
     def __init__(self, params: ParameterSet, simulator: Simulator) -> None:
@@ -54,6 +55,7 @@ class DriveStream:
         self.state: np.record = self._state.view(np.recarray)[0]   # the named state (a view): state.x, state.tilt ...
         self._out = np.zeros(1, dtype=OUT_DTYPE)
         self.out: np.record = self._out.view(np.recarray)[0]   # a view of ``_out``: fields by name or attribute
+        self.position: FloatArray = self._out["position"][0]    # (6,) a view of out.position, made once
         self._sample = np.zeros(6)
         # rows: in effect, the start of a parameter switch, its target (see _kernel.stream_step)
         self.cfg = np.zeros(3, dtype=CFG_DTYPE)

@@ -49,7 +49,8 @@ class AxisMap:
         self.gain = np.array(gain)
 
     def apply(self, pose: npt.NDArray[np.float64], out: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        np.multiply(pose[self.index], self.gain, out=out)
+        np.take(pose, self.index, out=out)     # no temporary: the live loop calls this every tick
+        out *= self.gain
         return out
 
     def invert(self, base: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:

@@ -18,11 +18,11 @@ differ slightly from the drive's own rates, which its limiter holds at the limit
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from ..hexapod import HexapodGeometry, leg_lengths
 from ..params import Simulator
@@ -73,6 +73,10 @@ class EnvelopeGuard:
         self.n_events = 0
         self.max_events = max_events
         self.checked = 0
+        self._ev_kind = np.zeros(18, dtype=np.int64)     # at most 3 events per axis per check
+        self._ev_axis = np.zeros(18, dtype=np.int64)
+        self._ev_val = np.zeros(18)
+        self._ev_lim = np.zeros(18)
 
     @classmethod
     def for_simulator(cls, sim: Simulator, dt: float, slack: float = 1.05) -> EnvelopeGuard:
@@ -94,31 +98,16 @@ class EnvelopeGuard:
     def check(self, cmd: FloatArray, t: float = 0.0) -> int:
         self.checked += 1
         dt = self.dt
-        mask = 0
         xp, vp = self.x_prev, self.v_prev
-        for k in range(6):
-            x = float(cmd[k])
-            if not (math.isfinite(x) and abs(x) < 1e3):   # NaN, inf or absurd: hold the last command
-                self._event(t, POSITION, AXIS_NAMES[k], x, float(self.p[k]))
-                mask |= POSITION
-                x = float(xp[k])
-            v = (x - xp[k]) / dt
-            amax_dt = self.a[k] * dt
-            lo = max(-self.v[k], vp[k] - amax_dt)
-            hi = min(self.v[k], vp[k] + amax_dt)
-            if v < lo or v > hi:
-                kind = VELOCITY if abs(v) > self.v[k] else ACCELERATION
-                self._event(t, kind, AXIS_NAMES[k], v if kind == VELOCITY else (v - vp[k]) / dt,
-                            float(self.v[k] if kind == VELOCITY else self.a[k]))
-                mask |= kind
-                v = min(max(v, lo), hi)
-                x = xp[k] + v * dt
-            if abs(x) > self.p[k]:
-                self._event(t, POSITION, AXIS_NAMES[k], x, float(self.p[k]))
-                mask |= POSITION
-                x = math.copysign(float(self.p[k]), x)
-                v = (x - xp[k]) / dt
-            cmd[k] = x
+        # the per-axis checks, compiled (no allocation): events come back in the preallocated arrays
+        hexa = self.hexapod is not None
+        n = _check_axes(cmd, xp, vp, self.p, self.v, self.a, dt, self._ev_kind, self._ev_axis, self._ev_val,
+                        self._ev_lim, not hexa)
+        mask = 0
+        for i in range(n):
+            kind = int(self._ev_kind[i])
+            mask |= kind
+            self._event(t, kind, AXIS_NAMES[int(self._ev_axis[i])], float(self._ev_val[i]), float(self._ev_lim[i]))
         if self.hexapod is not None:
             legs = leg_lengths(self.hexapod, cmd)[0]
             bad = 0
@@ -138,7 +127,45 @@ class EnvelopeGuard:
                 cmd[:] = xp    # the previous command was inside: hold it
                 legs = leg_lengths(self.hexapod, cmd)[0]
             self.legs_prev = legs
-        np.subtract(cmd, xp, out=vp)
-        vp /= dt
-        xp[:] = cmd
+            np.subtract(cmd, xp, out=vp)
+            vp /= dt
+            xp[:] = cmd
         return mask
+
+
+@njit(cache=True)
+def _check_axes(cmd: FloatArray, xp: FloatArray, vp: FloatArray, p: FloatArray, vmax: FloatArray,
+                amax: FloatArray, dt: float, ev_kind: npt.NDArray[np.int64], ev_axis: npt.NDArray[np.int64],
+                ev_val: FloatArray, ev_lim: FloatArray, commit: bool) -> int:  # pragma: no cover - compiled
+    """Clamp ``cmd`` axis by axis (non-finite or absurd -> held; velocity within the acceleration step and
+    +-vmax; position within +-p); the events in ``ev_*``; returns their count.  ``commit``: the clamped
+    command becomes the previous one (``xp``, ``vp``) here; otherwise the caller does it after its leg check."""
+    n = 0
+    for k in range(6):
+        x = cmd[k]
+        if not (np.isfinite(x) and abs(x) < 1e3):      # NaN, inf or absurd: hold the last command
+            ev_kind[n], ev_axis[n], ev_val[n], ev_lim[n] = POSITION, k, x, p[k]
+            n += 1
+            x = xp[k]
+        v = (x - xp[k]) / dt
+        amax_dt = amax[k] * dt
+        lo = max(-vmax[k], vp[k] - amax_dt)
+        hi = min(vmax[k], vp[k] + amax_dt)
+        if v < lo or v > hi:
+            if abs(v) > vmax[k]:
+                ev_kind[n], ev_axis[n], ev_val[n], ev_lim[n] = VELOCITY, k, v, vmax[k]
+            else:
+                ev_kind[n], ev_axis[n], ev_val[n], ev_lim[n] = ACCELERATION, k, (v - vp[k]) / dt, amax[k]
+            n += 1
+            v = min(max(v, lo), hi)
+            x = xp[k] + v * dt
+        if abs(x) > p[k]:
+            ev_kind[n], ev_axis[n], ev_val[n], ev_lim[n] = POSITION, k, x, p[k]
+            n += 1
+            x = p[k] if x > 0 else -p[k]
+        cmd[k] = x
+    if commit:
+        for k in range(6):
+            vp[k] = (cmd[k] - xp[k]) / dt
+            xp[k] = cmd[k]
+    return n

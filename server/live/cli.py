@@ -37,6 +37,13 @@ def register(sub: Any) -> None:
     lv.add_argument("--template", default=None, help="template string for template:// outputs (docs/live.md)")
     lv.add_argument("--ramp-speed", default="20,1", metavar="MM_S,DEG_S",
                     help="engage/park ramp speeds: translation mm/s, rotation deg/s (default 20,1)")
+    lv.add_argument("--spin-us", type=float, default=None, metavar="US",
+                    help="sleep until US microseconds before each deadline, then spin on the clock "
+                         "(default min(300, a quarter period); 0: sleep only)")
+    lv.add_argument("--no-realtime", action="store_true",
+                    help="do not ask for SCHED_FIFO for the loop's thread (default: ask, fall back quietly; "
+                         "the summary's realtime.policy says which was used)")
+    lv.add_argument("--cpu", type=int, default=None, metavar="N", help="pin the loop's thread to CPU N")
     lv.set_defaults(func=cmd_live)
 
     be = sub.add_parser("base-emulator", help="a Moog MB-E emulator (state machine, message 200 replies)")
@@ -113,6 +120,11 @@ def cmd_live(args: argparse.Namespace) -> int:
             raise ValueError
     except ValueError:
         raise _usage("--ramp-speed: write MM_S,DEG_S with 0 < mm/s <= 200 and 0 < deg/s <= 20, e.g. 20,1") from None
+    period_us = 1e6 / args.rate
+    if args.spin_us is not None and not (math.isfinite(args.spin_us) and 0.0 <= args.spin_us < period_us):
+        raise _usage(f"--spin-us {args.spin_us:g}: must be 0 <= US < the period ({period_us:g} us at {args.rate:g} Hz)")
+    if args.cpu is not None and args.cpu < 0:
+        raise _usage(f"--cpu {args.cpu}: must be a CPU number >= 0")
     if oe.scheme == "template" and not args.template:
         raise _usage("--template: a template:// output needs a template string, e.g. '<x:f4>,<y:f4>\\n'")
     params = _load_params(args.params, "params")
@@ -140,6 +152,8 @@ def cmd_live(args: argparse.Namespace) -> int:
         raise _usage(f"--output {args.output}: {e}") from None
     cfg = SessionConfig(rate_hz=args.rate, loss_timeout_s=args.loss_timeout_ms / 1000.0, duration_s=args.duration,
                         record=args.record, speeds=speeds,
+                        spin_s=None if args.spin_us is None else args.spin_us * 1e-6,
+                        realtime=not args.no_realtime, cpu=args.cpu,
                         max_ticks=int(min(4_000_000, (args.duration or 3600.0) * args.rate + 100_000)))
     try:
         session = LiveSession(params, sim, inp, out, cfg, log=log)

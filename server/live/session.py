@@ -12,6 +12,7 @@ from __future__ import annotations
 import gc
 import json
 import math
+import os
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -40,6 +41,13 @@ class SessionConfig:
     speeds: FloatArray = field(default_factory=lambda: DEFAULT_SPEEDS.copy())
     guard_slack: float = 1.05
     max_ticks: int = 4_000_000        # preallocated history (timing, recording): 66 min at 1 kHz
+    # real time (docs/live.md, "Real time"): the loop sleeps until spin_s before each deadline, then spins
+    # on the clock; realtime: ask for SCHED_FIFO (priority rt_priority) for the loop's thread, quietly
+    # falling back to the normal scheduler; cpu: pin the loop's thread to that CPU (None: not pinned)
+    spin_s: float | None = None       # None: min(0.3 ms, a quarter period)
+    realtime: bool = True
+    rt_priority: int = 10
+    cpu: int | None = None
 
 
 def _pct(a: FloatArray) -> dict[str, float | None]:
@@ -87,7 +95,11 @@ class LiveSession:
         self._last_rx: float | None = None
         self._unserved_rx: float | None = None
         self.t_start = 0.0
-        self.cpu0 = self.cpu_s = self.wall_s = 0.0
+        self.cpu0 = self.cpu_s = self.wall_s = self.loop_cpu_s = 0.0
+        self.spin_s = float(cfg.spin_s) if cfg.spin_s is not None else min(3e-4, 0.25 * self.dt)
+        if not 0.0 <= self.spin_s < self.dt:
+            raise ValueError(f"spin_s: must be 0 <= spin_s < the period ({self.dt * 1e3:g} ms), got {cfg.spin_s}")
+        self.realtime: dict[str, Any] = {}
 
     # ---- control (any thread) ------------------------------------------------------------------
     def start(self) -> None:
@@ -112,10 +124,41 @@ class LiveSession:
                 "guard_events": self.guard.n_events}
 
     # ---- the loop --------------------------------------------------------------------------------
+    def _realtime(self) -> dict[str, Any]:
+        """Ask for what the machine permits, in the loop's own thread (each call acts on the calling thread
+        on Linux): SCHED_FIFO, no timer slack, a CPU.  Every refusal is quiet and reported."""
+        cfg = self.cfg
+        rt: dict[str, Any] = {"policy": "SCHED_OTHER", "cpu": None, "timer_slack_ns": None,
+                              "spin_us": round(self.spin_s * 1e6, 1), "gc": "frozen and disabled in the loop"}
+        if cfg.realtime:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(cfg.rt_priority))
+                rt["policy"] = f"SCHED_FIFO {cfg.rt_priority}"
+            except (AttributeError, OSError) as e:
+                rt["policy"] = f"SCHED_OTHER (SCHED_FIFO refused: {getattr(e, 'strerror', None) or e})"
+            try:   # prctl(PR_SET_TIMERSLACK, 1 ns): sleeps end when asked, not up to 50 us later
+                import ctypes
+
+                libc = ctypes.CDLL(None, use_errno=True)
+                if libc.prctl(29, 1, 0, 0, 0) == 0:
+                    rt["timer_slack_ns"] = int(libc.prctl(30, 0, 0, 0, 0))
+            except (OSError, AttributeError):
+                pass
+        if cfg.cpu is not None:
+            try:
+                os.sched_setaffinity(0, {cfg.cpu})
+                rt["cpu"] = cfg.cpu
+            except (AttributeError, OSError, ValueError) as e:
+                rt["cpu"] = f"not pinned ({getattr(e, 'strerror', None) or e})"
+        return rt
+
     def _run(self) -> None:
         gc_was = gc.isenabled()
+        gc.collect()
+        gc.freeze()    # what exists now is never scanned again: a collection elsewhere in the process is short
         gc.disable()   # a collection is a pause of milliseconds; nothing in the loop makes cycles
         try:
+            self.realtime = self._realtime()
             self._loop()
         except BaseException as e:   # noqa: BLE001 - reported by the caller
             self.error = e
@@ -123,6 +166,7 @@ class LiveSession:
             self.safety.transitions.append({"t": round(time.monotonic() - self.t_start, 4), "from": "?",
                                             "to": "fault", "reason": f"loop error: {e!r}"})
         finally:
+            gc.unfreeze()
             if gc_was:
                 gc.enable()
 
@@ -137,15 +181,22 @@ class LiveSession:
         record = self.cfg.record is not None
         self.t_start = t0 = clock()
         self.cpu0 = time.process_time()
+        thr0 = time.thread_time()
         t_next = t0 + period
         n_tr = 0
         t_end = t0 + self.cfg.duration_s if self.cfg.duration_s is not None else math.inf
         last_send = math.nan
+        spin = self.spin_s
+        pos = stream.position
         while True:
-            now = clock()
-            if t_next > now:
-                sleep(t_next - now)
+            # sleep until a margin before the deadline (a wake-up is late by tens of microseconds, more
+            # under load), then spin on the clock to the deadline itself
+            wait = t_next - clock() - spin
+            if wait > 0.0:
+                sleep(wait)
             ts = clock()
+            while ts < t_next:
+                ts = clock()
             late = ts - t_next
             if late > period:                     # a whole slot passed: count it, keep the grid
                 skipped = int(late / period)
@@ -188,8 +239,8 @@ class LiveSession:
                 # the stream's first step starts at the steady state of its sample (tilt at its target):
                 # a first step on rest input keeps the start at neutral at rest, continuous with the ramp
                 u = feed.row if mode is Mode.DRIVE and stream.k > 0 else self.rest
-                o = stream.step(u)
-                cmd[:] = o.position
+                stream.step(u)
+                cmd[:] = pos                          # stream.position: a view of its output, made once
                 if record and self.n_rec < cap:
                     self.rec_in[self.n_rec] = u
                     self.n_rec += 1
@@ -231,6 +282,7 @@ class LiveSession:
             last_send = t_send
             t_next += period
         self.cpu_s = time.process_time() - self.cpu0
+        self.loop_cpu_s = time.thread_time() - thr0
         self.wall_s = clock() - t0
 
     # ---- results ---------------------------------------------------------------------------------
@@ -277,5 +329,7 @@ class LiveSession:
             "rate_hz": self.cfg.rate_hz,
             "param_switches": self.switches,
             "cpu_pct": round(100.0 * self.cpu_s / self.wall_s, 1) if self.wall_s > 0 else None,
+            "loop_cpu_pct": round(100.0 * self.loop_cpu_s / self.wall_s, 1) if self.wall_s > 0 else None,
+            "realtime": self.realtime,
             "error": repr(self.error) if self.error else None,
         }
