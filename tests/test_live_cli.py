@@ -7,6 +7,7 @@ import json
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -155,3 +156,81 @@ def test_template_output_over_udp(tmp_path: Path) -> None:
     a = [int(m.group(1)) for m in vals if m]
     assert set(a) - {511, 512}                 # moved off mid-scale (sway pulse), SMC3 10-bit
     assert all(0 <= v <= 1023 for v in a) and abs(a[-1] - 511.5) <= 1   # back at neutral at the end
+
+
+def _pty_reader(master: int, got: bytearray, stop: list[bool]) -> None:
+    import os
+    import select
+
+    while not stop[0]:
+        r, _, _ = select.select([master], [], [], 0.1)
+        if r:
+            try:
+                got.extend(os.read(master, 4096))
+            except OSError:        # the other side closed (EIO on Linux)
+                return
+
+
+def test_template_output_over_serial_to_a_pty_reader() -> None:
+    """pyserial opens the pty's slave end like a USB-serial rig; a reader on the master end gets the frames."""
+    import os
+    import threading
+
+    from motioncore.live import AxisMap
+    from server.live.io import Endpoint, TemplateOutput
+
+    pytest.importorskip("serial")
+    master, slave = os.openpty()
+    got = bytearray()
+    stop = [False]
+    th = threading.Thread(target=_pty_reader, args=(master, got, stop))
+    th.start()
+    try:
+        out = TemplateOutput(Endpoint("template", os.ttyname(slave), 115200, "serial"), "X<x:d>R<roll:u10>\\n",
+                             np.array([0.5, 0.5, 0.5, 0.3, 0.3, 0.3]), AxisMap("x,y,z,roll,pitch,yaw"))
+        # x 0.1234 m -> 123 mm; roll +0.15 rad of +-0.3 -> (0.5 + 1) / 2 * 1023 = 767.25 -> 767
+        out.send("engage", np.array([0.1234, 0.0, 0.0, 0.15, 0.0, 0.0]))
+        out.send("null", np.array([-0.002, 0.0, 0.0, -0.3, 0.0, 0.0]))      # -2 mm; roll at -limit -> 0
+        out.close()
+        t_end = time.monotonic() + 5
+        while len(got) < len(b"X123R767\nX-2R0\n") and time.monotonic() < t_end:
+            time.sleep(0.02)
+    finally:
+        stop[0] = True
+        th.join()
+        os.close(master)
+        os.close(slave)
+    assert bytes(got) == b"X123R767\nX-2R0\n"
+    assert out.packets == 2 and out.status() == (False, True, False)    # engaged once live said so
+
+
+def test_live_streams_a_template_over_serial(tmp_path: Path) -> None:
+    """`motiontune live --output template://serial/PTY@115200` end to end, the frames read off the pty."""
+    import os
+    import re
+    import threading
+
+    pytest.importorskip("serial")
+    _replay_csv(tmp_path / "in.csv", 3.0)
+    _set(tmp_path / "set.json")
+    master, slave = os.openpty()
+    got = bytearray()
+    stop = [False]
+    th = threading.Thread(target=_pty_reader, args=(master, got, stop))
+    th.start()
+    try:
+        p = _run("live", "--input", f"replay://{tmp_path / 'in.csv'}", "--output",
+                 f"template://serial/{os.ttyname(slave)}@115200", "--template", "[A<y:u10>][B<roll:u10>]\\n",
+                 "--params", str(tmp_path / "set.json"), "--simulator", "vms", "--rate", "50")
+    finally:
+        stop[0] = True
+        th.join()
+        os.close(master)
+        os.close(slave)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    frames = re.findall(rb"\[A(\d+)\]\[B(\d+)\]\n", bytes(got))
+    assert len(frames) == s["packets_out"] and bytes(got) == b"".join(
+        b"[A%s][B%s]\n" % f for f in frames)       # every frame whole, nothing else on the line
+    a = [int(f[0]) for f in frames]
+    assert set(a) - {511, 512} and all(0 <= v <= 1023 for v in a) and abs(a[-1] - 511.5) <= 1

@@ -97,3 +97,52 @@ def test_real_udp_fuzz_never_crashes_and_feeds_only_bounded_rows() -> None:
     assert any("version" in k for k in inp.refused) and any("size" in k for k in inp.refused)
     assert any("not finite" in k or "beyond" in k for k in inp.refused)
     assert inp.duplicates >= sent.get("dup", 0) + 19 * sent.get("burst", 0) - 5   # a burst is 20 copies
+
+
+def test_rref_input_subscribes_and_reads_a_fake_xplane_over_udp() -> None:
+    """A fake X-Plane on 127.0.0.1: it reads live's 413-byte RREF requests (layout from X-Plane's UDP
+    documentation, parsed here with struct), answers from a different port (as X-Plane does), and the
+    adapter feeds the drive; ending the input sends frequency 0 for every dataref."""
+    from server.live.io import RrefInput
+
+    xp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    xp.bind(("127.0.0.1", 0))
+    xp.settimeout(5.0)
+    out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)   # X-Plane's send socket
+    inp = RrefInput("127.0.0.1", xp.getsockname()[1], freq_hz=50)
+    feed = InputFeed()
+    try:
+        assert inp.poll(feed, time.monotonic()) is None      # sends the subscriptions
+        subs: dict[int, str] = {}
+        peer = None
+        while len(subs) < 10:
+            req, peer = xp.recvfrom(1024)
+            assert len(req) == 413 and req[:5] == b"RREF\0"
+            freq, idx = struct.unpack_from("<ii", req, 5)
+            assert freq == 50
+            subs[idx] = req[13:].rstrip(b"\0").decode()
+        assert subs[2] == "sim/flightmodel/forces/g_nrml" and subs[5] == "sim/flightmodel/position/Rrad"
+        by_name = {"g_axil": 0.05, "g_side": 0.0, "g_nrml": 1.0, "Prad": 0.0, "Qrad": 0.1, "Rrad": 0.0,
+                   "phi": 0.0, "theta": 3.0, "psi": 180.0}
+        got = None
+        t_end = time.monotonic() + 5.0
+        k = 0
+        while got is None and time.monotonic() < t_end:
+            vals = {i: by_name.get(name.rsplit("/", 1)[1], 10.0 + 0.02 * k) for i, name in subs.items()}
+            out.sendto(b"RREF," + b"".join(struct.pack("<if", i, v) for i, v in vals.items()), peer)
+            k += 1
+            time.sleep(0.02)
+            got = inp.poll(feed, time.monotonic())
+        assert got is not None and feed.accepted >= 1
+        assert abs(feed.row[0] - 0.05 * 9.80665) < 1e-6      # f32 0.05 times g0, m/s^2
+        assert abs(feed.row[2] + 9.80665) < 1e-5
+    finally:
+        inp.close()
+    stops = set()
+    while len(stops) < 10:
+        req, _ = xp.recvfrom(1024)
+        freq, idx = struct.unpack_from("<ii", req, 5)
+        if freq == 0:
+            stops.add(idx)
+    xp.close()
+    out.close()

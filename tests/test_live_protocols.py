@@ -104,6 +104,62 @@ def test_xplane_data_rows() -> None:
         xplane.decode(b"RREF" + pkt[4:], Telemetry())
 
 
+def rref_response(pairs: dict[int, float], fifth: bytes = b",") -> bytes:
+    """X-Plane's RREF response: b"RREF", one byte, then little-endian (i32 index, f32 value) pairs."""
+    return b"RREF" + fifth + b"".join(struct.pack("<if", i, v) for i, v in pairs.items())
+
+
+# our indices are the positions in RREF_DATAREFS: g_axil, g_side, g_nrml, Prad, Qrad, Rrad, phi, theta, psi, time
+RREF_LEVEL = {0: 0.1, 1: -0.05, 2: 1.02, 3: 0.01, 4: -0.02, 5: 0.03, 6: 5.0, 7: 2.0, 8: 90.0, 9: 12.5}
+
+
+def test_xplane_rref_request_is_the_documented_413_bytes() -> None:
+    req = xplane.rref_request(3, "sim/flightmodel/position/Prad", 60)
+    assert len(req) == 413 and req[:5] == b"RREF\0"
+    assert struct.unpack_from("<ii", req, 5) == (60, 3)
+    assert req[13:13 + 29] == b"sim/flightmodel/position/Prad" and set(req[13 + 29:]) == {0}
+    assert struct.unpack_from("<i", xplane.rref_request(3, "x", 0), 5) == (0,)     # frequency 0 ends it
+    with pytest.raises(ValueError):
+        xplane.rref_request(0, "a" * 400, 1)
+    assert xplane.RREF_DATAREFS[3] == "sim/flightmodel/position/Prad" and len(xplane.RREF_DATAREFS) == 10
+
+
+def test_xplane_rref_values_in_si_and_waiting_for_the_rest() -> None:
+    d = xplane.RrefDecoder()
+    first = {k: v for k, v in RREF_LEVEL.items() if k < 5}
+    with pytest.raises(PacketError, match="waiting for datarefs .*Rrad"):
+        d.decode(rref_response(first), Telemetry())
+    rest = {k: v for k, v in RREF_LEVEL.items() if k >= 5}
+    rest[77] = 123.0                          # an index we did not ask for: ignored
+    t = d.decode(rref_response(rest, b"\0"), Telemetry())   # the two halves together make a sample
+    g = 9.80665
+    assert (t.fx, t.fy, t.fz) == pytest.approx((0.1 * g, -0.05 * g, -1.02 * g), rel=1e-6)
+    assert (t.phid, t.thetad, t.psid) == pytest.approx((0.01, -0.02, 0.03), rel=1e-6)   # body rates, as for DATA
+    assert (t.phi, t.theta, t.psi) == (0.0, 0.0, 0.0)      # zero attitude: the feed sees p, q, r unchanged
+    assert t.attitude == pytest.approx((math.radians(5.0), math.radians(2.0), math.radians(90.0)), rel=1e-6)
+    t2 = d.decode(rref_response({2: 1.5}), Telemetry())     # one value changes, the rest are held
+    assert t2.fz == pytest.approx(-1.5 * g, rel=1e-6) and t2.fx == pytest.approx(0.1 * g, rel=1e-6)
+    assert (t2.phid, t2.thetad, t2.psid) == pytest.approx((0.01, -0.02, 0.03), rel=1e-6)   # held from before
+
+
+@pytest.mark.parametrize(("pkt", "words"), [
+    (b"RREF,", "size"),
+    (rref_response(RREF_LEVEL)[:-3], "size"),
+    (b"DATA*" + rref_response(RREF_LEVEL)[5:], "no 'RREF'"),
+    (rref_response({**RREF_LEVEL, 2: float("nan")}), "not a value"),
+    (rref_response({**RREF_LEVEL, 2: 150.0}), "100 g"),
+    (rref_response({**RREF_LEVEL, 4: 30.0}), "body rate"),
+    (rref_response({**RREF_LEVEL, 7: 95.0}), "outside"),
+])
+def test_xplane_rref_refuses_with_a_reason_and_keeps_what_it_had(pkt: bytes, words: str) -> None:
+    d = xplane.RrefDecoder()
+    d.decode(rref_response(RREF_LEVEL), Telemetry())
+    before = list(d.values)
+    with pytest.raises(PacketError, match=words):
+        d.decode(pkt, Telemetry())
+    assert d.values == before                 # a refused packet changes nothing
+
+
 def test_body_rates_equal_the_rotation_of_euler_rates() -> None:
     """Independent reference: omega_body = R_x(phi)^T ... the 3-2-1 kinematics, built from rotation matrices."""
     rng = np.random.default_rng(1)
@@ -177,6 +233,22 @@ def test_6dof2000e_channel_order() -> None:
     buf = bytes(moog.Dof2000eCommand().pack(130, 0.1, 0.2, 0.3, 1.0, 2.0, 3.0))
     # documented order: roll, pitch, heave, surge, yaw, lateral after the u32 command word
     assert struct.unpack(">I6fI", buf) == pytest.approx((130, 0.1, 0.2, 3.0, 1.0, 0.3, 2.0, 0), rel=1e-6)
+
+
+def test_6dof2000e_response_read_from_the_documented_layout() -> None:
+    # 40 bytes, big-endian: latched faults, discrete I/O, machine state (low nibble state, 0x20 DOF mode),
+    # then six f32 feedback in the command's order roll, pitch, heave, surge, yaw, lateral, then a spare word
+    pkt = struct.pack(">3I6fI", 0x0002, 0x01, 0x20 | 3, 0.1, 0.2, -0.05, 0.15, 0.3, -0.12, 0)
+    st = moog.decode_2000e_response(pkt)
+    assert st.state == 3 and st.faults[0] == 0x0002 and st.discrete_io == 0x01
+    assert st.dof == pytest.approx((0.1, 0.2, 0.3, 0.15, -0.12, -0.05), rel=1e-6)   # MB-E order r, p, y, x, y, z
+    parking = moog.decode_2000e_response(struct.pack(">3I6fI", 0, 0, 0x20 | 7, *([0.0] * 6), 0))
+    assert parking.state == 7 and moog.D2000E_STATES[7] == "parking"
+    # the emulator's encoder writes the same bytes
+    assert moog.encode_2000e_response(3, (0.1, 0.2, 0.3, 0.15, -0.12, -0.05), faults=2, discrete_io=1) == pkt
+    for bad, why in ((pkt[:-4], "size"), (struct.pack(">3I6fI", 0, 0, 0x25, *([0.0] * 6), 0), "not a 6DOF2000E")):
+        with pytest.raises(PacketError, match=why):
+            moog.decode_2000e_response(bad)
 
 
 def test_axis_map() -> None:
@@ -265,7 +337,7 @@ def test_guard_never_lets_an_out_of_envelope_command_through(cmds: list[list[flo
 @settings(max_examples=500, deadline=None)
 @given(st.binary(min_size=0, max_size=500))
 def test_decoders_refuse_or_decode_any_bytes(data: bytes) -> None:
-    for dec in (fgnetfdm.decode, xplane.decode):
+    for dec in (fgnetfdm.decode, xplane.decode, xplane.RrefDecoder().decode):
         try:
             t = dec(data, Telemetry())
         except PacketError:

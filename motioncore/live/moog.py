@@ -27,11 +27,25 @@ fault words, u32 optional-status word, then feedback blocks, each a u32 id (1 DO
 pitch, yaw, x, y, heave; 2 leg lengths: 6 f32) and its floats, ended by id 0.  The header's length
 field is the byte count after the header.
 
-6DOF2000E (Moog CDS7237; see docs/live.md for what is and is not verified): UDP, big-endian,
-60 Hz; 32 bytes host -> base: u32 motion command word (:data:`D2000E_COMMANDS`), then six f32 in
-the base's DOF channel order roll, pitch, heave, surge, yaw, lateral, then u32 0.  The axis order
-is the one Moog's 2000-series serial/DMX interface documents (channel 0 roll, 1 pitch, 2 heave,
-3 surge, 4 yaw, 5 sway); the 32-byte framing is from public host programs, not from CDS7237.
+6DOF2000E (Moog CDS7237, "6DOF2000E Real Time Ethernet Interface Definition"; docs/live.md says
+where each part comes from and what is not verified): UDP, big-endian, 60 Hz.
+
+Command, host -> base, 32 bytes::
+
+     0  u32  motion command word (:data:`D2000E_COMMANDS`: 130 new position in every state, ...)
+     4  f32  roll (rad)      8  f32 pitch (rad)    12  f32 heave (m)
+    16  f32  surge (m)      20  f32 yaw (rad)      24  f32 lateral (m)
+    28  u32  spare = 0
+
+Response, base -> host, 40 bytes::
+
+     0  u32  latched fault data (bit 15 e-stop ... bit 1 envelope, bit 0 torque monitor)
+     4  u32  discrete I/O (bit 7 e-stop sense ... bit 0 base at home)
+     8  u32  machine state: low nibble the state (:data:`D2000E_STATES`: 0 power up, 1 idle,
+             2 standby, 3 engaged, 7 parking, 8/9/10 faults 1-3, 11 disabled, 12 inhibited),
+             bits 5-6 the command mode (0 length, 0x20 DOF, 0x40 MDA), bit 7 the feedback type
+    12  6 f32 feedback, in the command's order: roll, pitch, heave, surge, yaw, lateral
+    36  u32  spare
 """
 
 from __future__ import annotations
@@ -43,7 +57,9 @@ from .errors import PacketError
 
 __all__ = ["MBE_CMD", "MBE_STATES", "MBE_FAULT_STATES", "FEEDBACK_DOF", "FEEDBACK_LEGS", "MBE_100_SIZE",
            "MbeCommand", "MbeStatus", "decode_100", "decode_200", "encode_200",
-           "D2000E_COMMANDS", "D2000E_SIZE", "D2000E_ORDER", "Dof2000eCommand", "decode_2000e"]
+           "D2000E_COMMANDS", "D2000E_SIZE", "D2000E_ORDER", "Dof2000eCommand", "decode_2000e",
+           "D2000E_STATES", "D2000E_FAULT_STATES", "D2000E_RESPONSE_SIZE", "D2000E_MODE_DOF",
+           "encode_2000e_response", "decode_2000e_response"]
 
 MBE_CMD = {"null": 0, "engage": 1, "disengage": 2, "reset": 3, "start": 4}
 MBE_STATES = {0: "initialising", 1: "ready", 2: "standby", 3: "engaged", 4: "parking", 8: "fault 1",
@@ -200,3 +216,30 @@ def decode_2000e(packet: bytes | bytearray | memoryview) -> tuple[int, tuple[flo
     if cmd not in D2000E_COMMANDS.values():
         raise PacketError(f"motion command word {cmd} is not a 6DOF2000E command")
     return cmd, (r, p, yw, s, lat, h)
+
+
+D2000E_STATES = {0: "power up", 1: "idle", 2: "standby", 3: "engaged", 7: "parking", 8: "fault 1", 9: "fault 2",
+                 10: "fault 3", 11: "disabled", 12: "inhibited"}
+D2000E_FAULT_STATES = frozenset((8, 9, 10))
+D2000E_RESPONSE_SIZE = 40
+D2000E_MODE_DOF = 0x20
+_D2000E_RESP = struct.Struct(">3I6fI")
+
+
+def encode_2000e_response(state: int, dof: tuple[float, ...], faults: int = 0, discrete_io: int = 0,
+                          mode: int = D2000E_MODE_DOF) -> bytes:
+    """A 6DOF2000E response (the emulator's reply); ``dof`` in the MB-E order roll, pitch, yaw, x, y, heave."""
+    r, p, yw, x, y, h = dof
+    return _D2000E_RESP.pack(faults, discrete_io, (state & 0x0F) | (mode & 0x60), r, p, h, x, yw, y, 0)
+
+
+def decode_2000e_response(packet: bytes | bytearray | memoryview) -> MbeStatus:
+    """Read a 6DOF2000E response into an :class:`MbeStatus` (state as the 2000E numbers it, see
+    :data:`D2000E_STATES`; ``dof`` in the MB-E order roll, pitch, yaw, x, y, heave; ``rate_hz`` 60)."""
+    if len(packet) != D2000E_RESPONSE_SIZE:
+        raise PacketError(f"size {len(packet)} bytes, expected {D2000E_RESPONSE_SIZE} (6DOF2000E response)")
+    faults, dio, msi, r, p, h, x, yw, y, _spare = _D2000E_RESP.unpack(packet)
+    state = msi & 0x0F
+    if state not in D2000E_STATES:
+        raise PacketError(f"machine state {state} is not a 6DOF2000E state")
+    return MbeStatus(0, state, 60, dio, (faults, 0, 0), msi, dof=(r, p, yw, x, y, h))

@@ -13,7 +13,8 @@ from typing import Any
 def register(sub: Any) -> None:
     lv = sub.add_parser("live", help="drive a motion base live from a running simulator's telemetry")
     lv.add_argument("--input", required=True, metavar="URL",
-                    help="fgnetfdm://HOST:PORT | xplane://HOST:PORT (where live listens) | replay://FILE.csv")
+                    help="fgnetfdm://HOST:PORT | xplane://HOST:PORT (where live listens) | "
+                         "xplane-rref://XPHOST:49000 (X-Plane's receive port: live subscribes) | replay://FILE.csv")
     lv.add_argument("--output", required=True, metavar="URL",
                     help="mbe://HOST:PORT | 6dof2000e://HOST:PORT (the base) | template://udp/HOST:PORT | "
                          "template://serial/DEVICE@BAUD (with --template)")
@@ -98,11 +99,11 @@ def cmd_live(args: argparse.Namespace) -> int:
     from motioncore.live.axismap import MBE_IDENTITY
     _load_params, _load_simulator = _cli()._load_params, _cli()._load_simulator
 
-    from .io import MoogOutput, ReplayInput, TemplateOutput, UdpInput, parse_url
+    from .io import MoogOutput, ReplayInput, RrefInput, TemplateOutput, UdpInput, parse_url
     from .session import LiveSession, SessionConfig
 
     try:
-        ie = parse_url(args.input, ("fgnetfdm", "xplane", "replay"), "--input")
+        ie = parse_url(args.input, ("fgnetfdm", "xplane", "xplane-rref", "replay"), "--input")
         oe = parse_url(args.output, ("mbe", "6dof2000e", "template"), "--output")
     except ValueError as e:
         raise _usage(str(e)) from None
@@ -137,7 +138,12 @@ def cmd_live(args: argparse.Namespace) -> int:
     speeds = np.array([mm / 1000.0] * 3 + [math.radians(deg)] * 3)
     log = _stderr_log
     try:
-        inp: Any = ReplayInput(ie.path) if ie.scheme == "replay" else UdpInput(ie.scheme, ie.host, ie.port)
+        if ie.scheme == "replay":
+            inp: Any = ReplayInput(ie.path)
+        elif ie.scheme == "xplane-rref":
+            inp = RrefInput(ie.host, ie.port)
+        else:
+            inp = UdpInput(ie.scheme, ie.host, ie.port)
     except OSError as e:
         raise _usage(f"--input {args.input}: cannot listen: {e.strerror}") from None
     except ValueError as e:
@@ -169,8 +175,10 @@ def cmd_live(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, _park) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         session.start()
-        while not session.join(0.2):
-            pass
+        # block without waking: a main thread that woke every 0.2 s would take the GIL, and, preempted
+        # while holding it on a busy machine, stall the loop for milliseconds (SIGINT/SIGTERM still run
+        # their handler here: a lock wait is interrupted by a signal on POSIX)
+        session.join()
     finally:
         for s, h in old.items():
             signal.signal(s, h)

@@ -7,8 +7,8 @@ on Engage (Engage in any other state is ignored and counted); engaged -> parking
 silent for --silence-packets declared periods (a real base alarms after about 50) or when a pose is
 outside the envelope (the simulator's position limits) or jumps farther in one packet than the
 velocity limit allows (with 20 % and float32 slack).  With --kind 6dof2000e it reads the 32-byte
-6DOF2000E command instead (engage 180, park 210, new position 130) and answers in the MB-E 200
-format (the 2000E's own feedback layout is not verified; docs/live.md).
+6DOF2000E command instead (engage 180, park 210, reset 160, start 175, new position 130) and answers
+with the 2000E's 40-byte response (its states: idle 1, engaged 3, parking 7, fault 8; docs/live.md).
 
 --log FILE writes one CSV row per command received (time, sequence, command word, state after it,
 the six pose values in the base's order); at the end one JSON summary goes to stdout.
@@ -136,8 +136,12 @@ class Emulator:
         if self.log:
             self.log.write(f"{now - self.t0:.6f},{seq},{cmd},{self.state}," + ",".join(f"{v:.9g}" for v in pose) + "\n")
         self.seq += 1
-        reply = moog.encode_200(self.seq, self.state, self.rate, self.pose,
-                                discrete_io=2 if self.state in (1, 0, 4) else 0)
+        at_home = self.state in (1, 0, 4)
+        if self.kind == "mbe":
+            reply = moog.encode_200(self.seq, self.state, self.rate, self.pose, discrete_io=2 if at_home else 0)
+        else:   # the 2000E numbers parking 7 (the MB-E 4); the others are the same here
+            reply = moog.encode_2000e_response(7 if self.state == 4 else self.state, self.pose,
+                                               discrete_io=1 if at_home else 0)
         try:
             self.sock.sendto(reply, addr)
         except OSError:

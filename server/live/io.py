@@ -133,6 +133,46 @@ class UdpInput:
         self.sock.close()
 
 
+class RrefInput(UdpInput):
+    """X-Plane RREF: live subscribes to the datarefs of :data:`~motioncore.live.xplane.RREF_DATAREFS` at
+    ``freq_hz`` by sending requests to X-Plane's receive port (HOST:PORT, 49000 by default) from its own
+    socket, and X-Plane streams the values back to that socket.  The requests are sent again every
+    second while nothing is accepted (X-Plane started later, or restarted); ``close`` ends them."""
+
+    def __init__(self, host: str, port: int, freq_hz: int = 60) -> None:
+        super().__init__("xplane", "127.0.0.1" if host in ("127.0.0.1", "localhost") else "0.0.0.0", 0)
+        self.kind = "xplane-rref"
+        self.target = (host, port)
+        self.freq_hz = int(freq_hz)
+        self.rref = xplane.RrefDecoder()
+        self.decode = self.rref.decode
+        self.requests = 0
+        self._t_req = -math.inf
+        self._t_ok = -math.inf
+
+    def subscribe(self, freq_hz: int | None = None) -> None:
+        f = self.freq_hz if freq_hz is None else freq_hz
+        for i, ref in enumerate(self.rref.datarefs):
+            try:
+                self.sock.sendto(xplane.rref_request(i, ref, f), self.target)
+            except OSError:
+                pass     # X-Plane not there yet: asked again in a second
+            self.requests += 1
+
+    def poll(self, feed: InputFeed, now: float) -> float | None:
+        if now - self._t_ok > 1.0 and now - self._t_req > 1.0:
+            self._t_req = now
+            self.subscribe()
+        first = super().poll(feed, now)
+        if first is not None:
+            self._t_ok = now
+        return first
+
+    def close(self) -> None:
+        self.subscribe(0)
+        super().close()
+
+
 class ReplayInput:
     """A stored trajectory streamed in real time: the row due at each poll becomes the held input."""
 
@@ -192,6 +232,10 @@ class MoogOutput:
                       {"null": moog.D2000E_COMMANDS["new_position"], "engage": moog.D2000E_COMMANDS["engage"],
                        "disengage": moog.D2000E_COMMANDS["park"], "reset": moog.D2000E_COMMANDS["reset"],
                        "start": moog.D2000E_COMMANDS["start"]})
+        # the base's reply: MB-E message 200, or the 2000E's 40-byte response (the same state numbers for
+        # ready/idle 1 and engaged 3; the faults 8, 9, 10 in both)
+        self.decode = moog.decode_200 if kind == "mbe" else moog.decode_2000e_response
+        self.faults = moog.MBE_FAULT_STATES if kind == "mbe" else moog.D2000E_FAULT_STATES
         self.map = axis_map
         self.base = np.zeros(6)
         self.rbuf = bytearray(2048)
@@ -219,7 +263,7 @@ class MoogOutput:
             except OSError:
                 return
             try:
-                st = moog.decode_200(memoryview(self.rbuf)[:n])
+                st = self.decode(memoryview(self.rbuf)[:n])
             except PacketError:
                 self.refused += 1
                 continue
@@ -229,7 +273,7 @@ class MoogOutput:
 
     def status(self) -> tuple[bool, bool, bool]:
         s = self.state
-        return s == 1, s == 3, s in moog.MBE_FAULT_STATES
+        return s == 1, s == 3, s in self.faults
 
     def close(self) -> None:
         self.sock.close()
@@ -245,6 +289,7 @@ class TemplateOutput:
         self.packets = 0
         self.refused = 0
         self.engaged = False
+        self.dropped = 0
         self.serial: Any = None
         self.sock: socket.socket | None = None
         if ep.path == "serial":
@@ -265,11 +310,17 @@ class TemplateOutput:
         data = self.tpl.format(self.map.apply(pose, self.mapped))
         try:
             if self.serial is not None:
+                # a line slower than the frames (e.g. 1 kHz of 13-byte frames at 9600 baud) fills the
+                # driver's buffer: drop whole frames rather than block the loop or cut one in half
+                if self.serial.out_waiting > 8 * len(data):
+                    self.dropped += 1
+                    return
                 self.serial.write(data)
             elif self.sock is not None:
                 self.sock.sendto(data, self.addr)
-        except OSError:
-            pass
+        except OSError:          # pyserial's SerialException is an OSError too
+            self.dropped += 1
+            return
         self.packets += 1
 
     def poll(self) -> None:

@@ -13,6 +13,7 @@ import gc
 import json
 import math
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -113,6 +114,8 @@ class LiveSession:
         self._pending = params
 
     def join(self, timeout: float | None = None) -> bool:
+        """Wait for the loop to end; True once it has.  A caller on the same process should block here
+        (or elsewhere) rather than poll with short timeouts: each wake-up takes the GIL from the loop."""
         assert self._thread is not None
         self._thread.join(timeout)
         return not self._thread.is_alive()
@@ -157,8 +160,14 @@ class LiveSession:
         gc.collect()
         gc.freeze()    # what exists now is never scanned again: a collection elsewhere in the process is short
         gc.disable()   # a collection is a pause of milliseconds; nothing in the loop makes cycles
+        switch = sys.getswitchinterval()
         try:
             self.realtime = self._realtime()
+            if self.cfg.realtime:
+                # another thread running Python keeps the GIL up to the switch interval (5 ms by default)
+                # once the loop asks for it: 0.5 ms while a session runs (restored after)
+                sys.setswitchinterval(min(switch, 5e-4))
+                self.realtime["gil_switch_interval_ms"] = round(sys.getswitchinterval() * 1e3, 3)
             self._loop()
         except BaseException as e:   # noqa: BLE001 - reported by the caller
             self.error = e
@@ -166,6 +175,7 @@ class LiveSession:
             self.safety.transitions.append({"t": round(time.monotonic() - self.t_start, 4), "from": "?",
                                             "to": "fault", "reason": f"loop error: {e!r}"})
         finally:
+            sys.setswitchinterval(switch)
             gc.unfreeze()
             if gc_was:
                 gc.enable()
