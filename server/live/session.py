@@ -13,6 +13,7 @@ import gc
 import json
 import math
 import os
+import queue
 import sys
 import threading
 import time
@@ -73,7 +74,10 @@ class LiveSession:
         eff = params.apply(self.sim)
         self.guard = EnvelopeGuard.for_simulator(eff, self.dt, cfg.guard_slack)
         self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds)
+        # the loop never writes itself (a write to a slow pipe or disk would stall a tick): it queues,
+        # and a logger thread calls ``log``
         self.log = log or (lambda msg: None)
+        self._logq: queue.SimpleQueue[str | None] = queue.SimpleQueue()
         n = cfg.max_ticks
         self.compute = np.zeros(n)
         self.latency = np.zeros(n)
@@ -82,6 +86,7 @@ class LiveSession:
         self.n_ticks = self.n_lat = self.n_rec = 0
         self.misses = 0
         self.max_pause = 0.0
+        self.max_pause_at = 0.0
         self.cmd = np.zeros(6)
         self.prev_cmd = np.zeros(6)
         self.vel = np.zeros(6)
@@ -155,7 +160,20 @@ class LiveSession:
                 rt["cpu"] = f"not pinned ({getattr(e, 'strerror', None) or e})"
         return rt
 
+    def _logger(self) -> None:
+        while True:
+            msg = self._logq.get()
+            if msg is None:
+                return
+            self.log(msg)
+
     def _run(self) -> None:
+        # touch every page of the history now: a first touch in the loop is a page fault (with
+        # transparent huge pages, a 2 MB page zeroed or compacted) in the middle of a tick
+        for a in (self.compute, self.latency, self.sends, self.rec_in):
+            a.fill(0.0)
+        logger = threading.Thread(target=self._logger, name="motiontune-live-log", daemon=True)
+        logger.start()
         gc_was = gc.isenabled()
         gc.collect()
         gc.freeze()    # what exists now is never scanned again: a collection elsewhere in the process is short
@@ -175,6 +193,8 @@ class LiveSession:
             self.safety.transitions.append({"t": round(time.monotonic() - self.t_start, 4), "from": "?",
                                             "to": "fault", "reason": f"loop error: {e!r}"})
         finally:
+            self._logq.put(None)
+            logger.join(5.0)
             sys.setswitchinterval(switch)
             gc.unfreeze()
             if gc_was:
@@ -231,7 +251,7 @@ class LiveSession:
             while n_tr < len(safety.transitions):
                 tr = safety.transitions[n_tr]
                 tr["t"] = round(ts - t0, 4)          # wall time since start; the machine runs on command time
-                self.log(f"state {tr['from']} -> {tr['to']} at {tr['t']:.2f} s: {tr['reason']}")
+                self._logq.put(f"state {tr['from']} -> {tr['to']} at {tr['t']:.2f} s: {tr['reason']}")
                 n_tr += 1
             if mode is Mode.DONE:
                 break
@@ -243,9 +263,9 @@ class LiveSession:
                         stream.set_params(new)       # bumpless: states carry over, settings blend
                         self.params = new
                         self.switches.append({"t": round(ts - t0, 4), "k": self.n_rec, "name": new.name})
-                        self.log(f"parameter set switched to {new.name!r} at {ts - t0:.2f} s")
+                        self._logq.put(f"parameter set switched to {new.name!r} at {ts - t0:.2f} s")
                     except ValueError as e:
-                        self.log(f"parameter switch refused: {e}")
+                        self._logq.put(f"parameter switch refused: {e}")
                 # the stream's first step starts at the steady state of its sample (tilt at its target):
                 # a first step on rest input keeps the start at neutral at rest, continuous with the ramp
                 u = feed.row if mode is Mode.DRIVE and stream.k > 0 else self.rest
@@ -266,7 +286,7 @@ class LiveSession:
                 cmd[:] = 0.0
             if guard.check(cmd, ts - t0) and safety.state in ("running", "engaging"):
                 if not self.guard_tripped:
-                    self.log(f"envelope guard: {guard.events[-1].as_dict() if guard.events else ''}; parking")
+                    self._logq.put(f"envelope guard: {guard.events[-1].as_dict() if guard.events else ''}; parking")
                 self.guard_tripped = True
             out.send(word, cmd)
             t_send = clock()
@@ -289,6 +309,7 @@ class LiveSession:
                 gap = t_send - last_send
                 if gap > self.max_pause:
                     self.max_pause = gap
+                    self.max_pause_at = t_send - t0
             last_send = t_send
             t_next += period
         self.cpu_s = time.process_time() - self.cpu0
@@ -332,6 +353,7 @@ class LiveSession:
             "compute_ms": _pct(self.compute[:n] * 1e3),
             "period_jitter_ms": _pct(jit),
             "max_pause_ms": round(self.max_pause * 1e3, 3),
+            "max_pause_at_s": round(self.max_pause_at, 3),
             "states": self.safety.transitions,
             "final_state": self.safety.state,
             "guard_events": [e.as_dict() for e in self.guard.events],
