@@ -47,3 +47,41 @@ def test_session_start_snapshot_switch_and_park(tmp_path: Path) -> None:
     assert [x["to"] for x in summ["states"]] == ["engaging", "running", "returning", "parked"]
     assert summ["states"][2]["reason"] == "park requested" and summ["guard_events"] == []
     assert emu.fault_reason == "" and [x["to"] for x in emu.transitions][-2:] == ["parking", "ready"]
+
+
+def test_session_falls_back_quietly_when_sched_fifo_is_refused(tmp_path: Path, monkeypatch: object) -> None:
+    """A machine that refuses SCHED_FIFO (no root, no rtprio limit): the session runs anyway on the normal
+    scheduler, says so in summary()["realtime"], and still parks; the messages reach ``log`` in order."""
+    import os
+
+    import pytest
+
+    t = np.arange(300) / 100.0
+    acc = np.zeros((300, 6))
+    acc[:, 2] = -mc.G0
+    mc.write_trajectory(mc.Trajectory(t, acc), tmp_path / "in.csv", units="si")
+    sim = mc.load_simulator("vms")
+    emu = Emulator("127.0.0.1", 0, "mbe", sim)
+    th = threading.Thread(target=emu.run, args=(120.0,), daemon=True)
+    th.start()
+
+    def refuse(*_a: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    assert isinstance(monkeypatch, pytest.MonkeyPatch)
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    msgs: list[str] = []
+    out = MoogOutput("mbe", "127.0.0.1", emu.port, 100, AxisMap())
+    s = LiveSession(mc.ParameterSet.uniform(0.4, 1.0), sim, ReplayInput(str(tmp_path / "in.csv")), out,
+                    SessionConfig(rate_hz=100, spin_s=2e-4, cpu=0), log=msgs.append)
+    s.start()
+    assert s.join(300)
+    emu._stop = True
+    th.join(10)
+    summ = s.summary()
+    rt = summ["realtime"]
+    assert rt["policy"] == "SCHED_OTHER (SCHED_FIFO refused: Operation not permitted)"
+    assert rt["spin_us"] == 200.0 and rt["cpu"] == 0
+    assert summ["final_state"] == "parked" and summ["error"] is None
+    assert [m.split(" at ")[0] for m in msgs] == ["state parked -> engaging", "state engaging -> running",
+                                                  "state running -> returning", "state returning -> parked"]
