@@ -1,6 +1,6 @@
 """Modified-Sinacori fidelity regions and their mapping into (G, Omega) space.
 
-Filter H(s) = G s^2 / (s^2 + 2 zeta Omega s + Omega^2) (zeta = 0.7 by default).  At 1 rad/s
+Filter (:class:`motioncore.washout.Washout`, where H is written once) H(s) = G s^2 / (s^2 + 2 zeta Omega s + Omega^2) (zeta = 0.7 by default).  At 1 rad/s
 its gain K and phase lead P (deg) are (Bilimoria & Reardon 2015, Eqs. 2-3)::
 
     K = G / sqrt((Omega^2 - 1)^2 + (2 zeta Omega)^2)
@@ -18,6 +18,8 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
+
+from .washout import Washout
 
 __all__ = [
     "ELLIPSES",
@@ -61,10 +63,8 @@ def _check(omega: float, zeta: float) -> None:
 def gain_phase(gain: float, omega: float, zeta: float = 0.7) -> tuple[float, float]:
     """(K, P): magnitude and phase lead in degrees of H(j1)."""
     _check(omega, zeta)
-    den = math.hypot(omega * omega - 1.0, 2.0 * zeta * omega)
-    k = gain / den
-    p = math.degrees(math.atan2(2.0 * zeta * omega, 1.0 - omega * omega))
-    return k, p
+    k, p = Washout(gain, omega, zeta).gain_phase(1.0)
+    return float(k), float(p)
 
 
 def omega_max(axis: str = "translation", level: str = "high", zeta: float = 0.7) -> float:
@@ -89,7 +89,7 @@ def boundary_gain(omega: float, axis: str = "translation", level: str = "high", 
     if p > b:
         return None
     kb = 1.0 - a * math.sqrt(max(0.0, 1.0 - (p / b) ** 2))
-    return kb * math.hypot(omega * omega - 1.0, 2.0 * zeta * omega)
+    return kb * float(Washout(1.0, omega, zeta).denominator_modulus(1.0))
 
 
 def classify_kp(k: float, p: float, axis: str = "translation") -> str:

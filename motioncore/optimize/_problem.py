@@ -27,6 +27,7 @@ from ..params import ParameterSet, Simulator
 from ..perception import DEFAULT_PERCEPTION, PerceptionConfig, perceived_denominators, perceived_error
 from ..trajectory import Trajectory
 from ..units import AXES, ROTATIONAL, TRANSLATIONAL
+from ..washout import Washout
 from ._robust import check_robust, member_weights_of, robust_objective
 
 FloatArray = npt.NDArray[np.float64]
@@ -125,9 +126,10 @@ def _fidelity_violation(g: FloatArray, w: FloatArray, kind: str, level: str, zet
     wmax = fidelity.omega_max(kind, level, zeta)
     a, bdeg = fidelity.ELLIPSES[(kind, level)]
     ws = np.minimum(w, wmax)
-    p = np.degrees(np.arctan2(2 * zeta * ws, 1 - ws * ws))
+    h = Washout(1.0, ws, zeta)              # H(j1) at unit gain: P (deg) and G / K
+    p = h.gain_phase(1.0)[1]
     kb = 1.0 - a * np.sqrt(np.maximum(0.0, 1.0 - (p / bdeg) ** 2))
-    gb = kb * np.hypot(ws * ws - 1.0, 2 * zeta * ws)
+    gb = kb * h.denominator_modulus(1.0)
     return np.asarray(np.where(w > wmax, w / wmax, gb - g), dtype=np.float64)
 
 
