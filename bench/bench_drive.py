@@ -8,11 +8,18 @@
   flight content (the Shuttle sample, and the Shuttle tiled to 1 h).
 * the yardstick, side by side in the same process: ``scipy.signal.lfilter`` running the six linear
   washouts G s^2/(s^2 + 2 zeta Omega s + Omega^2) (coefficients designed beforehand) plus a double
-  integration (two cumsums) of the same 10k-step input; the drive's ratio to it, min and median;
+  integration (two cumsums) of the same samples as the drive: the 10k-step run *and* the settling tail
+  the drive also computes (rest input); the drive's ratio to it, min and median, for ``drive()`` as
+  it is called by default and with reused output buffers (``drive(..., out=DriveBuffers())``);
+* per-step cost at 1M steps over that at 10k (run + tail steps), default and with reused buffers;
 * minor page faults per call of the optimiser's batch path (0 = no per-call allocation of histories).
-Targets: drive <= 1.0 x the yardstick on 10k steps (min and median); cost linear to 1M steps.
-The drive runs the simulator's 30 s settling tail too, except in the yardstick comparison, which uses
-the same 10k steps for both (tail off).
+Targets: drive <= 1.0 x the yardstick on 10k steps (min and median); per-step cost at 1M <= 1.1 x that
+at 10k.
+
+Timings on the shared machine wander by 2-10x; ``--callgrind TARGET REPS`` runs only TARGET (``drive``,
+``drive-buffers``, ``yardstick`` or ``none``) REPS times on the 10k-step input after a warm-up, for
+``valgrind --tool=callgrind``: (Ir(REPS) - Ir(none)) / REPS is the instruction count per call
+(bench/results/drive_callgrind.json, made by hand with the commands written there).
 
 Run: .venv/bin/python bench/bench_drive.py
 """
@@ -71,21 +78,72 @@ def yardstick(u: np.ndarray) -> Callable[[], None]:
     return run
 
 
-def side_by_side(tr: mc.Trajectory, ps: mc.ParameterSet, sim: mc.Simulator) -> dict[str, float]:
-    """Drive and yardstick interleaved, 200 repeats each, in this process."""
-    import dataclasses
+def with_tail(tr: mc.Trajectory, sim: mc.Simulator) -> np.ndarray:
+    """The samples the drive computes: the run, then the settling tail's rest input (heave -g)."""
+    rest = np.zeros((cfg_tail(sim), 6))
+    rest[:, 2] = -mc.G0
+    return np.ascontiguousarray(np.vstack([tr.accel, rest]))
 
-    sim0 = dataclasses.replace(sim, settling_tail_s=0.0)
-    yard = yardstick(np.ascontiguousarray(tr.accel))
-    mc.drive(tr, ps, sim0)
+
+def side_by_side(tr: mc.Trajectory, ps: mc.ParameterSet, sim: mc.Simulator, repeat: int = 300) -> dict[str, float]:
+    """drive() (default, and with reused buffers) and the yardstick on the same samples (run + tail),
+    interleaved, ``repeat`` times each, in this process."""
+    yard = yardstick(with_tail(tr, sim))
+    bufs = mc.DriveBuffers()
+    mc.drive(tr, ps, sim)
+    mc.drive(tr, ps, sim, out=bufs)
     yard()
-    d, y = [], []
-    for _ in range(200):
-        d += timed(lambda: mc.drive(tr, ps, sim0), 1)
+    d, b, y = [], [], []
+    for _ in range(repeat):
+        d += timed(lambda: mc.drive(tr, ps, sim), 1)
+        b += timed(lambda: mc.drive(tr, ps, sim, out=bufs), 1)
         y += timed(yard, 1)
-    return {"drive_min_ms": min(d), "drive_median_ms": statistics.median(d), "yardstick_min_ms": min(y),
-            "yardstick_median_ms": statistics.median(y), "ratio_min": min(d) / min(y),
-            "ratio_median": statistics.median(d) / statistics.median(y)}
+    return {"steps": tr.n + cfg_tail(sim), "repeats": repeat,
+            "drive_min_ms": min(d), "drive_median_ms": statistics.median(d),
+            "drive_buffers_min_ms": min(b), "drive_buffers_median_ms": statistics.median(b),
+            "yardstick_min_ms": min(y), "yardstick_median_ms": statistics.median(y),
+            "ratio_min": min(d) / min(y), "ratio_median": statistics.median(d) / statistics.median(y),
+            "ratio_buffers_min": min(b) / min(y), "ratio_buffers_median": statistics.median(b) / statistics.median(y)}
+
+
+def per_step_scaling(ps: mc.ParameterSet, sim: mc.Simulator) -> dict[str, object]:
+    """us per step (run + tail) at 10k and 1M steps, default and with reused buffers, and their ratio;
+    the 10k and 1M runs alternate so that both see the same load."""
+    out: dict[str, object] = {}
+    trs = {n: trajectory(n) for n in (10_001, 1_000_001)}
+    bufs = {n: mc.DriveBuffers() for n in trs}
+    for n, t in trs.items():
+        mc.drive(t, ps, sim)
+        mc.drive(t, ps, sim, out=bufs[n])
+    res: dict[int, dict[str, list[float]]] = {n: {"default": [], "buffers": []} for n in trs}
+    for _ in range(7):
+        for n, t in trs.items():
+            for _ in range(1 if n > 100_000 else 30):
+                res[n]["default"] += timed(lambda t=t: mc.drive(t, ps, sim), 1)
+                res[n]["buffers"] += timed(lambda t=t, n=n: mc.drive(t, ps, sim, out=bufs[n]), 1)
+    for kind in ("default", "buffers"):
+        per = {n: {"min_us": min(v[kind]) * 1e3 / (n + cfg_tail(sim)),
+                   "median_us": statistics.median(v[kind]) * 1e3 / (n + cfg_tail(sim))} for n, v in res.items()}
+        out[kind] = {"us_per_step_10k": per[10_001], "us_per_step_1M": per[1_000_001],
+                     "ratio_1M_over_10k_min": per[1_000_001]["min_us"] / per[10_001]["min_us"],
+                     "ratio_1M_over_10k_median": per[1_000_001]["median_us"] / per[10_001]["median_us"]}
+    return out
+
+
+def callgrind_target(target: str, reps: int) -> None:
+    """For ``valgrind --tool=callgrind``: the warm-up, then ``target`` ``reps`` times (10k-step input)."""
+    sim = mc.load_simulator("vms")
+    ps = mc.ParameterSet.uniform(0.75, 0.3)
+    tr = trajectory(10_001)
+    yard = yardstick(with_tail(tr, sim))
+    bufs = mc.DriveBuffers()
+    mc.drive(tr, ps, sim)
+    mc.drive(tr, ps, sim, out=bufs)
+    yard()
+    fn = {"drive": lambda: mc.drive(tr, ps, sim), "drive-buffers": lambda: mc.drive(tr, ps, sim, out=bufs),
+          "yardstick": yard, "none": lambda: None}[target]
+    for _ in range(reps):
+        fn()
 
 
 def batch_faults(tr: mc.Trajectory, ps: mc.ParameterSet, sim: mc.Simulator) -> float:
@@ -110,6 +168,9 @@ def main() -> None:
     ps = mc.ParameterSet.uniform(0.75, 0.3)
     tr = trajectory(10_001)
     yard = side_by_side(tr, ps, sim)
+    print("yardstick (run + tail):", json.dumps(yard, indent=2), flush=True)
+    scale = per_step_scaling(ps, sim)
+    print("per step:", json.dumps(scale, indent=2), flush=True)
     mc.drive(tr, ps, sim)  # warm-up (JIT or cache load)
     full = timed(lambda: mc.drive(tr, ps, sim), 50)
     ref = timed(lambda: reference_drive(tr, ps, sim), 3)
@@ -117,7 +178,7 @@ def main() -> None:
     from motioncore.drive.config import N_SUMS, pack_config
 
     n = tr.n + int(cfg_tail(sim))
-    bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((n, 2)), np.zeros((n, 6), np.uint8), np.zeros(N_SUMS)]
+    bufs = [np.empty((n, 6)) for _ in range(4)] + [np.empty((2, n)), np.zeros((n, 6), np.uint8), np.zeros(N_SUMS)]
     bufs += [np.empty((1, 6))] * 3   # leg histories: unused for vms
     g, w, cfg = np.array(ps.gains), np.array(ps.washouts), pack_config(sim)
     kernel = timed(lambda: _kernel.run(tr.accel, g, w, cfg, True, *bufs), 50)
@@ -129,7 +190,8 @@ def main() -> None:
         "full_drive_100s_100Hz_min_ms": min(full),
         "reference_100s_100Hz_median_ms": statistics.median(ref),
         "speedup_vs_reference": statistics.median(ref) / statistics.median(full),
-        "vs_lfilter_yardstick_10k_steps_no_tail": yard,
+        "vs_lfilter_yardstick_10k_steps_run_and_tail": yard,
+        "per_step_1M_over_10k": scale,
         "batch_minor_page_faults_per_call": batch_faults(tr, ps, sim),
     }
     scaling = {}
@@ -165,7 +227,8 @@ def main() -> None:
     res["batch_64_sets_100s_ms_per_set"] = statistics.median(b) / 64
     res["note"] = ("a shared 2-core VM: timings swing by up to 2x between runs; min shows what the code does "
                    "when it has a core to itself")
-    res["targets"] = {"drive_over_yardstick": 1.0, "one_hour_100Hz_ms": 50.0}
+    res["targets"] = {"drive_over_yardstick": 1.0, "per_step_1M_over_10k": 1.1, "one_hour_100Hz_ms": 50.0}
+    res["load_average"] = list(__import__("os").getloadavg())
     print(json.dumps(res, indent=2))
     out = Path(__file__).parent / "results" / "drive.json"
     out.parent.mkdir(exist_ok=True)
@@ -173,4 +236,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) == 4 and sys.argv[1] == "--callgrind":
+        callgrind_target(sys.argv[2], int(sys.argv[3]))
+    else:
+        main()

@@ -6,8 +6,8 @@ Pure numerics: imports numpy, scipy and numba only; no web, no plotting.  SI eve
 
 from __future__ import annotations
 
-from . import fidelity, units
-from .drive import DriveResult, DriveStream, drive
+from . import fidelity, units, washout
+from .drive import DriveBuffers, DriveResult, DriveStream, drive
 from .metrics import Metrics, evaluate
 from .params import (
     DEFAULT_WEIGHTS,
@@ -28,6 +28,7 @@ __all__ = [
     "G0",
     "DEFAULT_WEIGHTS",
     "AxisLimits",
+    "DriveBuffers",
     "DriveResult",
     "Metrics",
     "ParameterSet",
@@ -46,6 +47,7 @@ __all__ = [
     "read_trajectory",
     "shipped_simulators",
     "units",
+    "washout",
     "write_trajectory",
 ]
 

@@ -42,7 +42,7 @@ from .config import (
     pack_config,
 )
 
-__all__ = ["DriveResult", "DriveStream", "LegMargin", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
+__all__ = ["DriveBuffers", "DriveResult", "DriveStream", "LegMargin", "drive", "drive_batch", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
            "FLAG_VELOCITY", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -141,14 +141,52 @@ class DriveResult:
 
 
 def _prepare(traj: Trajectory, sim: Simulator) -> Trajectory:
-    return traj.resampled(sim.rate_hz)
+    return traj.resampled(sim.rate_hz)   # the trajectory itself when it is at the drive rate already
 
 
-def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult:
+class DriveBuffers:
+    """Output buffers for :func:`drive`, to reuse across calls (``drive(..., out=buffers)``).
+
+    A drive's histories are views into these buffers: the next call with the same buffers overwrites the
+    previous result (copy what you keep).  They grow to the largest run (+ settling tail) seen and are
+    never shrunk; a drive of N steps then allocates no history and touches no fresh page, so its cost
+    per step does not grow with N for want of memory (bench/bench_drive.py).  Without ``out``, each
+    :func:`drive` makes its own, of the exact size.
+    """
+
+    def __init__(self, steps: int = 0, hexapod: bool = False) -> None:
+        self._steps = 0
+        self._rows = 0
+        self._block = np.empty(0)
+        self._tilt = np.empty(0)
+        self._flags = np.empty(0, dtype=np.uint8)
+        self.sums = np.empty(N_SUMS)
+        if steps:
+            self._grow(steps, 7 if hexapod else 4)
+
+    def _grow(self, m: int, rows: int) -> None:
+        self._steps, self._rows = max(m, self._steps), max(rows, self._rows)
+        # one block for the (N, 6) histories (and the legs'): one large allocation, not four to seven
+        self._block = np.empty(self._rows * self._steps * 6)
+        self._tilt = np.empty(2 * self._steps)
+        self._flags = np.empty(self._steps * 6, dtype=np.uint8)
+
+    def take(self, m: int, hexapod: bool) -> tuple[FloatArray, FloatArray, npt.NDArray[np.uint8]]:
+        """(block (rows, m, 6), tilt (2, m), flags (m, 6)), C-contiguous views for an m-step drive."""
+        rows = 7 if hexapod else 4
+        if m > self._steps or rows > self._rows:
+            self._grow(m, rows)
+        return (self._block[:rows * m * 6].reshape(rows, m, 6), self._tilt[:2 * m].reshape(2, m),
+                self._flags[:m * 6].reshape(m, 6))
+
+
+def drive(traj: Trajectory, params: ParameterSet, sim: Simulator, *, out: DriveBuffers | None = None) -> DriveResult:
     """Run the motion drive over a whole trajectory (resampled to ``sim.rate_hz`` if needed),
     then over the simulator's settling tail on rest input.
 
     The parameter set's optional tilt settings and initial position are applied over ``sim``.
+    ``out``: buffers to reuse (:class:`DriveBuffers`); the result's histories are then views into
+    them, valid until the next drive with the same buffers.
     """
     sim = params.apply(sim)
     tr = _prepare(traj, sim)
@@ -157,30 +195,30 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> DriveResult
     cfg = pack_config(sim)
     nt = int(cfg[0]["n_tail"])
     m = n + nt
-    # one block for the four (N, 6) histories: a single large allocation that the C allocator keeps
-    # between calls, instead of four that it maps and unmaps (page faults cost as much as the drive)
     hexa = sim.hexapod is not None
-    block = np.empty((7 if hexa else 4, m, 6))   # leg histories in the same block, for a hexapod
+    block, tilt, flags = (out or DriveBuffers()).take(m, hexa)
+    sums = out.sums if out is not None else np.empty(N_SUMS)   # the kernel zeroes it
     prod, pos, vel, acc = block[0], block[1], block[2], block[3]
-    tilt = np.empty((m, 2))
-    flags = np.zeros((m, 6), dtype=np.uint8)
-    sums = np.zeros(N_SUMS)
     g = np.asarray(params.gains, dtype=np.float64)
     w = np.asarray(params.washouts, dtype=np.float64)
     if hexa:
         llen, lrate, lacc = block[4], block[5], block[6]
     else:
-        llen = lrate = lacc = np.empty((1, 6))
+        llen = lrate = lacc = _NO_LEGS
     _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc)
     t_end = float(tr.time[-1]) if n else 0.0
     legs: dict[str, FloatArray] = {}
-    if sim.hexapod is not None:
+    if hexa:
         legs = {"leg_length": llen[:n], "leg_rate": lrate[:n], "leg_acceleration": lacc[:n],
                 "tail_leg_length": llen[n:], "tail_leg_rate": lrate[n:], "tail_leg_acceleration": lacc[n:]}
-    return DriveResult(tr.time, u, prod[:n], pos[:n], vel[:n], acc[:n], tilt[:n, 0].copy(), tilt[:n, 1].copy(),
+    return DriveResult(tr.time, u, prod[:n], pos[:n], vel[:n], acc[:n], tilt[0, :n], tilt[1, :n],
                        flags[:n], params, sim, tr.name,
                        tail_time=t_end + np.arange(1, nt + 1) / sim.rate_hz, tail_produced=prod[n:],
                        tail_position=pos[n:], tail_limiter_flags=flags[n:], **legs)
+
+
+_NO_LEGS = np.empty((1, 6))
+"""The leg histories' stand-in for a simulator without legs (the kernel never writes it)."""
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,7 @@ def _one(ui: Any, w0: int, w1: int, om: float, gains: Any, washouts: Any, cfg: A
     pos = np.empty((m, 6))
     vel = np.empty((m, 6))
     acc = np.empty((m, 6))
-    tilt = np.empty((m, 2))
+    tilt = np.empty((2, m))
     flags = np.zeros((m, 6), dtype=np.uint8)
     sums = np.zeros(N_SUMS)
     ml = m if cfg[0].hexapod == 1 else 1  # leg histories only for a hexapod (the kernel writes them)
@@ -127,7 +127,7 @@ def _one(ui: Any, w0: int, w1: int, om: float, gains: Any, washouts: Any, cfg: A
         amax = 0.0
         q_prev = 0.0
         for k in range(n - 1):
-            q = (tilt[k + 1, j] - tilt[k, j]) / dt
+            q = (tilt[j, k + 1] - tilt[j, k]) / dt
             rmax = max(rmax, abs(q))
             if k > 0:
                 amax = max(amax, abs(q - q_prev) / dt)

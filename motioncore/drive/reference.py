@@ -35,6 +35,7 @@ from scipy.signal import cont2discrete
 
 from ..params import AxisLimits, BaseModel, ParameterSet, Simulator, TiltChannel
 from ..trajectory import Trajectory
+from ..washout import Washout
 from . import DriveResult
 from .config import FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY
 
@@ -93,9 +94,10 @@ def reference_legs(sim: Simulator, x: FloatArray, v: FloatArray, a: FloatArray, 
     return out
 
 
-def reference_cues(sim: Simulator, x: FloatArray, v: FloatArray, a: FloatArray, eta: FloatArray,
-                   eta_d: FloatArray, eta_dd: FloatArray) -> FloatArray:
-    """(6,) specific force at the pilot and body angular acceleration of a cab pose and its derivatives."""
+def _kinematics(sim: Simulator, eta: FloatArray, eta_d: FloatArray,
+                eta_dd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(omega_B, alpha_B, R_NB, pilot-offset acceleration in rail axes) of a cab attitude and its rates
+    (docs/drive.md 4): the twin of the kernel's ``_kin``, shared by the drive's step and the base model."""
     r_p = np.array(sim.pilot_offset_m, dtype=np.float64)
     if sim.kinematics == "full":
         e = euler_rate_matrix(eta[0], eta[1])
@@ -105,7 +107,19 @@ def reference_cues(sim: Simulator, x: FloatArray, v: FloatArray, a: FloatArray, 
     else:
         omega, alpha, r_nb = eta_d.copy(), eta_dd.copy(), np.eye(3)
     offset_rail = r_nb @ (np.cross(alpha, r_p) + np.cross(omega, np.cross(omega, r_p)))
+    return omega, alpha, r_nb, offset_rail
+
+
+def _pilot_cues(r_nb: FloatArray, alpha: FloatArray, a: FloatArray, offset_rail: FloatArray) -> FloatArray:
+    """(6,) specific force at the pilot f = R^T (a + offset - g_N) and alpha_B (the kernel's ``_pose_out``)."""
     return np.concatenate([r_nb.T @ (a + offset_rail - np.array([0.0, 0.0, G])), alpha])
+
+
+def reference_cues(sim: Simulator, x: FloatArray, v: FloatArray, a: FloatArray, eta: FloatArray,
+                   eta_d: FloatArray, eta_dd: FloatArray) -> FloatArray:
+    """(6,) specific force at the pilot and body angular acceleration of a cab pose and its derivatives."""
+    _, alpha, r_nb, offset_rail = _kinematics(sim, eta, eta_d, eta_dd)
+    return _pilot_cues(r_nb, alpha, a, offset_rail)
 
 
 class _Base:
@@ -259,7 +273,8 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
     zeta = sim.damping
     gain = np.array(params.gains)
     om = np.array(params.washouts)
-    r_p = np.array(sim.pilot_offset_m, dtype=np.float64)
+    wo = Washout(gain, om, zeta)     # the six washouts: c = 2 zeta Omega, k = Omega^2 (docs/drive.md 7)
+    wo_c, wo_k = wo.damping_coefficient, wo.stiffness
     limiting = sim.limiter_mode != "off"
     pos_on = sim.limiter_mode == "operational"
     g_n = np.array([0.0, 0.0, G])
@@ -299,7 +314,7 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
 
         eta = beta + tilt_ang
         eta_d = beta_d + tilt_rate
-        beta_dd = gain[3:] * u[k, 3:] - 2 * zeta * om[3:] * beta_d - om[3:] ** 2 * beta
+        beta_dd = gain[3:] * u[k, 3:] - wo_c[3:] * beta_d - wo_k[3:] * beta
         eta_dd = beta_dd + tilt_acc
         for j in range(3):
             if limiting:
@@ -312,28 +327,19 @@ def reference_drive(traj: Trajectory, params: ParameterSet, sim: Simulator) -> D
             a_prev[3 + j] = eta_dd[j]
         beta_dd = eta_dd - tilt_acc
 
-        if sim.kinematics == "full":
-            e = euler_rate_matrix(eta[0], eta[1])
-            omega = e @ eta_d
-            alpha = euler_rate_matrix_dot(eta[0], eta[1], eta_d[0], eta_d[1]) @ eta_d + e @ eta_dd
-            r_nb = rot_body_to_rail(*eta)
-        else:
-            omega, alpha, r_nb = eta_d.copy(), eta_dd.copy(), np.eye(3)
-        offset_rail = r_nb @ (np.cross(alpha, r_p) + np.cross(omega, np.cross(omega, r_p)))
+        _, alpha, r_nb, offset_rail = _kinematics(sim, eta, eta_d, eta_dd)
 
         a_dem = r_nb @ s + g_n if sim.turn_coordination else s + g_n
         if sim.offset_compensation:
             a_dem = a_dem - offset_rail
-        a_cab = a_dem - 2 * zeta * om[:3] * v - om[:3] ** 2 * x
+        a_cab = a_dem - wo_c[:3] * v - wo_k[:3] * x
         for i in range(3):
             if limiting:
                 a_cab[i], v[i], flags[k, i] = reference_limit(x[i], v[i], a_cab[i], a_prev[i], sim.limits[i],
                                                               sim.braking_fraction, dt, pos_on)
             a_prev[i] = a_cab[i]
 
-        f_pilot = r_nb.T @ (a_cab + offset_rail - g_n)
-        prod[k, :3] = f_pilot
-        prod[k, 3:] = alpha
+        prod[k] = _pilot_cues(r_nb, alpha, a_cab, offset_rail)
         pos[k] = np.concatenate([x, eta])
         vel[k] = np.concatenate([v, eta_d])
         acc[k] = np.concatenate([a_cab, eta_dd])

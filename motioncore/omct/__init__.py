@@ -31,7 +31,6 @@ from ._analytic import _Run as _Run  # the tests build runs
 from ._analytic import input_history as input_history
 from ._analytic import unwrap_deg, washout_response, washout_response_discrete
 from ._criteria import Criteria, CriterionPoint, load_criteria, shipped_criteria
-from ._run import KP_INDEX as KP_INDEX
 from ._run import OmctResult, OmctTestResult, omct
 from ._run import settle_time as settle_time
 from ._tests import _INPUT_COLUMN as _INPUT_COLUMN
@@ -45,6 +44,7 @@ from ._tests import (
     amplitudes_from_json,
     default_amplitude,
 )
+from ._tests import KP_INDEX as KP_INDEX
 
 __all__ = [
     "FREQUENCIES_RAD_S",
