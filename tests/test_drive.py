@@ -367,3 +367,20 @@ def test_max_tilt_may_reach_but_not_exceed_the_rotational_limit() -> None:
     replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim))
     with pytest.raises(ValueError, match="tilt.surge.max_tilt_rad"):
         replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim * 1.01))
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_reused_output_buffers_give_the_twins_result(seed: int) -> None:
+    """drive(..., out=DriveBuffers()) on buffers grown by a longer, different drive (stale data in
+    them) still matches the twin, and the result's histories are views into the buffers (no copy)."""
+    traj, ps, sim = _random_case(seed)
+    bufs = mc.DriveBuffers()
+    long_traj = mc.Trajectory(np.arange(4000) * 0.01, rest(np.arange(4000) * 0.01) + 1.0)
+    mc.drive(long_traj, mc.ParameterSet.uniform(0.9, 0.2), HEXAPOD, out=bufs)   # 7 rows: legs too
+    fast = mc.drive(traj, ps, sim, out=bufs)
+    _assert_matches_twin(fast, reference_drive(traj, ps, sim))
+    assert fast.tilt_pitch.flags.c_contiguous and np.shares_memory(fast.position, bufs._block)
+    # the documented hazard: the next drive with the same buffers overwrites this result
+    before = fast.position.copy()
+    mc.drive(traj, mc.ParameterSet.uniform(0.3, 1.5), sim, out=bufs)
+    assert not np.array_equal(fast.position, before)

@@ -53,9 +53,13 @@ def test_discrete_form_coefficients_match_its_response_and_its_loop() -> None:
     h = Washout(0.8, 0.7, 0.7)
     b, a = h.ba(dt)
     w = np.array([0.05, 0.3, 1.0, 5.0, 40.0])
-    # lfilter coefficients against the closed-form H_d(e^{jw dt}): two computations of one filter
+    # lfilter coefficients against the closed-form H_d(e^{jw dt}): two computations of one filter.
+    # Both cancel ~(w dt)^2 out of O(1) terms near z = 1, so their relative rounding is ~1e-16 / (w dt)^2
+    # (measured 1.3e-10 at w dt = 5e-4, 5e-16 at 0.4); allowed 1e-15 / (w dt)^2.  A coefficient wrong by
+    # 1e-6 relative moves the response by >= 6e-8 relative at every one of these frequencies.
     _, hz = signal.freqz(b, a, worN=w * dt)
-    assert np.allclose(hz, h.discrete_response(w, dt), rtol=1e-11, atol=0)
+    hd = h.discrete_response(w, dt)
+    assert np.all(np.abs(hz - hd) <= 1e-15 / (w * dt) ** 2 * np.abs(hd))
     # ... and against the kernel's step written in plain Python (a = G u - c v - k x; v += a dt; x += v dt)
     u = np.random.default_rng(0).normal(size=3000)
     acc, _, _ = h.step_states(u, dt)

@@ -192,7 +192,7 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator, *, out: DriveB
     tr = _prepare(traj, sim)
     u = np.ascontiguousarray(tr.accel)
     n = u.shape[0]
-    cfg = pack_config(sim)
+    cfg = _packed(sim)
     nt = int(cfg[0]["n_tail"])
     m = n + nt
     hexa = sim.hexapod is not None
@@ -207,7 +207,7 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator, *, out: DriveB
         llen = lrate = lacc = _NO_LEGS
     _kernel.run(u, g, w, cfg, True, prod, pos, vel, acc, tilt, flags, sums, llen, lrate, lacc)
     t_end = float(tr.time[-1]) if n else 0.0
-    legs: dict[str, FloatArray] = {}
+    legs: dict[str, FloatArray] = dict.fromkeys(_LEG_FIELDS, _NO_LEG_HISTORY)   # shared, empty: no allocation
     if hexa:
         legs = {"leg_length": llen[:n], "leg_rate": lrate[:n], "leg_acceleration": lacc[:n],
                 "tail_leg_length": llen[n:], "tail_leg_rate": lrate[n:], "tail_leg_acceleration": lacc[n:]}
@@ -217,7 +217,21 @@ def drive(traj: Trajectory, params: ParameterSet, sim: Simulator, *, out: DriveB
                        tail_position=pos[n:], tail_limiter_flags=flags[n:], **legs)
 
 
+def _packed(sim: Simulator) -> npt.NDArray[np.void]:
+    """``pack_config(sim)``, made once per simulator object and kept on it (a frozen dataclass: it does
+    not change): packing costs ~30 us a call, 2-3 % of a 10k-step drive.  Only :func:`drive` uses
+    it, and the kernel's ``run`` only reads its record."""
+    c: npt.NDArray[np.void] | None = sim.__dict__.get("_drive_cfg")
+    if c is None:
+        c = pack_config(sim)
+        object.__setattr__(sim, "_drive_cfg", c)
+    return c
+
+
 _NO_LEGS = np.empty((1, 6))
+_NO_LEG_HISTORY = np.zeros((0, 6))
+_LEG_FIELDS = ("leg_length", "leg_rate", "leg_acceleration", "tail_leg_length", "tail_leg_rate",
+               "tail_leg_acceleration")
 """The leg histories' stand-in for a simulator without legs (the kernel never writes it)."""
 
 
