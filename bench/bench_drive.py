@@ -130,6 +130,34 @@ def per_step_scaling(ps: mc.ParameterSet, sim: mc.Simulator) -> dict[str, object
     return out
 
 
+def feature_costs(ps: mc.ParameterSet, sim: mc.Simulator, repeat: int = 150) -> dict[str, dict[str, float]]:
+    """Where the drive's time goes: the 10k-step drive (reused buffers) with one feature switched off at
+    a time (all runtime switches of the same compiled kernel), interleaved with the yardstick."""
+    from dataclasses import replace
+
+    tr = trajectory(10_001)
+    variants = {
+        "all_on": sim,
+        "no_tilt": replace(sim, tilt_surge=replace(sim.tilt_surge, enabled=False),
+                           tilt_sway=replace(sim.tilt_sway, enabled=False)),
+        "linear_kinematics": replace(sim, kinematics="linear"),
+        "limiter_off": replace(sim, limiter_mode="off"),
+        "no_pilot_offset": replace(sim, pilot_offset_m=(0.0, 0.0, 0.0)),
+        "pure_filter": sim.pure_filter(),
+    }
+    bufs = {k: mc.DriveBuffers() for k in variants}
+    yard = yardstick(with_tail(tr, sim))
+    for k, v in variants.items():
+        mc.drive(tr, ps, v, out=bufs[k])
+    t: dict[str, list[float]] = {k: [] for k in [*variants, "yardstick"]}
+    for _ in range(repeat):
+        for k, v in variants.items():
+            t[k] += timed(lambda v=v, k=k: mc.drive(tr, ps, v, out=bufs[k]), 1)
+        t["yardstick"] += timed(yard, 1)
+    y0 = min(t["yardstick"])
+    return {k: {"min_ms": min(v), "median_ms": statistics.median(v), "ratio_min": min(v) / y0} for k, v in t.items()}
+
+
 def callgrind_target(target: str, reps: int) -> None:
     """For ``valgrind --tool=callgrind``: the warm-up, then ``target`` ``reps`` times (10k-step input)."""
     sim = mc.load_simulator("vms")
@@ -171,6 +199,8 @@ def main() -> None:
     print("yardstick (run + tail):", json.dumps(yard, indent=2), flush=True)
     scale = per_step_scaling(ps, sim)
     print("per step:", json.dumps(scale, indent=2), flush=True)
+    features = feature_costs(ps, sim)
+    print("by feature:", json.dumps(features, indent=2), flush=True)
     mc.drive(tr, ps, sim)  # warm-up (JIT or cache load)
     full = timed(lambda: mc.drive(tr, ps, sim), 50)
     ref = timed(lambda: reference_drive(tr, ps, sim), 3)
@@ -192,6 +222,7 @@ def main() -> None:
         "speedup_vs_reference": statistics.median(ref) / statistics.median(full),
         "vs_lfilter_yardstick_10k_steps_run_and_tail": yard,
         "per_step_1M_over_10k": scale,
+        "drive_10k_by_feature_off": features,
         "batch_minor_page_faults_per_call": batch_faults(tr, ps, sim),
     }
     scaling = {}
