@@ -127,7 +127,6 @@ def _pilot(wx: float, wy: float, wz: float, ax_: float, ay_: float, az_: float, 
     return (r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz)
 
 
-
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def _kin(e0: float, e1: float, e2: float, ed0: float, ed1: float, ed2: float, edd0: float, edd1: float,
          edd2: float, p: Any) -> Any:

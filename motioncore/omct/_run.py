@@ -144,7 +144,6 @@ def settle_time(params: ParameterSet, sim: Simulator, settings: OmctSettings) ->
     return min(settings.max_settle_s, settings.settle_time_constants / sigma)
 
 
-
 def omct(params: ParameterSet, sim: Simulator, *, settings: OmctSettings | None = None,
          criteria: Criteria | None = None) -> OmctResult:
     """The ten OMCT responses of ``params`` on ``sim`` (pass ``sim.pure_filter()`` for pure-filter mode)."""
