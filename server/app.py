@@ -21,6 +21,7 @@ from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
 
 from . import hardening
 from .api import api_router
+from .api.live import WATCH_PATHS as _LIVE_WATCH
 from .api.trajectories import UPLOAD_BODY_LIMIT
 from .pages import pages_router, vendor_plotly
 from .security import JSON_BODY_LIMIT, BodyLimit, TokenMiddleware
@@ -62,6 +63,11 @@ def _lifespan(settings: Settings) -> Any:
             except Exception as e:  # noqa: BLE001 - the API must come up even if the viewer cannot
                 log.warning("3D viewer not started: %s", e)
                 st.viewer = None
+        if settings.live is not None:
+            from .live.hub import LiveHub
+
+            st.live = LiveHub(settings.live, st.services, st.viewer)  # opens the input and output named at start
+            st.live.start()
         if settings.web_dir is not None:
             vendor_plotly(settings.web_dir)
         if settings.warm_up:
@@ -70,6 +76,8 @@ def _lifespan(settings: Settings) -> Any:
         try:
             yield
         finally:
+            if st.live is not None:
+                st.live.stop()  # parks a running session first
             if st.viewer is not None:
                 st.viewer.stop()
             st.jobs.shutdown()
@@ -100,7 +108,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
                warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
                dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
-               max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> FastAPI:
+               max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None,
+               live: Any = None) -> FastAPI:
     """The motiontune app.
 
     Parameters
@@ -118,6 +127,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         worker process, ``dask_connect_timeout`` seconds to reach it); unset, everything runs in process
     max_accel_g, max_angular_accel_deg_s2 : the physical bounds uploads are checked against (g, deg/s^2;
         default ``MOTIONTUNE_MAX_ACCEL_G`` / ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``, else 100 g and 10,000 deg/s^2)
+    live : a :class:`server.live.config.LiveConfig` (``serve --live-input/--live-output``): the one live session
     """
     if test_jobs is None:
         test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
@@ -131,7 +141,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         dask_connect_timeout=dask_connect_timeout,
         max_accel_g=bound_setting(max_accel_g, "MOTIONTUNE_MAX_ACCEL_G", MAX_ACCEL_G),
         max_angular_accel_deg_s2=bound_setting(max_angular_accel_deg_s2, "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
-                                               MAX_ANGULAR_ACCEL_DEG_S2))
+                                               MAX_ANGULAR_ACCEL_DEG_S2), live=live)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
     app.include_router(api_router)
@@ -144,7 +154,9 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     app.add_middleware(BodyLimit, default=JSON_BODY_LIMIT,
                        per_path={("POST", "/api/trajectories"): UPLOAD_BODY_LIMIT})
     if settings.token:
-        app.add_middleware(TokenMiddleware, token=settings.token)  # nothing is read before auth
+        # nothing is read before auth; with a live session its watch (GET state and events) is open
+        watch = _LIVE_WATCH if settings.live is not None else frozenset()
+        app.add_middleware(TokenMiddleware, token=settings.token, open_get=watch)
     hardening.install_outer(app, allowed_hosts, bound_host)  # outermost: Host, Origin, security headers
     return app
 

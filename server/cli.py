@@ -643,7 +643,17 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return serve(host=args.host, port=args.port, data_dir=args.data_dir, token=token,
                  viewer_port=args.viewer_port, allowed_hosts=hosts, dask_scheduler=args.dask_scheduler,
                  dask_connect_timeout=args.dask_connect_timeout, max_accel_g=args.max_accel_g,
-                 max_angular_accel_deg_s2=args.max_angular_accel_deg_s2, token_file=args.token_file)
+                 max_angular_accel_deg_s2=args.max_angular_accel_deg_s2, token_file=args.token_file,
+                 live=_live_config(args))
+
+
+def _live_config(args: argparse.Namespace) -> Any:
+    from .live.config import config_from_args
+
+    try:
+        return config_from_args(args)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 # --- Dask: --workers / --scheduler, optimize-batch (issue 12) --------------------------------------------
@@ -984,6 +994,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dask-connect-timeout", type=_finite, default=10.0, metavar="S",
                    help="seconds a group job waits to reach --dask-scheduler and find a worker (default 10)")
     _add_bound_options(s, "uploads")
+    from .live.config import add_serve_arguments as _live_serve_args
+    _live_serve_args(s)                                  # --live-input, --live-output ... (server/live/config.py)
     s.set_defaults(func=cmd_serve)
     from .live.cli import register as _register_live
     _register_live(sub)                                  # live, base-emulator (server/live/cli.py)

@@ -330,3 +330,4 @@ class ViewerState(BaseModel):
     params: str | None = None
     simulator: str | None = None
     scene: ViewerScene3D | None = None
+    live_poses: int = Field(default=0, description="cab moves to a live session's pose so far (the Live tab)")

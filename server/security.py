@@ -73,9 +73,10 @@ def _same_origin_path(path: str) -> str:
 
 
 class TokenMiddleware:
-    def __init__(self, app: ASGIApp, token: str) -> None:
+    def __init__(self, app: ASGIApp, token: str, open_get: frozenset[str] = frozenset()) -> None:
         self.app = app
         self._token = token.encode("utf-8")
+        self._open_get = open_get   # exact paths a GET/HEAD may read without the token (the live watch)
 
     def _ok(self, candidate: bytes | None) -> bool:
         return candidate is not None and hmac.compare_digest(candidate, self._token)
@@ -92,7 +93,9 @@ class TokenMiddleware:
             elif k == b"cookie":
                 cookie_header += (b"; " if cookie_header else b"") + v
         cookie = _cookie(cookie_header, COOKIE_NAME)
-        if self._ok(bearer) or self._ok(cookie):
+        if self._ok(bearer) or self._ok(cookie) or (
+                scope["type"] == "http" and scope.get("method") in ("GET", "HEAD")
+                and scope.get("path") in self._open_get):
             await self.app(scope, receive, send)
             return
         path: str = scope.get("path", "/")

@@ -57,7 +57,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
           token: str | None = None, viewer_port: int = 0, allowed_hosts: tuple[str, ...] = (),
           dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
           max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None,
-          token_file: str | None = None) -> int:
+          token_file: str | None = None, live: Any = None) -> int:
     """Run the server (blocking); returns the process exit code.
 
     A non-loopback ``host`` needs a token (``--token`` or ``MOTIONTUNE_TOKEN``): without one it
@@ -117,7 +117,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
                      allowed_hosts=allowed_hosts, bound_host=host, dask_scheduler=dask_scheduler,
                      dask_connect_timeout=dask_connect_timeout, max_accel_g=max_accel_g,
-                     max_angular_accel_deg_s2=max_angular_accel_deg_s2)
+                     max_angular_accel_deg_s2=max_angular_accel_deg_s2, live=live)
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
                             timeout_graceful_shutdown=3, **uvicorn_limits(**limits))  # timeouts, connection caps

@@ -13,6 +13,8 @@ from .store import Store
 
 if TYPE_CHECKING:
     from .jobs import JobManager
+    from .live.config import LiveConfig
+    from .live.hub import LiveHub
     from .viewer import CabViewer
 
 __all__ = ["AppState", "Settings", "get_state", "StateDep"]
@@ -39,6 +41,9 @@ class Settings:
     """``--max-accel-g`` / ``MOTIONTUNE_MAX_ACCEL_G``: uploads with |specific force| beyond it are refused (422)."""
     max_angular_accel_deg_s2: float = 10_000.0
     """``--max-angular-accel-deg-s2`` / ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``: the same for angular acceleration."""
+    live: LiveConfig | None = None
+    """``--live-input`` / ``--live-output`` / ``--live-config``: the one live session's input and output
+    (server/live/config.py); the page can start and park it, never name an address."""
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -49,6 +54,7 @@ class AppState:
     services: Services
     jobs: JobManager | None = None
     viewer: CabViewer | None = None
+    live: LiveHub | None = None
 
 
 def get_state(request: Request) -> AppState:

@@ -156,6 +156,8 @@ class CabViewer:
                                        "seq": 0}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.live_poses = 0
+        """Cab moves by :meth:`show_pose` (a live session) so far."""
 
     @property
     def url(self) -> str | None:
@@ -332,6 +334,20 @@ class CabViewer:
                 self.server.scene.remove_by_name("/legs")
                 self._legs_drawn = False
 
+    def show_pose(self, pose: FloatArray) -> None:
+        """The cab at one pose (x, y, z m, roll, pitch, yaw rad; a live session's command): playback pauses,
+        the envelope stays the loaded scene's.  Called by the live watcher at its frame rate."""
+        if self.server is None:
+            return
+        p = core_to_viser_position(np.asarray(pose[:3], dtype=np.float64))
+        q = core_to_viser_wxyz(euler321_to_wxyz(np.array([pose[3]]), np.array([pose[4]]), np.array([pose[5]])))[0]
+        with self._lock:
+            self._playing = False
+            with self.server.atomic():
+                self._cab.position = p
+                self._cab.wxyz = q
+            self.live_poses += 1
+
     def set_time(self, t: float) -> dict[str, Any]:
         with self._lock:
             t = float(min(max(0.0, t), self._duration))
@@ -350,7 +366,7 @@ class CabViewer:
         with self._lock:
             scene = dict(self._drawn, legs=self._legs_drawn)
             return {"t": round(self._t, 4), "playing": self._playing, "duration": self._duration,
-                    "loaded": self._loaded, **self._scene_info, "scene": scene}
+                    "loaded": self._loaded, **self._scene_info, "scene": scene, "live_poses": self.live_poses}
 
     def _run(self) -> None:
         last = time.monotonic()

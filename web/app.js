@@ -24,20 +24,19 @@ import { Viewer } from "./viewer.js";
 import { OmctTab } from "./omct.js";
 import { GroupPanel } from "./groups.js";
 import { GroupEditor } from "./group_edit.js";
-import { buildReport, download, paramSetJson, safeName } from "./export.js";
+import { installControls } from "./controls.js";
+import { defaults, drawPickers, fetchSets, findSet as findIn, installSetControls, loadOptimized, normaliseSet, paramsRef,
+         withAxis } from "./sets.js";
+import { installGroupView } from "./group_client.js";
+import { testHooks } from "./test_hooks.js";
+import { LiveTab } from "./live.js";
 
 const $ = (id) => document.getElementById(id);
 const S = store.state;
 const { setState, subscribe } = store;
 setState({ weights: { ...DEFAULT_WEIGHTS } });
 
-// Exposed for the browser tests and the benchmark (read-only use, but for the test hooks).
-const MT = { ready: false, state: S, store, latencies: [], drives: 0, overlayDraws: 0, errors: [], viewer: null,
-             drive: null };
-window.__mt = MT;
-
-const clone = (set) => (set ? JSON.parse(JSON.stringify(set)) : null);
-const UNSAVED = "__unsaved_b";
+const MT = testHooks(S, store);   // window.__mt (test_hooks.js)
 
 function status(text, isError = false) {
   const el = $("status");
@@ -125,23 +124,8 @@ const tradeoffPanel = new TradeoffPanel({
 });
 MT.tradeoff = tradeoffPanel;
 
-for (const btn of document.querySelectorAll("#rms-kind button")) {
-  btn.addEventListener("click", () => {
-    for (const o of document.querySelectorAll("#rms-kind button")) o.classList.toggle("on", o === btn);
-    const perceived = btn.dataset.kind === "perceived";
-    $("rms-title").innerHTML = perceived
-      ? `RMS perceived error <span class="sub">(sensed false cue: otolith force, canal rate)</span>`
-      : `RMS acceleration error <span class="sub">(Fig. 12)</span>`;
-    metrics.setKind(btn.dataset.kind);
-  });
-}
-
 // ------------------------------------------------------------------------- parameter sets
 
-function paramsRef(set) {
-  // an unmodified stored set goes by id; an edited one is sent in full
-  return set.id !== undefined && set.id !== null && !set.modified ? { id: set.id } : paramSetJson(set);
-}
 
 /** Fidelity class per axis: the server's (from the last drive of exactly this set and simulator),
  *  else from the server's curves for this simulator while a drag waits for its answer. */
@@ -160,46 +144,11 @@ function loadRegions(sim) {
   return api.get(`api/fidelity/regions?simulator=${encodeURIComponent(sim)}`);
 }
 
-function findSet(id) {
-  return S.sets.find((s) => String(s.id) === String(id)) ?? null;
-}
 
-/** A stored parameter set as {id, name, axes, notes, origin, tilt?, initial_position_m?,
- *  schema_version?, provenance?}, whether the server wraps the section 4 JSON in `body` (its
- *  DocPublic form) or returns it flat.  Everything the set carries is kept, so that a dragged
- *  copy re-drives with the same residual tilt and start position. */
-function normaliseSet(doc) {
-  const body = doc.body && doc.body.axes ? doc.body : doc;
-  const set = { id: doc.id, name: doc.name ?? body.name, axes: clone(body.axes), notes: body.notes ?? "",
-                origin: doc.origin ?? null };
-  for (const k of ["tilt", "initial_position_m", "allow_gain_above_one", "schema_version", "provenance"]) {
-    if (body[k] !== undefined && body[k] !== null) set[k] = clone(body[k]);
-  }
-  return set;
-}
+const findSet = (id) => findIn(S, id);
 
 function boundsOf(set) {
   return set && !set.modified && set.id !== undefined && set.id !== null ? S.atBounds[String(set.id)] ?? [] : [];
-}
-
-async function fetchSets() {
-  return (await api.get("api/parameter-sets")).map(normaliseSet);
-}
-
-/** The first screen: the Shuttle's standard set (A) against the shipped optimised set (B), as
- *  seeded by server/seed.py under fixed ids; without them, by name, as before. */
-function defaults(sets) {
-  const byId = (id) => sets.find((s) => String(s.id) === id) ?? null;
-  const std = byId("shuttle-standard") ?? sets.find((s) => /shuttle[-_ ]?standard/i.test(s.name)) ??
-              sets.find((s) => /standard/i.test(s.name)) ?? sets[0];
-  const other = byId("shuttle-optimised") ?? sets.find((s) => s !== std && /optim/i.test(s.name)) ??
-                sets.find((s) => s !== std && /illustrative/i.test(s.name)) ?? sets.find((s) => s !== std);
-  return { a: clone(std ?? null), aOrig: clone(std ?? null), b: clone(other ?? null) };
-}
-
-/** Set A with one axis moved (a new object: the store sees the change). */
-function withAxis(set, axis, gain, omega) {
-  return { ...set, modified: true, axes: { ...set.axes, [axis]: { ...set.axes[axis], gain, washout: omega } } };
 }
 
 function onDrag(axis, gain, omega, phase, eventTime) {
@@ -214,54 +163,10 @@ function onCellEdit(axis, field, value) {
            { axis, edit: true });
 }
 
-$("set-a").addEventListener("change", () => {
-  const a = clone(findSet($("set-a").value));
-  setState({ a, aOrig: clone(a) }, { edit: true });
-});
-$("set-b").addEventListener("change", () => {
-  if ($("set-b").value === UNSAVED) return;
-  setState({ b: clone(findSet($("set-b").value)) }, { edit: true });
-});
-$("reset-a").addEventListener("click", () => setState({ a: clone(S.aOrig) }));
-$("swap-ab").addEventListener("click", () => {
-  if (!S.b) return;
-  setState({ a: clone(S.b), aOrig: clone(S.b), b: S.a });
-});
-$("save-a").addEventListener("click", async () => {
-  const name = $("save-name").value.trim() || `${S.a.name} (copy)`;
-  try {
-    const saved = await api.post("api/parameter-sets", { ...paramSetJson(S.a), name });
-    const sets = await fetchSets();
-    const a = clone(sets.find((s) => String(s.id) === String(saved.id)) ?? normaliseSet(saved));
-    setState({ sets, a, aOrig: clone(a) });
-    setMessage("ok", `Saved set A as “${saved.name}”.`);
-    $("save-name").value = "";
-  } catch (e) {
-    setMessage("error", `Could not save: ${e.detail ?? e.message}`);
-  }
-});
+installSetControls({ S, setState, $, setMessage });   // sets.js: pickers, revert, swap, save
 
-async function onOptimized(job, slot) {
-  const r = job.result ?? {};
-  const sets = await fetchSets();
-  const found = r.parameter_set_id !== undefined && r.parameter_set_id !== null
-    ? sets.find((s) => String(s.id) === String(r.parameter_set_id)) : null;
-  if (!found) { setState({ sets }); setMessage("error", "The job finished but its parameter set is not in the store."); return; }
-  const patch = { sets, atBounds: { ...S.atBounds, [String(found.id)]: [...(r.at_bounds ?? [])] } };
-  if (slot === "A") Object.assign(patch, { b: clone(S.a), a: clone(found), aOrig: clone(found) });
-  else patch.b = clone(found);
-  setState(patch, { edit: true });
-  setMessage("ok", `Optimised set “${found.name}” saved and loaded as set ${slot}.`);
-  if (r.group && S.group && r.group.id === S.group.id) {
-    const held = r.held_out ?? [];
-    const prefix = `${S.group.name} / `;
-    const bad = held.filter((m) => !m.feasible).map((m) => (m.name.startsWith(prefix) ? m.name.slice(prefix.length) : m.name));
-    groupPanel.message(bad.length ? "error" : "ok",
-      `Robust (${r.robust?.mode ?? "mean"}) set over ${(r.members ?? []).length} members` +
-      (held.length ? (bad.length ? `: past the travel margin ${r.margin ?? ""} on held-out ${bad.join(", ")}.`
-        : `: inside the travel margin on ${held.length === 1 ? "the held-out member" : `all ${held.length} held-out members`}.`) : "."));
-  }
-}
+// an optimisation's result: saved, loaded as set A or B (sets.js)
+function onOptimized(job, slot) { return loadOptimized(job, slot, { S, setState, setMessage, groupPanel }); }
 
 // --------------------------------------------------------------------------------- drive
 
@@ -462,34 +367,7 @@ subscribe(["traj", "a", "b", "sim", "weights", "margin"], function drive(_s, _ch
 subscribe(["a", "b", "sim"], function omctTab() { omct.changed(); });
 
 subscribe(["sets", "a", "b"], function pickers(_s, changed) {
-  if (changed.has("sets")) {
-    const opts = S.sets.map((s) => `<option value="${escapeHtml(s.id)}">${escapeHtml(s.name)}</option>`).join("");
-    $("set-a").innerHTML = opts;
-    $("set-b").innerHTML = `<option value="">(none)</option>` + opts;
-  }
-  const va = S.a?.id !== undefined && S.a?.id !== null ? String(S.a.id) : "";
-  if ($("set-a").value !== va) $("set-a").value = va;
-  // an unsaved set B (a trade-off point) is named in the picker, not shown as "(none)"
-  const unsavedB = S.b && (S.b.id === undefined || S.b.id === null);
-  $("set-b").querySelector("option[data-unsaved]")?.remove();
-  if (unsavedB) {
-    const o = document.createElement("option");
-    o.value = UNSAVED;
-    o.dataset.unsaved = "1";
-    o.textContent = `${S.b.name} (unsaved)`;
-    $("set-b").append(o);
-  }
-  const vb = unsavedB ? UNSAVED : S.b?.id !== undefined && S.b?.id !== null ? String(S.b.id) : "";
-  if ($("set-b").value !== vb) $("set-b").value = vb;
-  if (changed.has("b") && tradeoffPanel.picked !== null && S.b?.tradeoffMargin !== tradeoffPanel.picked) {
-    tradeoffPanel.setPicked(S.b?.tradeoffMargin ?? null);
-  }
-  // the selected set A reads "(edited)" once it is
-  for (const opt of $("set-a").options) {
-    const base = findSet(opt.value)?.name ?? opt.textContent;
-    const text = S.a?.modified && opt.value === va ? `${base} (edited)` : base;
-    if (opt.textContent !== text) opt.textContent = text;
-  }
+  drawPickers(S, changed, $("set-a"), $("set-b"), tradeoffPanel);
 });
 
 subscribe(["a", "b", "atBounds", "units", "drive", "regions"], function paramsTable() {
@@ -552,62 +430,14 @@ subscribe(["view"], function viewButtons() {
   for (const o of document.querySelectorAll("#viewer-set button")) o.classList.toggle("on", o.dataset.set === S.view);
 });
 
-// The group view: every member driven with A and B once the state settles (after a release, not
-// per drag move); the latest request wins.
-let groupSeq = 0, groupTimer = null, groupPending = false;
-MT.groupEvals = 0;
-subscribe(["group", "a", "b", "sim", "weights", "margin"], function groupView(_s, changed, meta) {
-  $("opt-robust-row").hidden = !S.group;
-  if (!S.group) { clearTimeout(groupTimer); groupSeq += 1; groupPending = false; groupPanel.hide(); return; }
-  if (changed.has("group")) { groupPanel.message("", ""); groupPanel.render(S.group, null, names(), S.margin); }
-  if (meta.phase === "move" || !S.a) return;
-  clearTimeout(groupTimer);
-  const seq = ++groupSeq;
-  groupPending = true;
-  groupTimer = setTimeout(async () => {
-    const g = S.group, body = (set) => ({ params: paramsRef(set), simulator: S.sim, weights: S.weights, margin: S.margin });
-    try {
-      const [a, b] = await Promise.all([api.post(`api/groups/${encodeURIComponent(g.id)}/evaluate`, body(S.a)),
-                                        S.b ? api.post(`api/groups/${encodeURIComponent(g.id)}/evaluate`, body(S.b)) : null]);
-      if (seq !== groupSeq) return;
-      setState({ groupEval: { a, b } });
-      await groupPanel.render(g, { a, b }, names(), S.margin);
-      MT.groupEvals += 1;
-      groupPending = false;
-    } catch (e) {
-      if (seq !== groupSeq) return;
-      groupPending = false;
-      groupPanel.message("error", `group evaluation failed: ${e.detail ?? e.message}`);
-      MT.errors.push(String(e.detail ?? e.message));
-    }
-  }, 150);
-});
-// tests: the group view shows the state asked for last
-MT.groupSettled = () => !!S.group && !!S.groupEval && !groupPending && !$("group-card").hidden;
+installGroupView({ S, store, $, groupPanel, names, paramsRef, MT });   // group_client.js
 
 // tests: redraw the tables and charts after changing sets in place (e.g. atBounds, set B)
 MT.refreshSets = () => store.run(["pickers", "paramsTable", "fidelityCharts"]);
 
-// ------------------------------------------------------------------------ top-bar controls
+// ------------------------------------------------------------------------ controls and tabs
 
-for (const b of document.querySelectorAll(".seg button[data-unit]")) {
-  b.addEventListener("click", () => setState({ units: { ...S.units, [b.dataset.unit]: b.dataset.value } }));
-}
-
-for (const b of document.querySelectorAll("#viewer-set button")) {
-  b.addEventListener("click", () => setState({ view: b.dataset.set }));
-}
-
-$("viewer-expand").addEventListener("click", () => {
-  const card = $("viewer-card");
-  const on = !card.classList.contains("expanded");
-  card.classList.toggle("expanded", on);
-  $("viewer-expand").setAttribute("aria-pressed", String(on));
-  $("viewer-expand").textContent = on ? "✕ close" : "⤢ expand";
-});
-document.addEventListener("keydown", (e) => {
-  if (e.key === "Escape" && $("viewer-card").classList.contains("expanded")) $("viewer-expand").click();
-});
+installControls({ S, setState, $, metrics, fidelity, omct, tradeoffPanel });   // controls.js
 
 $("sim-select").addEventListener("change", async () => {
   const sim = $("sim-select").value;
@@ -617,30 +447,27 @@ $("sim-select").addEventListener("change", async () => {
   setState({ sim, regions }, { edit: true });
 });
 
-$("export-json").addEventListener("click", () => {
-  if (!S.a) return;
-  download(`${safeName(S.a.name)}.json`, JSON.stringify(paramSetJson(S.a), null, 2) + "\n", "application/json");
-});
-
-$("export-report").addEventListener("click", async () => {
-  if (!S.drive) return;
-  const btn = $("export-report");
-  btn.disabled = true;
-  try {
-    const html = await buildReport({
-      drive: S.drive, setA: S.a, setB: S.b, units: S.units, trajectory: S.traj, simulator: S.sim,
-      margin: S.margin, weights: S.weights,
-      classify: (a, g, w) => fidelity.classify(a, g, w),
-      omct: () => omct.reportFigures(),
-      tradeoff: tradeoffPanel.result,
-      els: { fidT: $("fid-translation"), fidR: $("fid-rotation"), overlays: $("overlays"), travel: $("travel"),
-             tradeoff: $("tradeoff-card").hidden ? null : $("tradeoff-plot") },
+// Live tab (live.js): the server's live session flies the page's set A or B; a recording, once
+// stored, joins the trajectory list and opens in the tuning view on a click
+const live = new LiveTab({
+  getSets: () => (S.a ? { a: paramsRef(S.a), b: S.b ? paramsRef(S.b) : null, names: S.a ? names() : {} } : null),
+  getUnits: () => S.units,
+  omct,
+  onRecorded: async (e) => {
+    await trajPanel.load(trajPanel.select.value);
+    const div = document.createElement("div");
+    div.className = "msg ok";
+    div.innerHTML = `${escapeHtml(e.text)} <button type="button" class="btn" id="live-open-rec">Open in the tuning view</button>`;
+    const box = document.getElementById("live-messages");
+    box.innerHTML = "";
+    box.append(div);
+    div.querySelector("button").addEventListener("click", async () => {
+      document.getElementById("tab-time").click();
+      await trajPanel.reload(e.trajectory);
     });
-    download(`motiontune-report-${safeName(S.traj?.name)}.html`, html, "text/html");
-  } finally {
-    btn.disabled = false;
-  }
+  },
 });
+MT.live = live;
 
 // ---------------------------------------------------------------------------------- start
 

@@ -4,10 +4,22 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from . import drive, fidelity, groups, health, jobs, omct, parameter_sets, simulators, trajectories, viewer
+from . import (
+    drive,
+    fidelity,
+    groups,
+    health,
+    jobs,
+    live,
+    omct,
+    parameter_sets,
+    simulators,
+    trajectories,
+    viewer,
+)
 
 __all__ = ["api_router"]
 
 api_router = APIRouter(prefix="/api")
-for _m in (health, trajectories, groups, parameter_sets, simulators, drive, omct, fidelity, jobs, viewer):
+for _m in (health, trajectories, groups, parameter_sets, simulators, drive, omct, fidelity, jobs, viewer, live):
     api_router.include_router(_m.router)

@@ -54,8 +54,9 @@ def _local(url: str) -> bool:
 class Server:
     """``python -m server.cli serve`` on a free port with its own data dir."""
 
-    def __init__(self, data_dir: Path, log_path: Path, token: str | None = None) -> None:
+    def __init__(self, data_dir: Path, log_path: Path, token: str | None = None, args: tuple[str, ...] = ()) -> None:
         self.token = token
+        self.args = tuple(args)   # more ``serve`` options (e.g. --live-input, --live-output)
         self.port = free_port()
         self.data_dir = data_dir
         self.log_path = log_path
@@ -70,7 +71,7 @@ class Server:
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--data-dir", str(self.data_dir), *(["--token", self.token] if self.token else [])],
+             "--data-dir", str(self.data_dir), *(["--token", self.token] if self.token else []), *self.args],
             cwd=REPO, env=env, stdout=self._log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
