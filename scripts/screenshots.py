@@ -7,6 +7,13 @@ A server on a free 127.0.0.1 port with a fresh data dir (the samples seeded as b
 1. the first screen: the Shuttle, standard set A against the shipped optimised set B;
 2. after an optimisation run from the page (seed 0, result as B), the comparison panels;
 3. the 3D view expanded, playing at t = 62 s (viser's software-WebGL notice closed first).
+
+    .venv/bin/python scripts/screenshots.py --live     # the Live tab's (docs/img/live_*.png)
+
+``--live``: a server with ``--live-input``/``--live-output``, a real JSBSim flight streaming FGNetFDM into
+it and ``motiontune base-emulator`` as the base: the Live tab during the flight (live_flight.png), after
+a one-click A -> B switch (live_switch.png), and a 20 s recording opened in the tuning view
+(live_recording.png).
 """
 
 from __future__ import annotations
@@ -79,5 +86,87 @@ def main() -> int:
     return 0
 
 
+GENTLE_A = {"name": "gentle A", "axes": {a: {"gain": 0.3, "washout": 1.0}
+                                         for a in ("surge", "sway", "heave", "roll", "pitch", "yaw")}}
+GENTLE_B = {"name": "gentle B", "axes": {a: {"gain": 0.2, "washout": 1.0}
+                                         for a in ("surge", "sway", "heave", "roll", "pitch", "yaw")}}
+
+
+def live_main() -> int:
+    import json
+    import signal
+    import socket
+    import subprocess
+    import urllib.request
+
+    from playwright.sync_api import sync_playwright
+
+    def udp_port() -> int:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sk:
+            sk.bind(("127.0.0.1", 0))
+            return int(sk.getsockname()[1])
+
+    OUT.mkdir(parents=True, exist_ok=True)
+    pin, pout = udp_port(), udp_port()
+    with tempfile.TemporaryDirectory(prefix="mt-shots-live-") as tmp:
+        emu = subprocess.Popen([sys.executable, "-m", "server.cli", "base-emulator", "--port", str(pout),
+                                "--duration", "900"], cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        sender = None
+        server = Server(Path(tmp) / "data", Path(tmp) / "server.log",
+                        args=("--live-input", f"fgnetfdm://127.0.0.1:{pin}", "--live-output",
+                              f"mbe://127.0.0.1:{pout}", "--live-rate", "100"))
+        try:
+            server.start(timeout=300)
+            ids = []
+            for body in (GENTLE_A, GENTLE_B):
+                req = urllib.request.Request(server.url + "api/parameter-sets", data=json.dumps(body).encode(),
+                                             headers={"Content-Type": "application/json"}, method="POST")
+                with urllib.request.urlopen(req, timeout=60) as r:
+                    ids.append(json.loads(r.read())["id"])
+            sender = subprocess.Popen([sys.executable, "-m", "server.live.jsbsim_sender", "--port", str(pin),
+                                       "--duration", "800"], cwd=REPO, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL)
+            with sync_playwright() as pw:
+                browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+                page = browser.new_page(viewport={"width": VIEWPORT["width"], "height": 1250})
+                open_dashboard(page, server, timeout_ms=180_000)
+                page.select_option("#set-a", ids[0])
+                page.select_option("#set-b", ids[1])
+                page.click("#tab-live")
+                wait_js(page, "window.__mt.live.state && window.__mt.live.state.input.packets_per_s > 20",
+                        timeout=60_000)
+                page.click("#live-engage")
+                wait_js(page, "window.__mt.live.state.state === 'running'", timeout=120_000)
+                time.sleep(14)
+                _close_webgl_notice(page)
+                page.screenshot(path=str(OUT / "live_flight.png"))
+                page.click("#live-switch")
+                wait_js(page, "window.__mt.live.switches.length === 1", timeout=30_000)
+                time.sleep(8)
+                page.screenshot(path=str(OUT / "live_switch.png"))
+                page.fill("#live-rec-name", "c172p gentle banks")
+                page.click("#live-record")
+                wait_js(page, "window.__mt.live.state.recording && window.__mt.live.state.recording.since_s >= 20",
+                        timeout=90_000)
+                page.keyboard.press("Escape")
+                wait_js(page, "document.getElementById('live-open-rec')", timeout=60_000)
+                page.click("#live-open-rec")
+                wait_js(page, "window.__mt.state.traj && window.__mt.state.traj.name === 'c172p gentle banks' && "
+                              "window.__mt.settled()", timeout=120_000)
+                time.sleep(2)
+                page.evaluate("window.scrollTo(0, 0)")
+                page.screenshot(path=str(OUT / "live_recording.png"))
+                browser.close()
+        finally:
+            if sender is not None:
+                sender.kill()
+            server.stop()
+            emu.send_signal(signal.SIGTERM)
+            emu.wait(30)
+    for name in ("live_flight", "live_switch", "live_recording"):
+        print(OUT / f"{name}.png")
+    return 0
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(live_main() if "--live" in sys.argv[1:] else main())

@@ -190,7 +190,8 @@ class LiveHub:
                 raise RuntimeError("recording needs an engaged session: engage first")
             if self.recording is not None:
                 raise RuntimeError(f"already recording {self.recording['name']!r}")
-            self.recording = {"name": name, "k0": int(s.n_rec), "t": self._now()}
+            self.recording = {"name": name, "k0": int(s.n_rec), "t": self._now(), "misses0": int(s.misses),
+                              "wall0": time.monotonic()}
             self._event("record", f"recording {name!r}")
         return self.snapshot(fresh=True)
 
@@ -205,6 +206,8 @@ class LiveHub:
             self.recording = None
             k0, k1 = rec["k0"], int(s.n_rec)
             rows = np.array(s.rec_in[k0:k1], dtype=np.float64)
+            missed = int(s.misses) - rec["misses0"]
+            wall = time.monotonic() - rec["wall0"]
         if rows.shape[0] < 2:
             self.last_record = {"name": rec["name"], "stored": False, "why": "fewer than 2 rows were fed to the drive"}
             self._event("record-end", f"recording {rec['name']!r} not stored: too short")
@@ -213,7 +216,9 @@ class LiveHub:
         traj = mc.Trajectory(t, rows, name=rec["name"])
         meta = self.services.store.add_trajectory(traj, f"live {self.input_kind} {self.cfg.input}")
         out: dict[str, Any] = dict(meta.to_dict())
-        out.update(stored=True, adapter=self.input_kind, source=self.cfg.input, rows=int(rows.shape[0]))
+        # one row per command sent: a slot the loop missed (a late machine) sent none and fed none
+        out.update(stored=True, adapter=self.input_kind, source=self.cfg.input, rows=int(rows.shape[0]),
+                   missed_slots=missed, wall_s=round(wall, 3))
         self.last_record = out
         self._event("record-end", f"recorded {rec['name']!r}: {meta.duration_s:.1f} s, stored as {meta.id}",
                     trajectory=meta.id)

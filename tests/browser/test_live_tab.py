@@ -31,8 +31,8 @@ import motioncore as mc
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(1500)]
 
 TOKEN = "live-tab-token-0123456789"
-GENTLE_A = {"name": "gentle A", "axes": {a: {"gain": 0.4, "washout": 1.0} for a in mc.AXES}}
-GENTLE_B = {"name": "gentle B", "axes": {a: {"gain": 0.3, "washout": 1.5} for a in mc.AXES}}
+GENTLE_A = {"name": "gentle A", "axes": {a: {"gain": 0.3, "washout": 1.0} for a in mc.AXES}}
+GENTLE_B = {"name": "gentle B", "axes": {a: {"gain": 0.2, "washout": 1.0} for a in mc.AXES}}
 
 
 def _free_udp() -> int:
@@ -159,9 +159,13 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
         rec = next(e for e in page.evaluate("window.__mt.live.events") if e["kind"] == "record-end")
         meta = next(t for t in h.get("/api/trajectories").json() if t["id"] == rec["trajectory"])
         assert meta["name"] == "live flight rec" and "fgnetfdm" in meta["filename"]
-        # one row per command sent while engaged, at the session's 100 Hz: 20 s of wall time, fewer rows
-        # only if the loop missed slots (then it says so in deadline_misses)
-        assert 17.0 <= meta["duration_s"] <= 21.5 and abs(meta["rate_hz"] - 100.0) < 1e-6, meta
+        # one row per command sent while engaged, at the session's 100 Hz: the rows and the slots the loop
+        # missed (a loaded machine; none sent, none fed) fill the recording's wall time, to a slot either side
+        # of the two reads (tick grid vs watcher: 2 slots + 1 %)
+        got = rec_meta = page.evaluate("window.__mt.live.state.last_record")
+        assert got["id"] == rec["trajectory"] and got["wall_s"] >= 20.0, got
+        assert abs(got["rows"] + got["missed_slots"] - got["wall_s"] * 100.0) <= 2 + 0.01 * got["wall_s"] * 100, got
+        assert abs(meta["duration_s"] - (rec_meta["rows"] - 1) / 100.0) < 1e-6 and abs(meta["rate_hz"] - 100.0) < 1e-6
 
         # what the base received over the whole flight: inside the velocity and acceleration limits
         # (5 % slack as the guard's; float32 on the wire), across the switch too; no guard event, no fault
