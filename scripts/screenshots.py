@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))          # mt_testutil
 sys.path.insert(0, str(REPO / "tests" / "browser"))
 
 from mt_browser import CHROMIUM, CHROMIUM_ARGS, VIEWPORT, Server, open_dashboard, wait_js  # noqa: E402

@@ -223,27 +223,28 @@ def test_addresses_are_the_servers_and_a_second_browser_watches_but_cannot_engag
     # a foreign Origin cannot write, even with the token
     r = h.post("/api/live/park", headers={"Origin": "http://evil.example"})
     assert r.status_code == 403
-    # a second browser without the token: watches (state and the event stream), cannot engage, switch or record
+    # a second browser without the token (its own context, no cookie): watches the state and the event
+    # stream, cannot engage, switch, record or park, and cannot open the dashboard's data
     ctx = browser.new_context(viewport=VIEWPORT)
-    page = ctx.new_page()
     try:
-        page.goto(rig.server.url + "api/live", timeout=T(30_000))
-        assert json.loads(page.locator("body").inner_text())["configured"] is True
-        got = page.evaluate("""() => new Promise((ok) => {
-            const s = new EventSource('/api/live/events');
-            s.addEventListener('frame', (e) => { s.close(); ok(JSON.parse(e.data).state.input.adapter); });
-            setTimeout(() => ok(null), 20000); })""")
-        assert got == "fgnetfdm"
-        codes = page.evaluate("""async () => {
-            const out = [];
-            for (const p of ['engage', 'switch', 'record', 'park']) {
-              const r = await fetch('/api/live/' + p, {method: 'POST', headers: {'Content-Type': 'application/json'},
-                                                        body: JSON.stringify({params: 'shuttle-standard', on: true})});
-              out.push(r.status);
-            }
-            return out; }""")
+        req = ctx.request
+        r = req.get(rig.server.url + "api/live")
+        assert r.status == 200 and r.json()["configured"] is True
+        codes = [req.post(rig.server.url + f"api/live/{p}", data={"params": "shuttle-standard", "on": True}).status
+                 for p in ("engage", "switch", "record", "park")]
         assert codes == [401, 401, 401, 401]
-        assert page.goto(rig.server.url, timeout=T(30_000)).status == 401     # nor the dashboard's data
+        assert req.get(rig.server.url + "api/trajectories").status == 401
+        page = ctx.new_page()
+        assert page.goto(rig.server.url, timeout=T(30_000)).status == 401     # nor the dashboard
     finally:
         ctx.close()
+    with httpx.Client(base_url=rig.server.url, timeout=T(30_000) / 1000) as anon, \
+            anon.stream("GET", "/api/live/events") as ev:                  # the watch's stream, no token
+        assert ev.status_code == 200
+        frame = None
+        for ln in ev.iter_lines():
+            if ln.startswith("data:"):
+                frame = json.loads(ln[5:])
+                break
+    assert frame is not None and frame["state"]["input"]["adapter"] == "fgnetfdm"
     assert not h.get("/api/live").json()["state"]["running"]
