@@ -93,6 +93,19 @@ GENTLE_B = {"name": "gentle B", "axes": {a: {"gain": 0.2, "washout": 1.0}
                                          for a in ("surge", "sway", "heave", "roll", "pitch", "yaw")}}
 
 
+def _js_click(page, sel: str) -> None:  # type: ignore[no-untyped-def]
+    """A click through the DOM (a renderer busy drawing under load can hold Playwright's click for long)."""
+    page.wait_for_selector(sel, timeout=60_000)
+    page.evaluate("(s) => document.querySelector(s).click()", sel)
+
+
+def _try_close_notice(page) -> None:  # type: ignore[no-untyped-def]
+    try:
+        _close_webgl_notice(page)
+    except Exception as e:  # noqa: BLE001 - cosmetic: the notice stays in the corner
+        print(f"viser notice not closed: {e.__class__.__name__}")
+
+
 def live_main() -> int:
     import json
     import signal
@@ -133,25 +146,25 @@ def live_main() -> int:
                 open_dashboard(page, server, timeout_ms=180_000)
                 page.select_option("#set-a", ids[0])
                 page.select_option("#set-b", ids[1])
-                page.click("#tab-live")
+                _js_click(page, "#tab-live")
                 wait_js(page, "window.__mt.live.state && window.__mt.live.state.input.packets_per_s > 20",
                         timeout=60_000)
-                page.click("#live-engage")
+                _js_click(page, "#live-engage")
                 wait_js(page, "window.__mt.live.state.state === 'running'", timeout=120_000)
                 time.sleep(14)
-                _close_webgl_notice(page)
+                _try_close_notice(page)
                 page.screenshot(path=str(OUT / "live_flight.png"))
-                page.click("#live-switch")
+                _js_click(page, "#live-switch")
                 wait_js(page, "window.__mt.live.switches.length === 1", timeout=30_000)
                 time.sleep(8)
                 page.screenshot(path=str(OUT / "live_switch.png"))
                 page.fill("#live-rec-name", "c172p gentle banks")
-                page.click("#live-record")
+                _js_click(page, "#live-record")
                 wait_js(page, "window.__mt.live.state.recording && window.__mt.live.state.recording.since_s >= 20",
                         timeout=90_000)
                 page.keyboard.press("Escape")
                 wait_js(page, "document.getElementById('live-open-rec')", timeout=60_000)
-                page.click("#live-open-rec")
+                _js_click(page, "#live-open-rec")
                 wait_js(page, "window.__mt.state.traj && window.__mt.state.traj.name === 'c172p gentle banks' && "
                               "window.__mt.settled()", timeout=120_000)
                 time.sleep(2)

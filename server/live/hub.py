@@ -383,7 +383,9 @@ class LiveHub:
             self._seen_tr += 1
         ge = s.guard.events
         while self._seen_guard < len(ge):
-            self._event("guard", f"envelope guard: {ge[self._seen_guard].as_dict()}")
+            g = ge[self._seen_guard].as_dict()
+            self._event("guard", f"envelope guard: {g['axis']} {g['kind']} {float(g['value']):.4g} beyond "
+                                 f"{float(g['limit']):.4g} (SI)", detail=g)
             self._seen_guard += 1
         sw = s.switches
         while self._seen_sw < len(sw):
