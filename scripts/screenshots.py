@@ -137,13 +137,14 @@ def live_main() -> int:
                                              headers={"Content-Type": "application/json"}, method="POST")
                 with urllib.request.urlopen(req, timeout=60) as r:
                     ids.append(json.loads(r.read())["id"])
-            sender = subprocess.Popen([sys.executable, "-m", "server.live.jsbsim_sender", "--port", str(pin),
-                                       "--duration", "800"], cwd=REPO, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL)
             with sync_playwright() as pw:
                 browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
                 page = browser.new_page(viewport={"width": VIEWPORT["width"], "height": 1250})
                 open_dashboard(page, server, timeout_ms=180_000)
+                # the flight starts now: the sender's c172p is not meant for minutes of doublets
+                sender = subprocess.Popen([sys.executable, "-m", "server.live.jsbsim_sender", "--port", str(pin),
+                                           "--duration", "300"], cwd=REPO, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL)
                 page.select_option("#set-a", ids[0])
                 page.select_option("#set-b", ids[1])
                 _js_click(page, "#tab-live")
