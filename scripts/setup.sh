@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Set up everything motiontune needs on a fresh machine: a local venv with the project installed.
-# With --test also the test tools, the optional jsbsim extra and Debian's chromium for browser tests.
+# Set up everything motiontune needs on a fresh machine: a local venv with the project installed,
+# and every numba kernel compiled into numba's on-disk cache (motioncore/warm.py: ~1 min on a fresh
+# clone, a few seconds once cached), so no first command, server request, job or Dask worker waits
+# for a compile.  With --test also the test tools, the optional jsbsim extra and Debian's chromium.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 want_test=0
@@ -27,3 +29,6 @@ if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
     exit 1
   fi
 fi
+# the cache is numba's default (__pycache__ beside the kernels' sources, or NUMBA_CACHE_DIR if set),
+# which every process started from this checkout uses: the CLI, the server, its job workers, Dask workers
+.venv/bin/python -m motioncore.warm

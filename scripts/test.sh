@@ -16,10 +16,8 @@ fi
 scripts/setup.sh --test
 .venv/bin/ruff check motioncore server tests bench examples sample_trajectories
 .venv/bin/mypy motioncore server
-# one numba cache for this process, the servers and the workers the tests start, filled once here
-# (a first page would otherwise wait for the compile: minutes on a loaded machine)
-export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$PWD/.numba_cache}"
-.venv/bin/python -c "from server.jobs.worker import warm_up; warm_up()"
+# the numba kernels were compiled into numba's default cache by setup.sh (motioncore/warm.py), the one
+# this process, the servers, their job workers and the Dask workers the tests start all load from
 if [ "$fast" = 1 ]; then
   .venv/bin/python -m pytest -q -p no:cacheprovider -m "not slow" "$@"
 else

@@ -98,7 +98,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                web_dir: str | os.PathLike[str] | None = None,
                samples_dir: str | os.PathLike[str] | None = None,
                max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
-               warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
+               warm_up: bool | None = None, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
                dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
                max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> FastAPI:
     """The motiontune app.
@@ -112,6 +112,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
         repository's ``web/`` and ``sample_trajectories/``
     max_running, max_queued : job bounds (past them ``POST /api/jobs`` answers 429)
     test_jobs : enable the ``sleep`` job kind (tests only; default from ``MOTIONTUNE_TEST_JOBS=1``)
+    warm_up : load the drive kernel and warm the job workers in the background at startup (default on;
+        ``MOTIONTUNE_WARM_UP=0`` turns it off: the test servers that do not test it, so they start cheaply)
     allowed_hosts, bound_host : names accepted in ``Host`` besides loopback (see :mod:`server.security`)
     dask_scheduler : a Dask scheduler address (``tcp://HOST:PORT``; default ``MOTIONTUNE_DASK_SCHEDULER``):
         group optimise jobs evaluate their members on that cluster (connected per job, in the job's
@@ -121,6 +123,8 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
     """
     if test_jobs is None:
         test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
+    if warm_up is None:
+        warm_up = os.environ.get("MOTIONTUNE_WARM_UP", "1") != "0"
     settings = Settings(
         data_dir=Path(data_dir), token=token or None, viewer=viewer, viewer_host=viewer_host,
         viewer_port=viewer_port, public_host=public_host,

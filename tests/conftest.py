@@ -30,7 +30,11 @@ SLOW_MODULES = {
     "test_readme.py", "test_examples.py",
 }
 """Modules whose every test is ``slow``: ``scripts/test.sh --fast`` leaves them out.  Single heavy
-tests elsewhere carry ``@pytest.mark.slow`` themselves; tests/browser/ is ``slow`` as a whole."""
+tests elsewhere carry ``@pytest.mark.slow`` themselves; tests/browser/ is ``slow`` as a whole, and so is
+every test that uses a server process or Chromium through a fixture (``SLOW_FIXTURES``)."""
+
+SLOW_FIXTURES = {"api_server", "mt_server", "browser", "page", "chromium"}
+"""Fixtures that start a real server process or Chromium: a test using one is ``slow``."""
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -42,7 +46,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if base > 0 and factor > 1:
             item.add_marker(pytest.mark.timeout(base * factor))
         path = Path(str(item.fspath))
-        if path.name in SLOW_MODULES or "browser" in path.parts or "browser" in item.keywords:
+        if (path.name in SLOW_MODULES or "browser" in path.parts or "browser" in item.keywords
+                or SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ()))):
             item.add_marker(slow)
 
 
@@ -61,8 +66,22 @@ def browser() -> Iterator[object]:
 @pytest.fixture(scope="session")
 def api_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
     base: Path = tmp_path_factory.mktemp("mt-server")
-    srv = ServerProcess(base / "data").start()
+    # the one test server that warms its job workers (tests/test_jobs.py::test_jobs_ready_after_warm_up
+    # checks it); every other server starts without (mt_server.ServerProcess)
+    srv = ServerProcess(base / "data", warm=True).start()
     try:
         yield srv
     finally:
         srv.stop()
+
+
+@pytest.fixture(scope="session")
+def dask_client() -> Iterator[object]:
+    """One local Dask cluster for the session (two worker processes on 127.0.0.1, warmed): the tests of
+    the scale-out (tests/test_distributed.py) and of the server's Dask setting (tests/test_dask_server.py)
+    share it; only the tests of ``--workers`` itself start their own."""
+    pytest.importorskip("distributed")
+    from motioncore import distributed as md
+
+    with md.cluster(workers=2) as c:  # LocalCluster(n_workers=2, processes=True, host=127.0.0.1)
+        yield c

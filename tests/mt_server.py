@@ -12,6 +12,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from mt_testutil import timeout_factor
 
 REPO = Path(__file__).resolve().parent.parent
 HEADER = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
@@ -24,47 +25,69 @@ def free_port() -> int:
 
 
 class ServerProcess:
-    """``python -m server.cli serve`` on 127.0.0.1 with a free port and the given data dir."""
+    """``python -m server.cli serve`` on 127.0.0.1 with a free port and the given data dir: the one
+    server harness of the tests (tests/browser/mt_browser.py's ``Server`` is this with the browser
+    tests' defaults).
+
+    ``warm``: warm the job workers at startup (``MOTIONTUNE_WARM_UP``). Off by default: warming
+    spawns the worker pool and runs two optimisations in each worker, ~10 s of CPU per server on
+    this 2-core machine, which only the tests of the warm-up itself need (the session ``api_server``
+    keeps it on); without it the pool starts on the first job, from the same numba cache.
+    ``test_jobs``: enable the ``sleep`` job kind (``MOTIONTUNE_TEST_JOBS``).
+    ``log_path``: where the server's output goes (default ``server-PORT.log`` beside the data dir).
+    """
 
     def __init__(self, data_dir: Path, token: str | None = None, env: dict[str, str] | None = None,
-                 args: tuple[str, ...] = ()) -> None:
+                 args: tuple[str, ...] = (), *, warm: bool = False, test_jobs: bool = True,
+                 log_path: Path | None = None) -> None:
         self.data_dir = data_dir
         self.args = tuple(args)  # more ``serve`` options
         self.token = token
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.env = {**os.environ, "MOTIONTUNE_TEST_JOBS": "1", **(env or {})}
+        self.env = {**os.environ, "MOTIONTUNE_TEST_JOBS": "1" if test_jobs else "0",
+                    "MOTIONTUNE_WARM_UP": "1" if warm else "0", **(env or {})}
         self.env.pop("MOTIONTUNE_TOKEN", None)
+        self._log_path = log_path
         self.proc: subprocess.Popen[bytes] | None = None
         self.startup_s = 0.0
 
-    def start(self, timeout: float = 30.0) -> ServerProcess:
+    @property
+    def log_path(self) -> Path:
+        return self._log_path or self.data_dir.parent / f"server-{self.port}.log"
+
+    def start(self, timeout: float = 60.0) -> ServerProcess:
+        """Start and wait until ``/api/health`` answers; ``timeout`` is a ceiling for a quiet machine,
+        scaled by the load (:func:`mt_testutil.timeout_factor`)."""
+        timeout *= timeout_factor()
         cmd = [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
                "--data-dir", str(self.data_dir)]
         if self.token:
             cmd += ["--token", self.token]
         cmd += list(self.args)
         t0 = time.monotonic()
-        self.log = open(self.data_dir.parent / f"server-{self.port}.log", "wb")  # noqa: SIM115
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self.log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(cmd, cwd=REPO, env=self.env, stdout=self.log, stderr=subprocess.STDOUT,
                                      start_new_session=True)
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else {}
+        health = f"http://127.0.0.1:{self.port}/api/health"
         while time.monotonic() - t0 < timeout:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited with {self.proc.returncode}: {self.read_log()}")
             try:
-                if httpx.get(self.url + "/api/health", headers=headers, timeout=1.0).status_code == 200:
+                if httpx.get(health, headers=headers, timeout=2.0).status_code == 200:
                     self.startup_s = time.monotonic() - t0
                     return self
             except httpx.HTTPError:
                 pass
             time.sleep(0.05)
         self.stop()
-        raise RuntimeError(f"server did not become healthy: {self.read_log()}")
+        raise RuntimeError(f"server did not become healthy in {timeout:.0f} s: {self.read_log()}")
 
     def read_log(self) -> str:
         try:
-            return (self.data_dir.parent / f"server-{self.port}.log").read_text(errors="replace")[-3000:]
+            return self.log_path.read_text(errors="replace")[-3000:]
         except OSError:
             return ""
 
@@ -89,6 +112,9 @@ class ServerProcess:
         except (ProcessLookupError, PermissionError):
             pass
         self.proc = None
+        log = getattr(self, "log", None)
+        if log is not None:
+            log.close()
 
 
 def csv_bytes(duration_s: float = 10.0, rate_hz: float = 100.0, amp: float = 3.0) -> bytes:

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import subprocess
+import sys
+
 import numpy as np
 
 import motioncore as mc
@@ -36,3 +41,29 @@ def timeout_factor() -> float:
     if env:
         return max(1.0, float(env))
     return min(10.0, max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1)))
+
+
+def run_cli(*args: str, cwd: str | None = None, process: bool = False) -> subprocess.CompletedProcess[str]:
+    """``motiontune ARGS``: its exit code, stdout and stderr, as ``subprocess.run`` gives them.
+
+    In this process by default (``server.cli.main(args)`` with stdout and stderr captured, an
+    argparse ``SystemExit`` taken as the exit code): the same parser, commands and output, without
+    the ~2 s (on a loaded machine 10-20 s) of interpreter, numpy, scipy and numba start-up a
+    subprocess pays per call.  ``process=True`` (or a ``cwd``) runs ``python -m server.cli`` in a
+    subprocess, exactly as a user does: each command's main test keeps doing that.
+    """
+    if process or cwd is not None:
+        # a generous ceiling only (a loaded shared machine), not a speed budget
+        return subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, text=True,
+                              timeout=900 * timeout_factor(), cwd=cwd)
+    from server.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(list(args))
+        except SystemExit as e:   # argparse: --help (0) and usage errors (2)
+            if isinstance(e.code, str):
+                err.write(e.code + "\n")
+            rc = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    return subprocess.CompletedProcess(["motiontune", *args], rc, out.getvalue(), err.getvalue())

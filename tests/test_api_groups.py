@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 from mt_server import ServerProcess, csv_bytes
+from mt_testutil import timeout_factor
 
 DATA = Path(__file__).resolve().parent / "data"
 FAMILY = DATA / "families" / "test_pulses"
@@ -216,7 +217,7 @@ def test_a_group_job_tunes_the_members_and_reports_the_held_out(client: httpx.Cl
     jid = r.json()["id"]
     t0 = time.monotonic()
     while (job := client.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
-        assert time.monotonic() - t0 < 300, job
+        assert time.monotonic() - t0 < 300 * timeout_factor(), job
         time.sleep(0.2)
     assert job["status"] == "done", job
     assert job["request"]["group"] == g["id"] and job["request"]["robust"] == "worst"

@@ -18,6 +18,7 @@ import httpx
 import numpy as np
 import pytest
 from mt_server import csv_bytes
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from motioncore.trajectory import parse_trajectory
@@ -138,7 +139,7 @@ def test_an_optimisation_job_runs_in_the_thread_runner(api: InProcessAPI, small:
                                     "simulator": "vms", "margin": 0.9, "seed": 3, "method": "local"})
     assert r.status_code == 202, r.text
     jid = r.json()["id"]
-    deadline = time.monotonic() + 600   # a ceiling only: the loop ends when the job does
+    deadline = time.monotonic() + 600 * timeout_factor()   # a ceiling only: the loop ends when the job does
     while (job := api.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, job
         time.sleep(0.05)

@@ -1,4 +1,5 @@
-"""The motiontune command line, run as a user runs it (a subprocess)."""
+"""The motiontune command line: each command's main test runs it as a user does (a subprocess,
+``process=True``); the others call the same ``main`` in this process (:func:`mt_testutil.run_cli`)."""
 
 from __future__ import annotations
 
@@ -6,21 +7,19 @@ import argparse
 import json
 import math
 import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mt_testutil import run_cli
 
 SHUTTLE = "sample_trajectories/shuttle_approach_landing.csv"
 STANDARD = "sample_trajectories/shuttle_standard.json"
 
 
-def run(*args: str, cwd: str | None = None) -> subprocess.CompletedProcess[str]:
-    # a generous ceiling only (a loaded shared machine), not a speed budget
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, text=True, timeout=900,
-                          cwd=cwd)
+def run(*args: str, cwd: str | None = None, process: bool = False) -> subprocess.CompletedProcess[str]:
+    return run_cli(*args, cwd=cwd, process=process)
 
 
 AXES_ORDER = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -30,7 +29,7 @@ PULSE = "sample_trajectories/double_pulse_surge.csv"
 
 def test_drive_prints_metrics_and_writes_csv(tmp_path: Path) -> None:
     out = tmp_path / "out.csv"
-    p = run("drive", SHUTTLE, "--params", STANDARD, "--out", str(out))
+    p = run("drive", SHUTTLE, "--params", STANDARD, "--out", str(out), process=True)
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
     # product spec section 5 fields, then the settling tail's and the units under their own names
@@ -207,7 +206,7 @@ def test_bad_csv_message_names_row_and_column(tmp_path: Path) -> None:
     lines = Path(SHUTTLE).read_text().splitlines()[:400]
     lines[10] = lines[10].replace(",", ",oops", 1)
     bad.write_text("\n".join(lines))
-    p = run("drive", str(bad), "--params", STANDARD)
+    p = run("drive", str(bad), "--params", STANDARD, process=True)   # exit 2 from the process itself
     assert p.returncode == 2 and "row 11" in p.stderr and "column 'surge [ft/s^2]'" in p.stderr
 
 
@@ -215,7 +214,7 @@ def test_optimize_writes_best_set_and_reports(tmp_path: Path) -> None:
     out = tmp_path / "best.json"
     args = ("optimize", PULSE, "--start", STANDARD, "--margin", "0.85", "--seed", "4", "--generations", "40", "--weights",
             "surge=10,pitch=5", "--out", str(out))
-    p = run(*args)
+    p = run(*args, process=True)
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
     # product spec section 5 fields
@@ -389,7 +388,7 @@ def test_omct_amplitudes_file_is_the_input_table(tmp_path: Path) -> None:
     table = {"1": [10.0 * deg] * 12, "4": [0.02 * 9.80665] * 12}   # SI: rad for test 1, m/s^2 for test 4
     f = tmp_path / "amps.json"
     f.write_text(json.dumps(table))
-    p = run("omct", "--params", STANDARD, "--amplitudes", str(f), "--units", "si")
+    p = run("omct", "--params", STANDARD, "--amplitudes", str(f), "--units", "si", process=True)
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     t = {x["number"]: x for x in d["tests"]}

@@ -1,15 +1,16 @@
-"""``motiontune group ...`` and ``motiontune optimize --group`` run as a user runs them (subprocesses)
-on a real store file; the held-out report checked against ``motiontune drive``."""
+"""``motiontune group ...`` and ``motiontune optimize --group`` on a real store file; the held-out report
+checked against ``motiontune drive``.  The group commands' main test runs them as a user does
+(subprocesses); the others call the same ``main`` in this process (:func:`mt_testutil.run_cli`)."""
 
 from __future__ import annotations
 
 import json
 import sqlite3
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from mt_testutil import run_cli
 
 import motioncore as mc
 
@@ -18,8 +19,8 @@ A, B, C = (str(FAMILY / f"pulse_{k}.csv") for k in "abc")
 
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, text=True, timeout=600)
+def run(*args: str, process: bool = False) -> subprocess.CompletedProcess[str]:
+    return run_cli(*args, process=process)
 
 
 def n_trajectories(data: Path) -> int:
@@ -31,7 +32,8 @@ def test_group_create_list_show_delete(tmp_path: Path) -> None:
     data = tmp_path / "data"
     p = run("group", "list", "--data-dir", str(data))
     assert p.returncode == 2 and "no motiontune store" in p.stderr and not data.exists()
-    p = run("group", "create", "pulses", A, B, "--held-out", C, "--description", "three", "--data-dir", str(data))
+    p = run("group", "create", "pulses", A, B, "--held-out", C, "--description", "three", "--data-dir", str(data),
+            process=True)
     assert p.returncode == 0, p.stderr
     g = json.loads(p.stdout)
     assert g["name"] == "pulses" and g["description"] == "three"
@@ -76,7 +78,7 @@ def test_optimize_group_reports_every_member_and_the_held_out(tmp_path: Path) ->
     assert run("group", "create", "pulses", A, B, "--held-out", C, "--data-dir", str(data)).returncode == 0
     out = tmp_path / "robust.json"
     p = run("optimize", "--group", "pulses", "--data-dir", str(data), "--margin", "0.9", "--out", str(out),
-            "--units", "si")
+            "--units", "si", process=True)
     assert p.returncode in (0, 1), p.stderr
     res = json.loads(p.stdout)
     assert res["group"]["name"] == "pulses"

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import shutil
 import time
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -18,10 +17,10 @@ from typing import Any
 import httpx
 import pytest
 from mt_server import ServerProcess, free_port
+from mt_testutil import timeout_factor
 
 pytest.importorskip("distributed")
 
-from motioncore import distributed as md  # noqa: E402
 
 FAMILY = Path(__file__).resolve().parent / "data" / "families" / "test_pulses"
 JOB = {"kind": "optimize", "robust": "worst", "margin": 0.9, "seed": 2, "start": "paper-illustrative"}
@@ -39,10 +38,7 @@ def _server(base: Path, name: str, env: dict[str, str] | None = None, args: tupl
                          args=args).start()
 
 
-@pytest.fixture(scope="module")
-def dask_client() -> Iterator[Any]:
-    with md.cluster(workers=2) as c:  # LocalCluster(n_workers=2, processes=True, host=127.0.0.1)
-        yield c
+# dask_client: the session's cluster (tests/conftest.py)
 
 
 def _group_job(url: str) -> dict[str, Any]:
@@ -53,7 +49,7 @@ def _group_job(url: str) -> dict[str, Any]:
         jid = r.json()["id"]
         t0 = time.monotonic()
         while (job := c.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
-            assert time.monotonic() - t0 < 120, job
+            assert time.monotonic() - t0 < 120 * timeout_factor(), job
             time.sleep(0.1)
         return dict(job)
 
@@ -115,7 +111,7 @@ def test_unreachable_scheduler_fails_the_job_and_the_server_goes_on(tmp_path: Pa
             jid = c.post("/api/jobs", json={"kind": "sleep", "duration_s": 0.2}).json()["id"]
             t0 = time.monotonic()
             while (j := c.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
-                assert time.monotonic() - t0 < 30, j
+                assert time.monotonic() - t0 < 30 * timeout_factor(), j
                 time.sleep(0.05)
             assert j["status"] == "done", j
     finally:

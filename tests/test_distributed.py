@@ -12,7 +12,6 @@ import os
 import socket
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,9 +42,9 @@ OPT = {"population": 8, "generations": 4, "seed": 3, "margin": 0.9}
 
 
 @pytest.fixture(scope="module")
-def client() -> Iterator[Any]:
-    with md.cluster(workers=2) as c:
-        yield c
+def client(dask_client: Any) -> Any:
+    """The session's cluster of two local worker processes (tests/conftest.py)."""
+    return dask_client
 
 
 def _comparable(res: mc.OptimizationResult) -> dict[str, Any]:

@@ -276,7 +276,7 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
         """A console message logged now arrives after every earlier one (one ordered channel), so
         once it is seen every violation the page reported before it has been recorded."""
         pg.evaluate(f"console.log('mt-marker-{n}')")
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while f"mt-marker-{n}" not in seen:
             assert time.monotonic() < deadline, f"marker {n} never arrived"
             pg.wait_for_timeout(50)
@@ -398,7 +398,7 @@ def test_token_file_keeps_token_out_of_ps(tmp_path: Path) -> None:
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         url = f"http://127.0.0.1:{port}/api/health"
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while time.monotonic() < deadline:
             with contextlib.suppress(httpx.HTTPError):
                 if httpx.get(url, headers={"Authorization": f"Bearer {token}".encode()}).status_code == 200:
@@ -430,7 +430,7 @@ def token_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPa
     s.proc = subprocess.Popen(cmd, cwd=REPO, env=s.env, stdout=s.log, stderr=subprocess.STDOUT,
                               start_new_session=True)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while True:
             assert s.proc.poll() is None, s.read_log()
             with contextlib.suppress(httpx.HTTPError):
@@ -525,7 +525,7 @@ def test_full_disk(tmp_path: Path) -> None:
     try:
         s.start()
         with httpx.Client(base_url=s.url, timeout=30) as c:
-            deadline = time.monotonic() + 60
+            deadline = time.monotonic() + 60 * timeout_factor()
             while not c.get("/api/health").json()["jobs_ready"]:
                 assert time.monotonic() < deadline, "job workers never became ready"
                 time.sleep(0.2)
@@ -541,7 +541,7 @@ def test_full_disk(tmp_path: Path) -> None:
             # reads still work
             assert c.get("/api/health").status_code == 200
             assert c.get("/api/trajectories").status_code == 200
-            deadline = time.monotonic() + 30  # the job ends; its final write fails (retried), logged
+            deadline = time.monotonic() + 30 * timeout_factor()  # the job ends; its final write fails (retried), logged
             while "could not be saved" not in s.read_log():
                 assert time.monotonic() < deadline, s.read_log()
                 time.sleep(0.2)

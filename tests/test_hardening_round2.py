@@ -26,6 +26,7 @@ from urllib.parse import quote
 import httpx
 import pytest
 from mt_server import REPO, ServerProcess, csv_bytes
+from mt_testutil import timeout_factor
 
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
 PSET = {"name": "r2", "axes": {a: {"gain": 0.5, "washout": 0.5} for a in AXES}}
@@ -143,7 +144,7 @@ def test_a_trickled_body_is_answered_408_and_closed(srv: ServerProcess) -> None:
     try:
         r = httpx.get(srv.url + "/api/health", timeout=CEILING_S)
         assert r.status_code == 200 and r.json()["status"] == "ok"
-        deadline = time.monotonic() + CEILING_S
+        deadline = time.monotonic() + CEILING_S * timeout_factor()
         for s in socks:
             got = _read_response(s, deadline)
             assert got is not None, "closed without an answer"
@@ -168,7 +169,7 @@ def test_a_body_arriving_steadily_is_not_cut(srv: ServerProcess) -> None:
         for i in range(0, len(body), 500):
             s.sendall(body[i:i + 500])
             time.sleep(0.1)
-        got = _read_response(s, time.monotonic() + CEILING_S)
+        got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
     assert got is not None and got[0] == 201, got
 
 
@@ -187,7 +188,7 @@ def capped(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
 def _get(port: int, path: str, source: str = "127.0.0.1") -> tuple[int, dict[str, str], bytes]:
     with socket.create_connection(("127.0.0.1", port), timeout=CEILING_S, source_address=(source, 0)) as s:
         s.sendall(f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
-        got = _read_response(s, time.monotonic() + CEILING_S)
+        got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
     assert got is not None, f"no answer to GET {path}"
     return got
 
@@ -202,7 +203,7 @@ def _held(port: int, source: str) -> socket.socket:
 def _until_refused(port: int, source: str) -> tuple[int, dict[str, str], bytes]:
     """GET /api/trajectories from ``source`` until it is refused (the held sockets are accepted
     asynchronously): the refusal."""
-    deadline = time.monotonic() + CEILING_S
+    deadline = time.monotonic() + CEILING_S * timeout_factor()
     while True:
         got = _get(port, "/api/trajectories", source)
         if got[0] != 200 or time.monotonic() > deadline:
@@ -221,7 +222,7 @@ def test_one_address_cannot_take_every_slot_and_health_answers_when_all_are_take
         assert st == 200 and json.loads(b)["status"] == "ok", (st, b[:200])
         # a silent connection past the cap is closed soon, not kept for the header timeout (120 s)
         with socket.create_connection(("127.0.0.1", capped.port), timeout=10, source_address=("127.0.0.2", 0)) as s:
-            assert _closed(s, time.monotonic() + CEILING_S), "a 7th silent connection from one address stayed open"
+            assert _closed(s, time.monotonic() + CEILING_S * timeout_factor()), "a 7th silent connection from one address stayed open"
         assert _get(capped.port, "/api/trajectories", "127.0.0.3")[0] == 200  # other addresses pass
         # every slot taken (14 more from three addresses, under their own cap): busy for everyone...
         for src, n in (("127.0.0.3", 5), ("127.0.0.4", 5), ("127.0.0.5", 4)):
@@ -235,7 +236,7 @@ def test_one_address_cannot_take_every_slot_and_health_answers_when_all_are_take
     finally:
         for s in held:
             s.close()
-    deadline = time.monotonic() + CEILING_S
+    deadline = time.monotonic() + CEILING_S * timeout_factor()
     while _get(capped.port, "/api/trajectories", "127.0.0.6")[0] != 200:  # slots freed when they close
         assert time.monotonic() < deadline
         time.sleep(0.2)
@@ -375,7 +376,7 @@ def test_heads_over_64kb_are_refused_as_json(srv: ServerProcess) -> None:
         with socket.create_connection(("127.0.0.1", srv.port), timeout=CEILING_S) as s:
             s.sendall(f"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:{srv.port}\r\nX-Big: {'a' * size}\r\n\r\n"
                       .encode())
-            got = _read_response(s, time.monotonic() + CEILING_S)
+            got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
         assert got is not None, size
         detail = _refusal_ok(*got, want=(400, 431))
         assert "64 kB" in detail, (size, detail)
@@ -383,7 +384,7 @@ def test_heads_over_64kb_are_refused_as_json(srv: ServerProcess) -> None:
     with socket.create_connection(("127.0.0.1", srv.port), timeout=CEILING_S) as s:
         s.sendall(f"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:{srv.port}\r\nX-Big: {'a' * 60_000}\r\n\r\n"
                   .encode())
-        got = _read_response(s, time.monotonic() + CEILING_S)
+        got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
     assert got is not None and got[0] == 200, got
 
 
@@ -391,7 +392,7 @@ def test_malformed_request_and_host_origin_refusals_carry_the_headers(srv: Serve
                                                                       client: httpx.Client) -> None:
     with socket.create_connection(("127.0.0.1", srv.port), timeout=CEILING_S) as s:
         s.sendall(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nBad Header Line\r\n\r\n")
-        got = _read_response(s, time.monotonic() + CEILING_S)
+        got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
     assert got is not None
     _refusal_ok(*got, want=400)
     r = client.get("/api/health", headers={"Host": "rebind.evil.example"})
@@ -420,7 +421,7 @@ def tok(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
                               start_new_session=True)
     s.token = TOKEN
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 60 * timeout_factor()
         while True:
             assert s.proc.poll() is None, s.read_log()
             with contextlib.suppress(httpx.HTTPError):
@@ -479,7 +480,7 @@ def test_two_upgrade_headers_on_the_viser_port_are_a_4xx(client: httpx.Client) -
         with socket.create_connection(("127.0.0.1", int(v["port"])), timeout=CEILING_S) as s:
             s.sendall(("GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: Upgrade\r\n" + extra +
                        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
-            got = _read_response(s, time.monotonic() + CEILING_S)
+            got = _read_response(s, time.monotonic() + CEILING_S * timeout_factor())
         assert got is not None and got[0] in (400, 403), (extra, got)
 
 

@@ -13,6 +13,7 @@ from typing import Any
 import httpx
 import pytest
 from mt_server import ServerProcess, csv_bytes, viewer_relay_first_message
+from mt_testutil import timeout_factor
 
 TERMINAL = {"done", "failed", "cancelled", "interrupted"}
 
@@ -50,6 +51,7 @@ def sse_events(client: httpx.Client, path: str, timeout: float = 60.0,
 
 def wait_status(client: httpx.Client, jid: str, statuses: set[str], timeout: float = 30.0) -> dict[str, Any]:
     t0 = time.monotonic()
+    timeout *= timeout_factor()   # a ceiling for a quiet machine, scaled by the load
     while time.monotonic() - t0 < timeout:
         j = client.get(f"/api/jobs/{jid}").json()
         if j["status"] in statuses:
@@ -179,7 +181,7 @@ def test_cancel_before_a_feasible_set_ends_cancelled_and_saves_nothing(client: h
     jid = r.json()["id"]
     wait_status(client, jid, {"running"}, timeout=60)
     t0 = time.monotonic()
-    while not client.get(f"/api/jobs/{jid}").json()["progress"] and time.monotonic() - t0 < 30:
+    while not client.get(f"/api/jobs/{jid}").json()["progress"] and time.monotonic() - t0 < 30 * timeout_factor():
         time.sleep(0.05)  # let it get into the search
     assert client.delete(f"/api/jobs/{jid}").status_code == 200
     job = wait_status(client, jid, TERMINAL, timeout=60)
@@ -213,7 +215,8 @@ def test_cancel_running_and_queued(client: httpx.Client) -> None:
     r = client.delete(f"/api/jobs/{jid}")
     assert r.status_code == 200
     j = wait_status(client, jid, TERMINAL, timeout=10)
-    assert j["status"] == "cancelled" and time.monotonic() - t0 < 5
+    # promptly: well before the 30 s job would end by itself (5 s on a quiet machine, scaled by the load)
+    assert j["status"] == "cancelled" and time.monotonic() - t0 < min(5 * timeout_factor(), 25)
     assert client.delete(f"/api/jobs/{jid}").status_code == 409
 
 
@@ -341,7 +344,7 @@ def test_jobs_ready_after_warm_up(client: httpx.Client) -> None:
     """The workers are started and warmed in the background: /api/health says when."""
     t0 = time.monotonic()
     while not client.get("/api/health").json()["jobs_ready"]:
-        assert time.monotonic() - t0 < 120, "the job workers never became ready"
+        assert time.monotonic() - t0 < 120 * timeout_factor(), "the job workers never became ready"
         time.sleep(0.1)
 
 

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from motioncore.live import AxisMap
@@ -30,7 +31,7 @@ def test_session_start_snapshot_switch_and_park(tmp_path: Path) -> None:
     out = MoogOutput("mbe", "127.0.0.1", emu.port, 100, AxisMap())
     s = LiveSession(a, sim, ReplayInput(str(tmp_path / "in.csv")), out, SessionConfig(rate_hz=100, record=None))
     s.start()
-    end = time.monotonic() + 300
+    end = time.monotonic() + 300 * timeout_factor()
     while s.safety.state != "running" and time.monotonic() < end:
         time.sleep(0.05)
     time.sleep(2.0)

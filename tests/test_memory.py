@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from server.memory import configure_allocator, release_memory
@@ -90,7 +91,7 @@ def _rss_mb(pid: int) -> float:
 def _steady_rss_mb(pid: int, timeout_s: float = 20.0) -> float:
     import time
 
-    deadline = time.monotonic() + timeout_s
+    deadline = time.monotonic() + timeout_s * timeout_factor()   # a ceiling, scaled by the load
     prev = _rss_mb(pid)
     while time.monotonic() < deadline:
         time.sleep(1.0)
@@ -125,7 +126,7 @@ def test_refused_large_upload_returns_its_memory(tmp_path) -> None:  # type: ign
         assert srv.proc is not None
         pid = srv.proc.pid
         with httpx.Client(base_url=srv.url, timeout=300) as c:
-            deadline = time.monotonic() + 240  # the job workers warm up first (their start is not idle)
+            deadline = time.monotonic() + 240 * timeout_factor()  # the job workers warm up first (their start is not idle)
             while not c.get("/api/health").json().get("jobs_ready"):
                 assert time.monotonic() < deadline, "the job workers did not get ready"
                 time.sleep(0.2)

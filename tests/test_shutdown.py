@@ -11,10 +11,11 @@ from pathlib import Path
 import httpx
 import pytest
 from mt_server import ServerProcess
+from mt_testutil import timeout_factor
 
 
 def _wait_status(c: httpx.Client, jid: str, want: set[str], timeout: float = 30.0) -> dict[str, object]:
-    deadline = time.monotonic() + timeout
+    deadline = time.monotonic() + timeout * timeout_factor()   # a ceiling, scaled by the load
     while time.monotonic() < deadline:
         j = c.get(f"/api/jobs/{jid}").json()
         if j["status"] in want:
@@ -65,7 +66,7 @@ def test_dropped_viewer_socket_is_one_info_line(tmp_path: Path) -> None:
                 ws.socket.close()  # the network drops: no close frame
             else:
                 ws.close()
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 10 * timeout_factor()
         while time.monotonic() < deadline and _log(srv).count("3D viewer connection ended") < 1:
             time.sleep(0.1)
         time.sleep(1.0)

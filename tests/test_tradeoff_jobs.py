@@ -14,6 +14,7 @@ from typing import Any
 import httpx
 import pytest
 from mt_server import REPO, ServerProcess, csv_bytes
+from mt_testutil import timeout_factor
 from test_jobs import TERMINAL, sse_events, wait_status
 
 CSV = csv_bytes(4.0, 50.0)
@@ -132,7 +133,7 @@ def test_tradeoff_job_cancel_keeps_finished_margins(client: httpx.Client) -> Non
     assert r.status_code == 202, r.text
     jid = r.json()["id"]
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 240:  # wait until the first margin is done
+    while time.monotonic() - t0 < 240 * timeout_factor():  # wait until the first margin is done
         p = client.get(f"/api/jobs/{jid}").json()["progress"]
         if p and p.get("point", 0) >= 1:
             break

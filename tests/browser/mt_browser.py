@@ -8,14 +8,11 @@ that the dashboard needs no CDN.  Screenshots go to ``test-artifacts/`` (git-ign
 from __future__ import annotations
 
 import os
-import socket
-import subprocess
-import sys
 import time
-import urllib.request
 from pathlib import Path
 from urllib.parse import urlsplit
 
+from mt_server import ServerProcess, free_port  # noqa: F401 - free_port: re-exported for the browser tests
 from mt_testutil import timeout_factor
 
 REPO = Path(__file__).resolve().parents[2]
@@ -38,12 +35,6 @@ def T(ms: float) -> float:  # noqa: N802 - short on purpose: timeout=T(60_000)
 BLOCKED: list[str] = []
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _local(url: str) -> bool:
     parts = urlsplit(url)
     if parts.scheme in ("data", "blob", "about"):
@@ -51,54 +42,18 @@ def _local(url: str) -> bool:
     return parts.hostname == "127.0.0.1"
 
 
-class Server:
-    """``python -m server.cli serve`` on a free port with its own data dir."""
+class Server(ServerProcess):
+    """The browser tests' server: :class:`mt_server.ServerProcess` (the one harness) with its log at
+    ``log_path`` and ``url`` ending in ``/`` (the page's address); no test-only job kinds, no job
+    worker warm-up (the pool starts on the first job, from the numba cache)."""
 
-    def __init__(self, data_dir: Path, log_path: Path, token: str | None = None) -> None:
-        self.token = token
-        self.port = free_port()
-        self.data_dir = data_dir
-        self.log_path = log_path
+    def __init__(self, data_dir: Path, log_path: Path, token: str | None = None, *, warm: bool = False) -> None:
+        super().__init__(data_dir, token=token, warm=warm, test_jobs=False, log_path=log_path)
         self.url = f"http://127.0.0.1:{self.port}/"
-        self.proc: subprocess.Popen[bytes] | None = None
 
     def start(self, timeout: float = 120.0) -> Server:
-        timeout *= timeout_factor()
-        env = dict(os.environ)
-        env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
-        env.pop("MOTIONTUNE_TOKEN", None)
-        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--data-dir", str(self.data_dir), *(["--token", self.token] if self.token else [])],
-            cwd=REPO, env=env, stdout=self._log, stderr=subprocess.STDOUT)
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"server exited with {self.proc.returncode}: {self.log_path.read_text()[-2000:]}")
-            try:
-                req = urllib.request.Request(self.url + "api/health")
-                if self.token:
-                    req.add_header("Authorization", f"Bearer {self.token}")
-                with urllib.request.urlopen(req, timeout=2) as r:
-                    if r.status == 200:
-                        return self
-            except OSError:
-                time.sleep(0.25)
-        self.stop()
-        raise RuntimeError(f"server did not come up in {timeout} s: {self.log_path.read_text()[-2000:]}")
-
-    def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=5)
-        self.proc = None
-        if getattr(self, "_log", None):
-            self._log.close()
+        super().start(timeout)
+        return self
 
 
 

@@ -11,6 +11,7 @@ import time
 
 import pytest
 from mt_browser import ARTIFACTS, T, open_dashboard, overlay_series, shot
+from mt_testutil import timeout_factor
 from test_dashboard import small_pulse_csv, upload
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(400)]
@@ -22,7 +23,7 @@ def run_sweep(page, margins: str = "0.7:0.9:0.1") -> dict:  # type: ignore[no-un
         page.click("#tradeoff-start")
     body = json.loads(req.value.post_data or "{}")
     seen: list[str] = []
-    deadline = time.monotonic() + 300
+    deadline = time.monotonic() + 300 * timeout_factor()
     while time.monotonic() < deadline:
         txt = page.locator("#tradeoff-status").inner_text()
         seen.append(txt)
