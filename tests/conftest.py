@@ -11,14 +11,23 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as hypothesis_settings
 from mt_server import ServerProcess
-from mt_testutil import timeout_factor
+from mt_testutil import HYPOTHESIS_PROFILE_ENV, timeout_factor
 
 CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
     "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
     "--no-first-run", "--no-default-browser-check", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
 ]
+
+
+# Hypothesis: ``full`` (scripts/test.sh, .ci/run) keeps every property test's own example count; ``fast``
+# (scripts/test.sh --fast) runs a quarter of it (mt_testutil.examples).  The inputs that once found a bug
+# are kept as explicit examples (e.g. tests/test_csv_parser_fuzz.py::test_examples), tried in both.
+hypothesis_settings.register_profile("full", deadline=None, print_blob=True)
+hypothesis_settings.register_profile("fast", deadline=None, print_blob=True, max_examples=25)
+hypothesis_settings.load_profile(os.environ.get(HYPOTHESIS_PROFILE_ENV, "full"))
 
 
 SLOW_MODULES = {

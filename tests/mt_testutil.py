@@ -67,3 +67,17 @@ def run_cli(*args: str, cwd: str | None = None, process: bool = False) -> subpro
                 err.write(e.code + "\n")
             rc = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
     return subprocess.CompletedProcess(["motiontune", *args], rc, out.getvalue(), err.getvalue())
+
+
+HYPOTHESIS_PROFILE_ENV = "MOTIONTUNE_HYPOTHESIS"
+"""``full`` (default: ``scripts/test.sh``, what .ci/run runs) or ``fast`` (``scripts/test.sh --fast``)."""
+
+
+def examples(n: int) -> int:
+    """A property test's ``max_examples``: ``n`` in the ``full`` Hypothesis profile; a quarter of it (at
+    least 50) in the ``fast`` one, the fast tier's quick check.  The full suite keeps every count."""
+    import os
+
+    if os.environ.get(HYPOTHESIS_PROFILE_ENV, "full") == "fast":
+        return max(50, n // 4)
+    return n

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from mt_testutil import examples
 
 from motioncore.csvio import Header, Layout, Table, TrajectoryError, read_table
 
@@ -154,7 +155,7 @@ def check_twins(data: bytes, kind: str, picks: list[int], block: int, max_rows: 
 # properties
 
 
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=examples(600), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(inp=csv_inputs(), lay=layouts(), block=st.sampled_from([8, 16, 40, 128, 4096]),
        limit=st.one_of(st.none(), st.integers(0, 30)), size_cut=st.one_of(st.none(), st.integers(-3, 3)),
        source_kind=st.sampled_from(["bytes", "file", "stream", "str"]))
@@ -180,13 +181,13 @@ def one_odd_cell(draw: st.DrawFn) -> bytes:
     return (head + "\n" + "".join(delim.join(row) + "\n" for row in rows)).encode()
 
 
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(600), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=one_odd_cell(), lay=layouts(), block=st.sampled_from([8, 32, 4096]))
 def test_one_odd_cell_anywhere(data: bytes, lay: tuple[str, list[int]], block: int) -> None:
     check_twins(data, lay[0], lay[1], block, None, None, "bytes")
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(token=st.text(alphabet="0123456789+-.eE \t", max_size=8), other=number_text)
 def test_number_grammar_is_the_same_on_the_fast_path(token: str, other: str) -> None:
     # the cells the vectorised path sees without a fallback: only these bytes
@@ -195,7 +196,7 @@ def test_number_grammar_is_the_same_on_the_fast_path(token: str, other: str) -> 
         check_twins(data, kind, [0, 1], 4096, None, None, "bytes")
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(rows=st.lists(st.lists(finite, min_size=3, max_size=3), min_size=1, max_size=200),
        fmt=st.sampled_from(["{!r}", "{:.10g}", "{:.4f}", "{:.6e}"]), block=st.sampled_from([64, 1024, 2**21]),
        crlf=st.booleans(), blank_every=st.sampled_from([0, 0, 3, 7]), blank=st.sampled_from(["", " \t", ",,", " , \t,"]),

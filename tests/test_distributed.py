@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from mt_testutil import timeout_factor
 
 pytest.importorskip("distributed")
 
@@ -57,7 +58,7 @@ def test_motioncore_imports_without_dask() -> None:
     code = ("import sys; sys.modules['dask'] = None; sys.modules['distributed'] = None\n"
             "import motioncore, motioncore.distributed as md\n"
             "try:\n    md.cluster(workers=1).__enter__()\nexcept ImportError as e:\n    print(e)\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120 * timeout_factor())
     assert p.returncode == 0, p.stderr
     assert "'dask' extra" in p.stdout
 

@@ -191,6 +191,7 @@ def test_cross_site_upload_page_refused(chromium, client: httpx.Client, srv: Ser
     with _other_origin(html) as port:
         for host in ("127.0.0.1", "localhost"):  # same-site other port, and cross-site
             ctx = chromium.new_context()
+            ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
             pg = ctx.new_page()
             pg.goto(f"http://{host}:{port}/")
             assert pg.evaluate("window.done") in ("sent",) or pg.evaluate("window.done").startswith("error")
@@ -244,6 +245,7 @@ def test_docs_served_from_local_files(client: httpx.Client) -> None:
 @needs_browser
 def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProcess) -> None:  # type: ignore[no-untyped-def]
     ctx = chromium.new_context()
+    ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
     blocked: list[str] = []
 
     def guard(route, request) -> None:  # type: ignore[no-untyped-def]
@@ -282,12 +284,12 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
             pg.wait_for_timeout(50)
 
     pg.goto(srv.url + "/docs")
-    pg.wait_for_selector(".swagger-ui .info .title", timeout=60_000)
+    pg.wait_for_selector(".swagger-ui .info .title", timeout=60_000 * timeout_factor())
     assert "motiontune" in pg.inner_text(".swagger-ui .info .title")
     drained(1)
     pg.goto(srv.url + "/redoc")
-    pg.wait_for_selector("h1", timeout=60_000)
-    pg.wait_for_selector(".menu-content", timeout=60_000)  # the side menu, where ReDoc's logo was
+    pg.wait_for_selector("h1", timeout=60_000 * timeout_factor())
+    pg.wait_for_selector(".menu-content", timeout=60_000 * timeout_factor())  # the side menu, where ReDoc's logo was
     drained(2)
     pg.goto(srv.url + "/")
     # the first screen is drawn: every request it makes has been made (a refused one logged)
@@ -471,6 +473,7 @@ def test_token_header_query_cookie(token_server: ServerProcess) -> None:
 def test_token_logs_in_through_the_page(chromium, token_server: ServerProcess) -> None:  # type: ignore[no-untyped-def]
     token = token_server.token or ""
     ctx = chromium.new_context()
+    ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
     pg = ctx.new_page()
     resp = pg.goto(token_server.url + "/?token=" + quote(token, safe=""))
     assert resp is not None and resp.status == 200, resp and resp.status
@@ -671,7 +674,7 @@ def test_physical_bounds_are_server_configuration(tmp_path: Path) -> None:
     finally:
         d.stop()
     bad = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--max-accel-g", "0", "--data-dir",
-                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60)
+                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60 * timeout_factor())
     assert bad.returncode == 2 and "--max-accel-g" in bad.stderr, bad.stderr
 
 
@@ -682,10 +685,10 @@ def test_physical_bounds_reach_the_cli_reader(tmp_path: Path) -> None:
     pset.write_text(json.dumps(PSET))
     base = [sys.executable, "-m", "server.cli", "drive", str(csv), "--params", str(pset)]
     env = {k: v for k, v in os.environ.items() if not k.startswith("MOTIONTUNE_MAX_")}
-    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(), env=env)
     assert r.returncode == 2 and "row 302" in r.stderr and "5 g" in r.stderr, r.stderr
-    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120,
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(),
                        env={**env, "MOTIONTUNE_MAX_ACCEL_G": "5"})
     assert r.returncode == 2 and "5 g" in r.stderr, r.stderr
-    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(), env=env)
     assert r.returncode == 0, r.stderr

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mt_testutil import examples
 
 from motioncore.importers import PRESETS, LogMapping, import_log, load_mapping
 from motioncore.trajectory import MAX_BYTES, TrajectoryError, read_trajectory
@@ -226,7 +227,7 @@ def test_bad_mapping_specs(tmp_path: Path) -> None:
     bad.write_text('{"time": {"column": "t",}}')
     e = err(small_log(), str(bad))
     assert "not valid JSON" in str(e) and e.row == 1
-    assert "JSON object" in str(err(small_log(), "[1, 2]" if False else str(_write(tmp_path, "[1, 2]"))))
+    assert "JSON object" in str(err(small_log(), str(_write(tmp_path, "[1, 2]"))))   # a mapping file holding a list
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -242,7 +243,7 @@ cells = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.t
                   st.sampled_from(["", "0", "-1", "1e400", "0.01"]))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     header=st.lists(st.sampled_from(["t", "ax", "ay", "az", "p", "q", "r", "x", ""]), min_size=1, max_size=9),
     rows=st.lists(st.lists(cells, min_size=0, max_size=9), max_size=30),
@@ -257,7 +258,7 @@ def test_fuzz_only_trajectory_error(header: list[str], rows: list[list[str]], se
     assert np.all(np.isfinite(traj.accel))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(data=st.binary(max_size=300), mapping=st.one_of(
     st.sampled_from(["jsbsim", "flightgear", "", "{", "{}"]),
     st.dictionaries(st.sampled_from(["time", "surge", "heave", "rate_smoothing_s", "bogus"]),

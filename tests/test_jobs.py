@@ -335,7 +335,7 @@ def test_serve_refuses_public_host_without_token(tmp_path: Path) -> None:
     env = {k: v for k, v in __import__("os").environ.items() if k != "MOTIONTUNE_TOKEN"}
     r = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--host", "0.0.0.0", "--port", "0",
                         "--data-dir", str(tmp_path / "d")], cwd=REPO, env=env, capture_output=True, text=True,
-                       timeout=30)
+                       timeout=30 * timeout_factor())
     assert r.returncode == 2 and "token" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "d").exists()
 

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 
@@ -72,7 +73,7 @@ def test_a_jsbsim_flight_goes_silent_and_parks_and_the_recording_reproduces_the_
     try:
         _wait(lambda: "waiting for the base" in (tmp_path / "live.err").read_text(), 600, "live to listen (a first run compiles the drive)")
         sender = subprocess.run([PY, "-m", "server.live.jsbsim_sender", "--port", str(pin), "--duration", "22"],
-                                cwd=ROOT, capture_output=True, timeout=120)
+                                cwd=ROOT, capture_output=True, timeout=120 * timeout_factor())
         assert sender.returncode == 0
         assert live.wait(timeout=90) == 0, (tmp_path / "live.err").read_text()
     finally:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mt_testutil import examples
 
 from motioncore.live import (
     AxisMap,
@@ -247,7 +248,7 @@ def test_guard_passes_a_command_inside_and_clamps_one_outside() -> None:
     assert any(e.kind == "position" for e in g2.events)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=6, max_size=6),
                 min_size=1, max_size=40))
 def test_guard_never_lets_an_out_of_envelope_command_through(cmds: list[list[float]]) -> None:
@@ -262,7 +263,7 @@ def test_guard_never_lets_an_out_of_envelope_command_through(cmds: list[list[flo
         prev = a.copy()
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=examples(500), deadline=None)
 @given(st.binary(min_size=0, max_size=500))
 def test_decoders_refuse_or_decode_any_bytes(data: bytes) -> None:
     for dec in (fgnetfdm.decode, xplane.decode):
@@ -273,7 +274,7 @@ def test_decoders_refuse_or_decode_any_bytes(data: bytes) -> None:
         assert all(math.isfinite(v) for v in (t.fx, t.fy, t.fz, t.phid, t.thetad, t.psid))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(st.floats(width=32), min_size=9, max_size=9), st.integers(0, 30))
 def test_fgnetfdm_any_values_decode_finite_and_bounded_or_refuse(vals: list[float], version: int) -> None:
     pkt = fdm_packet(version, *vals)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from mt_testutil import timeout_factor
 
 from motioncore.perception import (
     DEFAULT_PERCEPTION,
@@ -396,7 +397,7 @@ def test_the_cli_drive_selects_the_otolith_model() -> None:
     def run(*extra: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run([sys.executable, "-m", "server.cli", "drive", "sample_trajectories/double_pulse_surge.csv",
                                "--params", "sample_trajectories/shuttle_standard.json", "--units", "si", *extra],
-                              capture_output=True, text=True, timeout=300)
+                              capture_output=True, text=True, timeout=300 * timeout_factor())
 
     default, tc = run(), run("--otolith", "telban_cardullo")
     assert default.returncode == 0 and tc.returncode == 0, (default.stderr, tc.stderr)

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from mt_testutil import timeout_factor
+
 README = Path("README.md").read_text(encoding="utf-8")
 
 
@@ -37,6 +39,6 @@ def test_readme_command_lines_run(tmp_path: Path) -> None:
     for ln in lines:
         args = shlex.split(ln)[1:]
         args = [a.replace("/tmp/", f"{tmp_path}/") for a in args]
-        p = subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, text=True, timeout=300)
+        p = subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, text=True, timeout=300 * timeout_factor())
         assert p.returncode == 0, (ln, p.stderr)
         json.loads(p.stdout)

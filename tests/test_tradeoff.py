@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from motioncore.signals import double_pulse_trajectory
@@ -120,7 +121,7 @@ def test_cli_tradeoff_prints_the_curve_and_writes_csv_and_sets(tmp_path) -> None
     out = tmp_path / "tr"
     r = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", "sample_trajectories/double_pulse_surge.csv",
                         "--start", "sample_trajectories/shuttle_standard.json", "--margins", "0.7,1",
-                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+                        "--out", str(out)], capture_output=True, text=True, timeout=300 * timeout_factor())
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert [p["margin"] for p in d["points"]] == [0.7, 1.0]
@@ -133,7 +134,7 @@ def test_cli_tradeoff_prints_the_curve_and_writes_csv_and_sets(tmp_path) -> None
     assert again.feasible and again.emc == pytest.approx(d["points"][0]["emc"], rel=1e-9)
     bad = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", "sample_trajectories/double_pulse_surge.csv",
                           "--start", "sample_trajectories/shuttle_standard.json", "--margins", "0.5:1.5:0.1"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120 * timeout_factor())
     assert bad.returncode == 2 and "margins must be in (0, 1]" in bad.stderr
 
 

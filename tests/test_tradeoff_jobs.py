@@ -65,7 +65,7 @@ def test_tradeoff_job_progress_and_result_equal_the_cli(client: httpx.Client, sm
     start.write_text(json.dumps(client.get("/api/parameter-sets/paper-illustrative").json()["body"]))
     out = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", str(traj_csv), "--start", str(start),
                           "--margins", "0.5:0.9:0.2", "--seed", "4"], cwd=REPO, capture_output=True, text=True,
-                         timeout=300)
+                         timeout=300 * timeout_factor())
     assert out.returncode in (0, 1), out.stderr
     cli = json.loads(out.stdout)
     assert set(cli) == set(res)

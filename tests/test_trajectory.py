@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mt_testutil import examples, timeout_factor
 
 import motioncore as mc
 from motioncore.trajectory import MAX_BYTES, TrajectoryError, parse_trajectory, trajectory_to_csv
@@ -118,7 +119,7 @@ def test_size_encoding_and_length_limits() -> None:
         parse_trajectory("\n".join(long))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.binary(max_size=2000))
 def test_arbitrary_bytes_never_crash(data: bytes) -> None:
     try:
@@ -127,7 +128,7 @@ def test_arbitrary_bytes_never_crash(data: bytes) -> None:
         assert str(e)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5)),
                          min_size=5, max_size=8), max_size=30))
 def test_malformed_tables_never_crash(rows: list[list[object]]) -> None:
@@ -314,7 +315,7 @@ def test_a_three_hour_100_hz_file_larger_than_the_upload_limit_reads_from_disk(t
         mc.read_trajectory(path, max_bytes=MAX_BYTES)
     # and the user's way in: the command line drives it (the same file, so it is written once)
     res = subprocess.run([sys.executable, "-m", "server.cli", "drive", str(path), "--params",
-                          "sample_trajectories/shuttle_standard.json"], capture_output=True, text=True, timeout=600,
+                          "sample_trajectories/shuttle_standard.json"], capture_output=True, text=True, timeout=600 * timeout_factor(),
                          cwd=Path(__file__).parent.parent)
     assert res.returncode in (0, 1), res.stderr  # 1: infeasible (this made-up file overdrives the cab)
     out = json.loads(res.stdout)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mt_testutil import examples
 
 from server.viewer import core_to_viser_position, core_to_viser_wxyz, envelope_segments, euler321_to_wxyz
 
@@ -31,7 +32,7 @@ def rz(a: float) -> np.ndarray:
 angle = st.floats(-1.5, 1.5)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(angle, angle, angle)
 def test_euler321_matches_rz_ry_rx(roll: float, pitch: float, yaw: float) -> None:
     q = euler321_to_wxyz(np.array([roll]), np.array([pitch]), np.array([yaw]))[0]
@@ -39,7 +40,7 @@ def test_euler321_matches_rz_ry_rx(roll: float, pitch: float, yaw: float) -> Non
     np.testing.assert_allclose(quat_to_matrix(q), rz(yaw) @ ry(pitch) @ rx(roll), atol=1e-12)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(angle, angle, angle)
 def test_viser_quaternion_is_the_same_rotation_in_flipped_axes(roll: float, pitch: float, yaw: float) -> None:
     q = euler321_to_wxyz(np.array([roll]), np.array([pitch]), np.array([yaw]))[0]
