@@ -6,6 +6,7 @@ Playwright's sync API allows one running instance per thread, so every test that
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -35,15 +36,41 @@ SLOW_MODULES = {
     "test_api.py", "test_api_fuzz.py", "test_api_groups.py", "test_api_omct.py", "test_dask_server.py",
     "test_distributed.py", "test_hardening.py", "test_jobs.py", "test_memory.py", "test_shutdown.py",
     "test_tradeoff_jobs.py",
-    # the README's and the examples' own commands, end to end
-    "test_readme.py", "test_examples.py",
+    # the README's and the examples' own commands, end to end; live flights in real time (processes)
+    "test_readme.py", "test_examples.py", "test_live_flight.py",
 }
 """Modules whose every test is ``slow``: ``scripts/test.sh --fast`` leaves them out.  Single heavy
 tests elsewhere carry ``@pytest.mark.slow`` themselves; tests/browser/ is ``slow`` as a whole, and so is
 every test that uses a server process or Chromium through a fixture (``SLOW_FIXTURES``)."""
 
-SLOW_FIXTURES = {"api_server", "mt_server", "browser", "page", "chromium"}
-"""Fixtures that start a real server process or Chromium: a test using one is ``slow``."""
+SLOW_FIXTURES = {"api_server", "mt_server", "browser", "page", "chromium", "dask_client"}
+"""Fixtures that start a real server process, Chromium or a Dask cluster: a test using one is ``slow``;
+so is a test whose own body, or any fixture it uses (a module's own server, say), starts one (``STARTS``)."""
+
+STARTS = ("ServerProcess(", "Server(", "md.cluster(", "sync_playwright(", "_start(")
+_starts_cache: dict[object, bool] = {}
+
+
+def _starts_a_process(fn: object) -> bool:
+    """Whether the source of ``fn`` starts a server process, Chromium or a Dask cluster."""
+    if fn not in _starts_cache:
+        try:
+            src = inspect.getsource(fn)  # type: ignore[arg-type]
+        except (OSError, TypeError):
+            src = ""
+        _starts_cache[fn] = any(s in src for s in STARTS)
+    return _starts_cache[fn]
+
+
+def _uses_a_process(item: pytest.Item) -> bool:
+    if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+        return True
+    info = getattr(item, "_fixtureinfo", None)
+    defs = getattr(info, "name2fixturedefs", {}) if info is not None else {}
+    if any(_starts_a_process(d.func) for ds in defs.values() for d in ds):
+        return True
+    fn = getattr(item, "function", None)
+    return fn is not None and _starts_a_process(fn)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -56,7 +83,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(pytest.mark.timeout(base * factor))
         path = Path(str(item.fspath))
         if (path.name in SLOW_MODULES or "browser" in path.parts or "browser" in item.keywords
-                or SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ()))):
+                or _uses_a_process(item)):
             item.add_marker(slow)
 
 

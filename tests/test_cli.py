@@ -295,6 +295,7 @@ def test_optimize_local_method_and_rules_off(tmp_path: Path) -> None:
     assert isinstance(m["at_bounds"], list)
 
 
+@pytest.mark.slow   # 40 generations of the global search (in the full suite, not --fast)
 def test_optimize_initial_position(tmp_path: Path) -> None:
     out = tmp_path / "best.json"
     p = run("optimize", PULSE, "--start", STANDARD, "--tune-initial-position", "--generations", "40", "--out", str(out))
@@ -308,6 +309,7 @@ def test_optimize_initial_position(tmp_path: Path) -> None:
     assert d["emc"] == pytest.approx(m["emc"])
 
 
+@pytest.mark.slow   # 40 generations of the global search (in the full suite, not --fast)
 def test_optimize_family_robust_worst_reports_members(tmp_path: Path) -> None:
     """Two members (the surge double pulse and a 1.6x stronger one): one set feasible on both, the
     per-member report in the CLI's units, reproduced member by member through `drive`."""

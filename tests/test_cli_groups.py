@@ -73,6 +73,7 @@ def test_optimize_group_refuses_bad_input(tmp_path: Path) -> None:
     assert p.returncode == 2 and "no motiontune store" in p.stderr
 
 
+@pytest.mark.slow   # a robust optimisation of three members in a subprocess (full suite, not --fast)
 def test_optimize_group_reports_every_member_and_the_held_out(tmp_path: Path) -> None:
     data = tmp_path / "data"
     assert run("group", "create", "pulses", A, B, "--held-out", C, "--data-dir", str(data)).returncode == 0

@@ -3,6 +3,7 @@ invariants, convergence and the paper's illustrative example."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -108,11 +109,18 @@ def _assert_matches_twin(fast: mc.DriveResult, ref: mc.DriveResult) -> None:
                                 f"{tol[k]:.3e} that rounding and the limiter's slopes explain")
 
 
+@functools.cache
+def _reference_of(seed: int) -> mc.DriveResult:
+    """The plain-Python twin's drive of case ``seed``, computed once per session (it is deterministic and
+    costs seconds; two tests compare against case 7)."""
+    return reference_drive(*_random_case(seed))
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_compiled_matches_reference(seed: int) -> None:
     traj, ps, sim = _random_case(seed)
     fast = mc.drive(traj, ps, sim)
-    ref = reference_drive(traj, ps, sim)
+    ref = _reference_of(seed)
     _assert_matches_twin(fast, ref)
     assert (fast.leg_length.shape[0] == fast.time.size) == (sim.hexapod is not None)
     # deterministic: the same call again in this process gives the same bits
@@ -126,7 +134,7 @@ def test_twin_tolerance_is_no_looser_than_the_limiter_explains() -> None:
     what a 1e-6 error in an acceleration would need (the bound is a local slope, not a blanket)."""
     traj, ps, sim = _random_case(7)   # the operational case whose braking law amplifies most
     fast = mc.drive(traj, ps, sim)
-    ref = reference_drive(traj, ps, sim)
+    ref = _reference_of(7)
     bound = _limiter_gain_bound(fast, ref)
     limited = (ref.limiter_flags & (FLAG_POSITION | FLAG_VELOCITY)).any(axis=1)
     assert np.all(bound[~limited] == 0.0) and limited.any()

@@ -310,6 +310,7 @@ def replace_geo(sim: mc.Simulator, geo: hx.HexapodGeometry | None) -> mc.Simulat
     return replace(sim, hexapod=geo)
 
 
+@pytest.mark.slow   # a global optimisation with the legs (in the full suite, not --fast)
 def test_the_optimiser_result_on_a_hexapod_stays_inside_every_leg_limit_when_re_driven() -> None:
     tr = mc.read_trajectory(B737)
     r = mc.optimize(tr, HEX, start=mc.ParameterSet.uniform(0.3, 1.5), seed=1, population=12, generations=8)

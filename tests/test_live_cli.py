@@ -1,5 +1,6 @@
-"""The `live` and `base-emulator` commands: bad arguments exit 2 naming the option; a replayed trajectory
-runs through a real live process into a real emulator and parks (exit 0, JSON summary on stdout)."""
+"""The `live` and `base-emulator` commands: bad arguments exit 2 naming the option (``main`` in this
+process); a replayed trajectory runs through a real live process into a real emulator and parks (exit 0,
+JSON summary on stdout)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mt_testutil import run_cli
 
 import motioncore as mc
 
@@ -39,11 +41,12 @@ def test_bad_arguments_exit_2_naming_the_option(swap: dict[str, str], words: str
     opts = {"--input": "fgnetfdm://127.0.0.1:5599", "--output": "mbe://127.0.0.1:7000",
             "--params": str(tmp_path / "set.json"), "--simulator": "vms", "--rate": "100"}
     opts.update(swap)
-    p = _run("live", *[x for kv in opts.items() for x in kv])
+    p = run_cli("live", *[x for kv in opts.items() for x in kv])   # in this process: refused before it starts
     assert p.returncode == 2, p.stderr
     assert words in p.stderr and p.stdout == ""
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_replay_into_the_emulator_parks_and_reproduces(tmp_path: Path) -> None:
     """replay:// streams a stored trajectory in real time (the sample double pulse, 100 Hz, cut to 6 s)."""
     t = np.arange(600) / 100.0
@@ -95,6 +98,7 @@ def _set(path: Path) -> None:
                                          ("surge", "sway", "heave", "roll", "pitch", "yaw")}}))
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_6dof2000e_output_into_its_emulator(tmp_path: Path) -> None:
     _replay_csv(tmp_path / "in.csv")
     _set(tmp_path / "set.json")
@@ -121,6 +125,7 @@ def test_6dof2000e_output_into_its_emulator(tmp_path: Path) -> None:
     assert sway > 1e-3
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_template_output_over_udp(tmp_path: Path) -> None:
     _replay_csv(tmp_path / "in.csv", 3.0)
     _set(tmp_path / "set.json")

@@ -34,14 +34,17 @@ def test_session_start_snapshot_switch_and_park(tmp_path: Path) -> None:
     end = time.monotonic() + 300 * timeout_factor()
     while s.safety.state != "running" and time.monotonic() < end:
         time.sleep(0.05)
-    time.sleep(2.0)
+    # 100 packets (1 s at 100 Hz) waited for, not a fixed 2 s: a loaded machine may send them later
+    while s.snapshot()["packets_out"] <= 100 and time.monotonic() < end:
+        time.sleep(0.05)
     snap = s.snapshot()
     assert snap["state"] == "running" and snap["packets_out"] > 100 and set(snap["pose"]) == set(mc.AXES)
     s.switch_params(b)
-    time.sleep(1.0)
+    while s.params is not b and time.monotonic() < end:   # taken at the next tick
+        time.sleep(0.01)
     assert s.params is b                      # taken at a tick
     s.park()
-    assert s.join(120)
+    assert s.join(120 * timeout_factor())
     emu._stop = True
     th.join(10)
     summ = s.summary()

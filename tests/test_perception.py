@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from mt_testutil import timeout_factor
 
 from motioncore.perception import (
     DEFAULT_PERCEPTION,
@@ -392,12 +391,12 @@ def test_compiled_filter_equals_scipy_lfilter() -> None:
 def test_the_cli_drive_selects_the_otolith_model() -> None:
     import json
     import subprocess
-    import sys
 
-    def run(*extra: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "server.cli", "drive", "sample_trajectories/double_pulse_surge.csv",
-                               "--params", "sample_trajectories/shuttle_standard.json", "--units", "si", *extra],
-                              capture_output=True, text=True, timeout=300 * timeout_factor())
+    from mt_testutil import run_cli
+
+    def run(*extra: str) -> subprocess.CompletedProcess[str]:   # the CLI's main() in this process
+        return run_cli("drive", "sample_trajectories/double_pulse_surge.csv",
+                       "--params", "sample_trajectories/shuttle_standard.json", "--units", "si", *extra)
 
     default, tc = run(), run("--otolith", "telban_cardullo")
     assert default.returncode == 0 and tc.returncode == 0, (default.stderr, tc.stderr)

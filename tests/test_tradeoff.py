@@ -113,6 +113,7 @@ def test_the_envelope_adopts_a_smaller_margins_set_only_when_it_meets_the_larger
     assert pts[1].metrics.emc == 6.0  # its RMS is worse than the start's: the rule refuses it
 
 
+@pytest.mark.slow   # the tradeoff command as a user runs it (a subprocess, two optimisations): not --fast
 def test_cli_tradeoff_prints_the_curve_and_writes_csv_and_sets(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import json
     import subprocess

@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from server import viewer as viewer_mod
@@ -45,18 +46,21 @@ def test_a_load_overtaken_by_a_newer_request_is_not_drawn(cab: CabViewer, monkey
     """Two loads in flight (two heavy threads, or one queued): the older, slower one finishes last but
     must not replace the newer scene."""
     real = mc.drive
+    in_ffs_drive = threading.Event()
 
     def slow_for_ffs(traj, params, sim):  # type: ignore[no-untyped-def]
         if sim.name == "hexapod-ffs":
+            in_ffs_drive.set()
             time.sleep(1.0)
         return real(traj, params, sim)
 
     monkeypatch.setattr(viewer_mod.mc, "drive", slow_for_ffs)
     out: dict[str, object] = {}
-    # the ffs load takes its ticket and starts its (slow) drive; the vms request arrives 0.2 s later
+    # the ffs load takes its ticket and starts its (slow) drive; the vms request arrives once it is in
+    # that drive (waited for, not a fixed 0.2 s: a loaded machine may start the thread later than that)
     th = threading.Thread(target=lambda: out.update(ffs=_load(cab, "hexapod-ffs")))
     th.start()
-    time.sleep(0.2)
+    assert in_ffs_drive.wait(60 * timeout_factor()), "the ffs load never reached its drive"
     last = _load(cab, "vms")
     th.join(10)
     st = cab.state()
