@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import inspect
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -47,7 +48,8 @@ SLOW_FIXTURES = {"api_server", "mt_server", "browser", "page", "chromium", "dask
 """Fixtures that start a real server process, Chromium or a Dask cluster: a test using one is ``slow``;
 so is a test whose own body, or any fixture it uses (a module's own server, say), starts one (``STARTS``)."""
 
-STARTS = ("ServerProcess(", "Server(", "md.cluster(", "sync_playwright(", "_start(")
+STARTS = re.compile(r"\b(ServerProcess|Server|sync_playwright)\(|\bmd\.cluster\(|(?<![\w.])_start\(")
+"""A server process (the harness, or a module's own ``_start`` helper), Chromium, a Dask cluster."""
 _starts_cache: dict[object, bool] = {}
 
 
@@ -58,7 +60,7 @@ def _starts_a_process(fn: object) -> bool:
             src = inspect.getsource(fn)  # type: ignore[arg-type]
         except (OSError, TypeError):
             src = ""
-        _starts_cache[fn] = any(s in src for s in STARTS)
+        _starts_cache[fn] = STARTS.search(src) is not None
     return _starts_cache[fn]
 
 
