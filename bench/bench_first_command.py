@@ -67,10 +67,10 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 1800) 
     t0 = time.perf_counter()
     r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t0
-    err = r.stderr
+    both = r.stdout + r.stderr   # numba's cache debug lines go to stdout
     return {"wall_s": round(wall, 3), "returncode": r.returncode,
-            "compiled": len(re.findall(r"data saved to", err)), "loaded": len(re.findall(r"data loaded from", err)),
-            "stderr_tail": "" if r.returncode in (0, 1) else err[-800:]}
+            "compiled": len(re.findall(r"data saved to", both)), "loaded": len(re.findall(r"data loaded from", both)),
+            "stderr_tail": "" if r.returncode in (0, 1) else r.stderr[-800:]}
 
 
 def main() -> int:
@@ -85,6 +85,8 @@ def main() -> int:
     out: dict[str, Any] = {"cpu_model": _cpu_model()}
     try:
         subprocess.run(["git", "clone", "--quiet", args.repo, str(clone)], check=True, timeout=300)
+        out["clone_commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=clone, capture_output=True,
+                                             text=True, check=True).stdout.strip()
         (clone / ".venv").symlink_to(REPO / ".venv")
         env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
         env["PYTHONPATH"] = str(clone)
@@ -100,8 +102,11 @@ def main() -> int:
             raise SystemExit(f"{REPO / '.venv'} is not installed from this commit's locks (no stamp {stamp}): "
                              "run scripts/setup.sh --test here first")
         t0 = time.perf_counter()
+        c0 = os.times()
         r = subprocess.run(["scripts/setup.sh", "--test"], cwd=clone, env=env, capture_output=True, text=True, timeout=3600)
         out["setup_s"] = round(time.perf_counter() - t0, 2)
+        c1 = os.times()
+        out["setup_cpu_s"] = round((c1.children_user - c0.children_user) + (c1.children_system - c0.children_system), 2)
         out["setup_returncode"] = r.returncode
         if r.returncode != 0:
             out["setup_stderr"] = r.stderr[-2000:]

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up everything motiontune needs on a fresh machine: a local venv with the project installed,
-# and every numba kernel compiled into numba's on-disk cache (motioncore/warm.py: ~1 min on a fresh
+# and every numba kernel compiled into numba's on-disk cache (motioncore/warm.py: minutes on a fresh
 # clone, a few seconds once cached), so no first command, server request, job or Dask worker waits
 # for a compile.  With --test also the test tools, the optional jsbsim extra and Debian's chromium.
 set -euo pipefail
