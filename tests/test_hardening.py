@@ -191,6 +191,7 @@ def test_cross_site_upload_page_refused(chromium, client: httpx.Client, srv: Ser
     with _other_origin(html) as port:
         for host in ("127.0.0.1", "localhost"):  # same-site other port, and cross-site
             ctx = chromium.new_context()
+            ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
             pg = ctx.new_page()
             pg.goto(f"http://{host}:{port}/")
             assert pg.evaluate("window.done") in ("sent",) or pg.evaluate("window.done").startswith("error")
@@ -244,6 +245,7 @@ def test_docs_served_from_local_files(client: httpx.Client) -> None:
 @needs_browser
 def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProcess) -> None:  # type: ignore[no-untyped-def]
     ctx = chromium.new_context()
+    ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
     blocked: list[str] = []
 
     def guard(route, request) -> None:  # type: ignore[no-untyped-def]
@@ -276,18 +278,18 @@ def test_pages_render_offline_without_csp_violations(chromium, srv: ServerProces
         """A console message logged now arrives after every earlier one (one ordered channel), so
         once it is seen every violation the page reported before it has been recorded."""
         pg.evaluate(f"console.log('mt-marker-{n}')")
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while f"mt-marker-{n}" not in seen:
             assert time.monotonic() < deadline, f"marker {n} never arrived"
             pg.wait_for_timeout(50)
 
     pg.goto(srv.url + "/docs")
-    pg.wait_for_selector(".swagger-ui .info .title", timeout=60_000)
+    pg.wait_for_selector(".swagger-ui .info .title", timeout=60_000 * timeout_factor())
     assert "motiontune" in pg.inner_text(".swagger-ui .info .title")
     drained(1)
     pg.goto(srv.url + "/redoc")
-    pg.wait_for_selector("h1", timeout=60_000)
-    pg.wait_for_selector(".menu-content", timeout=60_000)  # the side menu, where ReDoc's logo was
+    pg.wait_for_selector("h1", timeout=60_000 * timeout_factor())
+    pg.wait_for_selector(".menu-content", timeout=60_000 * timeout_factor())  # the side menu, where ReDoc's logo was
     drained(2)
     pg.goto(srv.url + "/")
     # the first screen is drawn: every request it makes has been made (a refused one logged)
@@ -398,7 +400,7 @@ def test_token_file_keeps_token_out_of_ps(tmp_path: Path) -> None:
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         url = f"http://127.0.0.1:{port}/api/health"
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while time.monotonic() < deadline:
             with contextlib.suppress(httpx.HTTPError):
                 if httpx.get(url, headers={"Authorization": f"Bearer {token}".encode()}).status_code == 200:
@@ -430,7 +432,7 @@ def token_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPa
     s.proc = subprocess.Popen(cmd, cwd=REPO, env=s.env, stdout=s.log, stderr=subprocess.STDOUT,
                               start_new_session=True)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 30 * timeout_factor()
         while True:
             assert s.proc.poll() is None, s.read_log()
             with contextlib.suppress(httpx.HTTPError):
@@ -471,6 +473,7 @@ def test_token_header_query_cookie(token_server: ServerProcess) -> None:
 def test_token_logs_in_through_the_page(chromium, token_server: ServerProcess) -> None:  # type: ignore[no-untyped-def]
     token = token_server.token or ""
     ctx = chromium.new_context()
+    ctx.set_default_timeout(30_000 * timeout_factor())   # Playwright's waits: scaled ceilings
     pg = ctx.new_page()
     resp = pg.goto(token_server.url + "/?token=" + quote(token, safe=""))
     assert resp is not None and resp.status == 200, resp and resp.status
@@ -525,7 +528,7 @@ def test_full_disk(tmp_path: Path) -> None:
     try:
         s.start()
         with httpx.Client(base_url=s.url, timeout=30) as c:
-            deadline = time.monotonic() + 60
+            deadline = time.monotonic() + 60 * timeout_factor()
             while not c.get("/api/health").json()["jobs_ready"]:
                 assert time.monotonic() < deadline, "job workers never became ready"
                 time.sleep(0.2)
@@ -541,7 +544,7 @@ def test_full_disk(tmp_path: Path) -> None:
             # reads still work
             assert c.get("/api/health").status_code == 200
             assert c.get("/api/trajectories").status_code == 200
-            deadline = time.monotonic() + 30  # the job ends; its final write fails (retried), logged
+            deadline = time.monotonic() + 30 * timeout_factor()  # the job ends; its final write fails (retried), logged
             while "could not be saved" not in s.read_log():
                 assert time.monotonic() < deadline, s.read_log()
                 time.sleep(0.2)
@@ -671,7 +674,7 @@ def test_physical_bounds_are_server_configuration(tmp_path: Path) -> None:
     finally:
         d.stop()
     bad = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--max-accel-g", "0", "--data-dir",
-                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60)
+                          str(tmp_path / "d3")], cwd=REPO, capture_output=True, text=True, timeout=60 * timeout_factor())
     assert bad.returncode == 2 and "--max-accel-g" in bad.stderr, bad.stderr
 
 
@@ -682,10 +685,10 @@ def test_physical_bounds_reach_the_cli_reader(tmp_path: Path) -> None:
     pset.write_text(json.dumps(PSET))
     base = [sys.executable, "-m", "server.cli", "drive", str(csv), "--params", str(pset)]
     env = {k: v for k, v in os.environ.items() if not k.startswith("MOTIONTUNE_MAX_")}
-    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    r = subprocess.run([*base, "--max-accel-g", "5"], cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(), env=env)
     assert r.returncode == 2 and "row 302" in r.stderr and "5 g" in r.stderr, r.stderr
-    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120,
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(),
                        env={**env, "MOTIONTUNE_MAX_ACCEL_G": "5"})
     assert r.returncode == 2 and "5 g" in r.stderr, r.stderr
-    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    r = subprocess.run(base, cwd=REPO, capture_output=True, text=True, timeout=120 * timeout_factor(), env=env)
     assert r.returncode == 0, r.stderr

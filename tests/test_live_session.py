@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from motioncore.live import AxisMap
@@ -30,17 +31,20 @@ def test_session_start_snapshot_switch_and_park(tmp_path: Path) -> None:
     out = MoogOutput("mbe", "127.0.0.1", emu.port, 100, AxisMap())
     s = LiveSession(a, sim, ReplayInput(str(tmp_path / "in.csv")), out, SessionConfig(rate_hz=100, record=None))
     s.start()
-    end = time.monotonic() + 300
+    end = time.monotonic() + 300 * timeout_factor()
     while s.safety.state != "running" and time.monotonic() < end:
         time.sleep(0.05)
-    time.sleep(2.0)
+    # 100 packets (1 s at 100 Hz) waited for, not a fixed 2 s: a loaded machine may send them later
+    while s.snapshot()["packets_out"] <= 100 and time.monotonic() < end:
+        time.sleep(0.05)
     snap = s.snapshot()
     assert snap["state"] == "running" and snap["packets_out"] > 100 and set(snap["pose"]) == set(mc.AXES)
     s.switch_params(b)
-    time.sleep(1.0)
+    while s.params is not b and time.monotonic() < end:   # taken at the next tick
+        time.sleep(0.01)
     assert s.params is b                      # taken at a tick
     s.park()
-    assert s.join(120)
+    assert s.join(120 * timeout_factor())
     emu._stop = True
     th.join(10)
     summ = s.summary()
