@@ -21,6 +21,11 @@ __all__ = [
     "RATE_UNITS",
     "unit_factor",
     "normalise_unit",
+    "UNIT_SYSTEMS",
+    "SYSTEM_UNITS",
+    "system_unit",
+    "axis_unit",
+    "from_si",
 ]
 
 G0: float = 9.80665
@@ -90,3 +95,35 @@ def unit_factor(unit: str, kind: str) -> float:
     if u not in table:
         raise ValueError(f"unit {unit!r} is not accepted here; use one of {', '.join(table)}")
     return table[u]
+
+
+#: The unit systems of outputs (CLI ``--units``, reports): ``si``, or ``paper``, the paper's and the UI's
+#: default display (ft/s^2, deg/s^2, deg/s, ft, deg).
+UNIT_SYSTEMS: tuple[str, ...] = ("si", "paper")
+#: Per unit system, the unit of each quantity kind (the kinds of :func:`unit_factor`).
+SYSTEM_UNITS: dict[str, dict[str, str]] = {
+    "si": {"accel": "m/s^2", "angacc": "rad/s^2", "rate": "rad/s", "length": "m", "angle": "rad", "time": "s"},
+    "paper": {"accel": "ft/s^2", "angacc": "deg/s^2", "rate": "deg/s", "length": "ft", "angle": "deg", "time": "s"},
+}
+
+
+def system_unit(system: str, kind: str) -> str:
+    """The unit of a quantity ``kind`` in a unit ``system`` (:data:`UNIT_SYSTEMS`), e.g. ``("paper", "angacc")``
+    -> ``"deg/s^2"``; an unknown system or kind is a ValueError naming the accepted ones."""
+    if system not in SYSTEM_UNITS:
+        raise ValueError(f"unknown unit system {system!r}; use one of {', '.join(UNIT_SYSTEMS)}")
+    units = SYSTEM_UNITS[system]
+    if kind not in units:
+        raise ValueError(f"unknown quantity kind {kind!r}")
+    return units[kind]
+
+
+def axis_unit(system: str, axis: str, translational: str = "accel", rotational: str = "angacc") -> str:
+    """The unit of ``axis``' quantity in ``system``: ``translational`` kind for surge/sway/heave, ``rotational``
+    for roll/pitch/yaw (e.g. ``rotational="rate"`` for a sensed angular rate)."""
+    return system_unit(system, rotational if axis in ROTATIONAL else translational)
+
+
+def from_si(value: float, kind: str, system: str) -> float:
+    """An SI value of quantity ``kind`` in the unit ``system`` (``value / factor``; SI returns it unchanged)."""
+    return value / unit_factor(system_unit(system, kind), kind)

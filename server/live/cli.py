@@ -52,27 +52,15 @@ def register(sub: Any) -> None:
     be.set_defaults(func=cmd_emulator)
 
 
-def _cli() -> Any:
-    """The running ``server.cli`` module: under ``python -m server.cli`` it is ``__main__`` (a second import
-    would have its own UsageError class, which main() would not catch)."""
-    main = sys.modules.get("__main__")
-    spec = getattr(main, "__spec__", None)
-    if spec is not None and spec.name == "server.cli":
-        return main
-    import server.cli
-
-    return server.cli
-
-
 def _usage(msg: str) -> Exception:
-    err: Exception = _cli().UsageError(msg)
-    return err
+    from ..cli._common import UsageError
+
+    return UsageError(msg)
 
 
 def cmd_emulator(args: argparse.Namespace) -> int:
+    from ..cli._common import load_simulator as _load_simulator
     from .emulator import run_emulator
-
-    _load_simulator = _cli()._load_simulator
 
     if not 0 <= args.port < 65536:
         raise _usage(f"--port {args.port}: must be 0..65535")
@@ -89,8 +77,9 @@ def cmd_live(args: argparse.Namespace) -> int:
 
     from motioncore.live import AxisMap
     from motioncore.live.axismap import MBE_IDENTITY
-    _load_params, _load_simulator = _cli()._load_params, _cli()._load_simulator
 
+    from ..cli._common import load_params as _load_params
+    from ..cli._common import load_simulator as _load_simulator
     from .io import MoogOutput, ReplayInput, TemplateOutput, UdpInput, parse_url
     from .session import LiveSession, SessionConfig
 
