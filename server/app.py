@@ -1,40 +1,35 @@
 """The FastAPI application: routes mounted, lifespan starts the store, the job runner and the viewer.
 
-``create_app(data_dir)`` builds the app; :func:`server.serve.serve` runs it under uvicorn (the
+``create_app(settings)`` builds the app; :func:`server.serve.serve` runs it under uvicorn (the
 ``motiontune serve`` command).
 """
 
 from __future__ import annotations
 
 import logging
-import os
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
-
 from . import hardening
 from .api import api_router
 from .api.trajectories import UPLOAD_BODY_LIMIT
+from .concurrency import configure_heavy_threads
 from .pages import pages_router, vendor_plotly
 from .security import JSON_BODY_LIMIT, BodyLimit, TokenMiddleware
-from .services import Services, bound_setting
-from .state import AppState, Settings
+from .services import Services
+from .settings import Settings
+from .state import AppState
 from .store import Store
 from .viewer_proxy import router as viewer_proxy_router
 
 __all__ = ["create_app", "JSON_BODY_LIMIT"]
 
 log = logging.getLogger("motiontune")
-
-REPO_ROOT = Path(__file__).resolve().parent.parent
-
 
 def _lifespan(settings: Settings) -> Any:
     @asynccontextmanager
@@ -93,45 +88,15 @@ def _warm_up() -> None:
         log.warning("warm-up failed: %s", e)
 
 
-def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewer: bool = True, *,
-               viewer_host: str = "127.0.0.1", viewer_port: int = 0, public_host: str = "127.0.0.1",
-               web_dir: str | os.PathLike[str] | None = None,
-               samples_dir: str | os.PathLike[str] | None = None,
-               max_running: int = 2, max_queued: int = 16, test_jobs: bool | None = None,
-               warm_up: bool = True, allowed_hosts: tuple[str, ...] = (), bound_host: str | None = None,
-               dask_scheduler: str | None = None, dask_connect_timeout: float = 10.0,
-               max_accel_g: float | None = None, max_angular_accel_deg_s2: float | None = None) -> FastAPI:
-    """The motiontune app.
+def create_app(settings: Settings) -> FastAPI:
+    """The motiontune app for ``settings`` (:meth:`server.settings.Settings.from_env` builds them: the
+    caller's values, else the ``MOTIONTUNE_*`` variables, else the defaults; docs/settings.md).
 
-    Parameters
-    ----------
-    data_dir : where the SQLite file lives (created if missing)
-    token : when set, every route (the API, the page, /docs) requires it (see :mod:`server.security`)
-    viewer : start the viser 3D viewer in the lifespan
-    web_dir, samples_dir : default to ``MOTIONTUNE_WEB_DIR`` / ``MOTIONTUNE_SAMPLES_DIR``, else the
-        repository's ``web/`` and ``sample_trajectories/``
-    max_running, max_queued : job bounds (past them ``POST /api/jobs`` answers 429)
-    test_jobs : enable the ``sleep`` job kind (tests only; default from ``MOTIONTUNE_TEST_JOBS=1``)
-    allowed_hosts, bound_host : names accepted in ``Host`` besides loopback (see :mod:`server.security`)
-    dask_scheduler : a Dask scheduler address (``tcp://HOST:PORT``; default ``MOTIONTUNE_DASK_SCHEDULER``):
-        group optimise jobs evaluate their members on that cluster (connected per job, in the job's
-        worker process, ``dask_connect_timeout`` seconds to reach it); unset, everything runs in process
-    max_accel_g, max_angular_accel_deg_s2 : the physical bounds uploads are checked against (g, deg/s^2;
-        default ``MOTIONTUNE_MAX_ACCEL_G`` / ``MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2``, else 100 g and 10,000 deg/s^2)
-    """
-    if test_jobs is None:
-        test_jobs = os.environ.get("MOTIONTUNE_TEST_JOBS") == "1"
-    settings = Settings(
-        data_dir=Path(data_dir), token=token or None, viewer=viewer, viewer_host=viewer_host,
-        viewer_port=viewer_port, public_host=public_host,
-        web_dir=Path(web_dir or os.environ.get("MOTIONTUNE_WEB_DIR") or REPO_ROOT / "web"),
-        samples_dir=Path(samples_dir or os.environ.get("MOTIONTUNE_SAMPLES_DIR") or REPO_ROOT / "sample_trajectories"),
-        max_running=max_running, max_queued=max_queued, test_jobs=test_jobs, warm_up=warm_up,
-        dask_scheduler=dask_scheduler or os.environ.get("MOTIONTUNE_DASK_SCHEDULER") or None,
-        dask_connect_timeout=dask_connect_timeout,
-        max_accel_g=bound_setting(max_accel_g, "MOTIONTUNE_MAX_ACCEL_G", MAX_ACCEL_G),
-        max_angular_accel_deg_s2=bound_setting(max_angular_accel_deg_s2, "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
-                                               MAX_ANGULAR_ACCEL_DEG_S2))
+    The lifespan opens the store in ``settings.data_dir``, seeds it from ``samples_dir``, starts the job
+    manager (``max_running`` / ``max_queued``; a ``dask_scheduler`` for group jobs) and, with ``viewer``,
+    the 3D viewer; a ``token`` guards every route (server.security); ``allowed_hosts`` and ``bound_host``
+    are the names accepted in ``Host`` besides loopback."""
+    configure_heavy_threads(settings.heavy_threads)
     app = FastAPI(title="motiontune", summary="Motion-cueing parameter tuning for flight simulators",
                   lifespan=_lifespan(settings), docs_url=None, redoc_url=None)  # offline docs: hardening
     app.include_router(api_router)
@@ -145,7 +110,7 @@ def create_app(data_dir: str | os.PathLike[str], token: str | None = None, viewe
                        per_path={("POST", "/api/trajectories"): UPLOAD_BODY_LIMIT})
     if settings.token:
         app.add_middleware(TokenMiddleware, token=settings.token)  # nothing is read before auth
-    hardening.install_outer(app, allowed_hosts, bound_host)  # outermost: Host, Origin, security headers
+    hardening.install_outer(app, settings.allowed_hosts, settings.bound_host)  # outermost: Host, Origin, security headers
     return app
 
 

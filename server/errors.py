@@ -1,7 +1,7 @@
 """Errors at the boundary: input validation helpers and JSON answers for every failure.
 
 - the one handler of the error tree (:mod:`server.apierror`): every ``ApiError`` — and the store's
-  ``NotFound``, translated here and nowhere else — answers ``{"detail": ...}`` with its status and
+  refusals (``NotFound`` 404, ``Conflict`` 409), translated here and nowhere else — answers ``{"detail": ...}`` with its status and
   headers; request-validation errors and ``HTTPException`` answer the same shape.
 - ``valid_id`` / ``valid_job_id``: ids and job numbers checked before they reach the store
   (length, printable characters, no lone surrogates; job numbers ASCII digits within SQLite's
@@ -30,8 +30,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from .apierror import ApiError, ApiInvalid, ApiNotFound
-from .store import NotFound
+from .apierror import ApiConflict, ApiError, ApiInvalid, ApiNotFound
+from .store import Conflict, NotFound, StoreError, disk_full
 
 __all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message", "api_error_of",
            "error_response", "install_error_handlers", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware",
@@ -137,17 +137,14 @@ def check_json_depth(text: str | bytes, limit: int = MAX_JSON_DEPTH, what: str =
 # --------------------------------------------------------------------------------------------
 def storage_status(exc: BaseException) -> int | None:
     """HTTP status of a storage failure (507 full, 503 read-only / busy, 500 other), None if not one."""
+    if disk_full(exc):
+        return 507
     if isinstance(exc, OSError):
-        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            return 507
         if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
             return 503
         return 500
     if isinstance(exc, sqlite3.Error):
         msg = str(exc).lower()
-        code = getattr(exc, "sqlite_errorcode", None)
-        if "full" in msg or code == sqlite3.SQLITE_FULL:
-            return 507
         if "readonly" in msg or "read-only" in msg or "locked" in msg or "busy" in msg:
             return 503
         return 500
@@ -254,12 +251,15 @@ class JsonDepthMiddleware:
 
 # --------------------------------------------------------------------------------------------
 def api_error_of(exc: Exception) -> ApiError:
-    """The ``ApiError`` an exception answers as: itself, or the store's ``NotFound`` (its message
-    names the kind and the id, ``"trajectory 'x' not found"``) as ``ApiNotFound``."""
+    """The ``ApiError`` an exception answers as: itself, or a refusal of the store: ``NotFound`` (its
+    message names the kind and the id, ``"trajectory 'x' not found"``, after the request field when a
+    caller named one) as ``ApiNotFound``, ``Conflict`` as ``ApiConflict``."""
     if isinstance(exc, ApiError):
         return exc
     if isinstance(exc, NotFound):
         return ApiNotFound(str(exc))
+    if isinstance(exc, Conflict):
+        return ApiConflict(str(exc))
     raise TypeError(f"not an API error: {type(exc).__name__}")
 
 
@@ -268,7 +268,7 @@ def error_response(exc: ApiError) -> JSONResponse:
 
 
 async def _api_error(request: Request, exc: Exception) -> JSONResponse:
-    """The one handler of the error tree (registered for ``ApiError`` and the store's ``NotFound``)."""
+    """The one handler of the error tree (registered for ``ApiError`` and the store's ``StoreError``)."""
     return error_response(api_error_of(exc))
 
 
@@ -315,7 +315,7 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 def install_error_handlers(app: FastAPI) -> None:
     """Every error answers ``{"detail": "one line"}``."""
     app.add_exception_handler(ApiError, _api_error)
-    app.add_exception_handler(NotFound, _api_error)
+    app.add_exception_handler(StoreError, _api_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(sqlite3.Error, _storage_error)

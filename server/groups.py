@@ -1,4 +1,4 @@
-"""Trajectory groups beyond the store: family manifests, their seeding, and per-member reports.
+"""Trajectory groups beyond the store: the request's checks, family manifests and their seeding.
 
 A *family* is a directory ``sample_trajectories/families/<name>/`` holding member CSVs and a manifest
 ``family.json``::
@@ -12,33 +12,39 @@ makes each family a group once per data dir (``meta`` key ``seeded-family:<dir n
 that ships after a data dir was first seeded is added on the next start, and a deleted one stays
 deleted).
 
-:func:`member_report` is the one per-member figure set (E_MC, RMS, travel, travel in the tail,
-feasible) used by ``POST /api/groups/{id}/evaluate``, the CLI's held-out report and the job
-worker's; :func:`group_report` adds the weighted mean over the tuning members (held-out members are
-reported, never averaged).  Plain Python + motioncore (the job worker imports it).
+:func:`check_group` checks a group's fields (name, description, members) as a request gives them, naming
+the field (``ApiInvalid``); :func:`add_group` / :func:`put_group` check, then store (the store keeps the
+rules of the stored data: members stored, a name taken once).  The API and the CLI create groups through
+them.  The per-member reports are core work: :mod:`motioncore.reports`.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 import sqlite3
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 import motioncore as mc
+
+from .apierror import ApiInvalid
+from .store import GroupMember
 
 if TYPE_CHECKING:
     from .store import Store
 
-__all__ = ["FamilyManifest", "read_family", "seed_families", "member_report", "group_report", "MANIFEST"]
+__all__ = ["FamilyManifest", "read_family", "seed_families", "check_group", "add_group", "put_group", "MANIFEST",
+           "MAX_GROUP_MEMBERS"]
 
 log = logging.getLogger("motiontune.groups")
 
 MANIFEST = "family.json"
+MAX_GROUP_MEMBERS = 1000
 
 
 @dataclass(frozen=True)
@@ -106,7 +112,7 @@ def seed_families(store: Store, samples_dir: Path | None) -> int:
             store.set_meta(key, "a group of that name existed")
             continue
         try:  # one transaction: the family's trajectories and its group, or nothing
-            gid = store.add_group(fam.name, fam.description, [], origin="seed", new_trajectories=trajs)
+            gid = add_group(store, fam.name, fam.description, [], origin="seed", new_trajectories=trajs)
             store.set_meta(key, gid)
         except (sqlite3.Error, OSError) as e:
             log.warning("seed: family %s not stored now (retried at the next start): %s", man.parent.name, e)
@@ -118,62 +124,73 @@ def seed_families(store: Store, samples_dir: Path | None) -> int:
     return added
 
 
-def _finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
+def check_group(name: Any, description: Any, members: Any, exists: Any,
+                new_held: Sequence[bool] = ()) -> tuple[str, str, list[GroupMember]]:
+    """A group's fields as a request gives them, checked: (name stripped, description, members).
+
+    ``members``: ``[{"trajectory": id, "held_out": bool, "weight": float}]`` (or ids, or
+    :class:`~server.store.GroupMember`); ``exists(id)`` says whether the store holds a trajectory;
+    ``new_held``: the held-out flags of trajectories to be stored with the group (they count as members).
+    A refusal is ``ApiInvalid`` naming the field (``members[2].weight: ...``)."""
+    if not isinstance(name, str) or not name.strip():
+        raise ApiInvalid("name: required, a non-empty string")
+    name = name.strip()
+    if len(name) > 200:
+        raise ApiInvalid("name: at most 200 characters")
+    if description is None:
+        description = ""
+    if not isinstance(description, str) or len(description) > 10_000:
+        raise ApiInvalid("description: a string of at most 10000 characters")
+    if members is None:
+        members = []
+    if not isinstance(members, list | tuple) or not (len(members) + len(new_held)):
+        raise ApiInvalid("members: at least one member is required ([{\"trajectory\": ID, \"held_out\": false}])")
+    if len(members) + len(new_held) > MAX_GROUP_MEMBERS:
+        raise ApiInvalid(f"members: at most {MAX_GROUP_MEMBERS} members")
+    out: list[GroupMember] = []
+    seen: set[str] = set()
+    for i, m in enumerate(members):
+        if isinstance(m, GroupMember):
+            m = {"trajectory": m.trajectory, "held_out": m.held_out, "weight": m.weight}
+        if isinstance(m, str):
+            m = {"trajectory": m}
+        if not isinstance(m, dict):
+            raise ApiInvalid(f"members[{i}]: an object {{\"trajectory\": ID, \"held_out\": false}}")
+        extra = set(m) - {"trajectory", "held_out", "weight"}
+        if extra:
+            raise ApiInvalid(f"members[{i}]: unknown field(s) {', '.join(sorted(extra))} "
+                             f"(a member has trajectory, held_out, weight)")
+        tid = m.get("trajectory")
+        if not isinstance(tid, str) or not tid:
+            raise ApiInvalid(f"members[{i}].trajectory: required, a trajectory id")
+        if tid in seen:
+            raise ApiInvalid(f"members[{i}].trajectory: {tid!r} is already a member of this group")
+        if not exists(tid):
+            raise ApiInvalid(f"members[{i}].trajectory: no trajectory {tid!r} in the store")
+        held = m.get("held_out", False)
+        if not isinstance(held, bool):
+            raise ApiInvalid(f"members[{i}].held_out: true or false")
+        w = m.get("weight", 1.0)
+        if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
+            raise ApiInvalid(f"members[{i}].weight: a finite number > 0, got {w!r}")
+        seen.add(tid)
+        out.append(GroupMember(tid, held, float(w)))
+    if all(m.held_out for m in out) and all(new_held):
+        raise ApiInvalid("members: at least one member must not be held out (the tuning members)")
+    return name, description, out
 
 
-def member_report(traj: mc.Trajectory, params: mc.ParameterSet, sim: mc.Simulator, weights: Any,
-                  margin: float) -> dict[str, Any]:
-    """One member driven with ``params``: emc, rms (SI), travel, travel_tail (fractions of the limit),
-    max_travel (the largest of both over the axes), feasible (at ``margin``), violations,
-    feasible_at_limits (at margin 1.0: the simulator's real limits); for a hexapod also legs."""
-    res = mc.drive(traj, params, sim)
-    m = mc.evaluate(res, weights, margin)
-    # within the simulator's real limits (margin 1.0): a member past a tuning margin below 1 may still fit
-    at_limits = m if margin >= 1.0 else mc.evaluate(res, weights, 1.0)
-    both = [*m.travel.values(), *m.travel_tail.values()]
-    out: dict[str, Any] = {"emc": _finite(m.emc), "rms": {k: _finite(v) for k, v in m.rms.items()},
-                           "travel": {k: _finite(v) for k, v in m.travel.items()},
-                           "travel_tail": {k: _finite(v) for k, v in m.travel_tail.items()},
-                           "max_travel": _finite(max(both)) if both else None,
-                           "feasible": bool(m.feasible), "violations": list(m.violations),
-                           "feasible_at_limits": bool(at_limits.feasible)}
-    if m.legs is not None:
-        out["legs"] = m.legs
-    return out
+def add_group(store: Store, name: Any, description: Any, members: Any, origin: str = "user",
+              new_trajectories: Sequence[tuple[mc.Trajectory, str, bool]] = ()) -> str:
+    """Check a group's fields (:func:`check_group`) and store it; returns its id.  ``new_trajectories``
+    ((trajectory, filename, held_out), ...) are stored with it, appended as members, in one transaction."""
+    nm, desc, checked = check_group(name, description, members, store.has_trajectory,
+                                    [held for _, _, held in new_trajectories])
+    return store.add_group(nm, desc, checked, origin, new_trajectories)
 
 
-def group_report(members: Sequence[Mapping[str, Any]], trajs: Sequence[mc.Trajectory], params: mc.ParameterSet,
-                 sim: mc.Simulator, weights: Any, margin: float) -> dict[str, Any]:
-    """Every member's :func:`member_report` (in order, with its trajectory id, name, held_out and
-    weight) and the weighted mean over the tuning (not held-out) members: ``mean.emc``, ``mean.rms``
-    per axis; ``worst_emc`` and ``max_travel`` over the tuning members; ``feasible`` (every tuning
-    member) and ``held_out_feasible`` (every held-out one; null when none is held out)."""
-    rows: list[dict[str, Any]] = []
-    for mem, traj in zip(members, trajs, strict=True):
-        r = {"trajectory": mem["trajectory"], "name": mem.get("name", mem["trajectory"]),
-             "held_out": bool(mem.get("held_out", False)), "weight": float(mem.get("weight", 1.0))}
-        r.update(member_report(traj, params, sim, weights, margin))
-        rows.append(r)
-    tuning = [r for r in rows if not r["held_out"]]
-    held = [r for r in rows if r["held_out"]]
-    wsum = sum(r["weight"] for r in tuning)
-
-    def wmean(get: Any) -> float | None:
-        vals = [(r["weight"], get(r)) for r in tuning]
-        if wsum <= 0 or any(v is None for _, v in vals):
-            return None
-        return float(sum(w * v for w, v in vals) / wsum)
-
-    mean = {"emc": wmean(lambda r: r["emc"]),
-            "rms": {a: wmean(lambda r, a=a: r["rms"][a]) for a in mc.AXES}}
-    emcs = [r["emc"] for r in tuning if r["emc"] is not None]
-    travels = [r["max_travel"] for r in tuning if r["max_travel"] is not None]
-    return {"members": rows, "mean": mean, "worst_emc": max(emcs) if emcs else None,
-            "max_travel": max(travels) if travels else None,
-            "feasible": all(r["feasible"] for r in tuning),
-            "held_out_feasible": all(r["feasible"] for r in held) if held else None,
-            "margin": margin, "params": params.to_dict(), "simulator": sim.name,
-            "units": {"emc": "-", "rms": "SI: m/s^2 (surge, sway, heave), rad/s^2 (roll, pitch, yaw)",
-                      "travel": "fraction of the travel limit", "mean": "weighted by the members' weights, "
-                                                                         "tuning members only"}}
+def put_group(store: Store, gid: str, name: Any, description: Any, members: Any) -> None:
+    """Check a group's fields (:func:`check_group`) and replace group ``gid``'s with them."""
+    store.get_group(gid)  # an unknown group is a 404 before its fields are judged
+    nm, desc, checked = check_group(name, description, members, store.has_trajectory)
+    store.put_group(gid, nm, desc, checked)

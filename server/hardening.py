@@ -26,7 +26,7 @@ from fastapi.responses import HTMLResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 from .errors import JsonDepthMiddleware, install_error_handlers, storage_message
-from .security import SameOriginMiddleware, allowed_hosts_from_env
+from .security import SameOriginMiddleware
 from .store import Store
 
 __all__ = ["install_routes", "install_inner", "install_outer", "docs_static_dir", "startup_checks", "seed_safely"]
@@ -105,8 +105,9 @@ def install_inner(app: FastAPI) -> None:
 
 
 def install_outer(app: FastAPI, allowed_hosts: Iterable[str] = (), bound_host: str | None = None) -> None:
-    hosts = [*allowed_hosts, *allowed_hosts_from_env()]
-    app.add_middleware(SameOriginMiddleware, allowed_hosts=hosts, bound_host=bound_host)
+    """Host allow-list, same-origin writes and the security headers (``allowed_hosts``: the settings',
+    which include ``MOTIONTUNE_ALLOWED_HOSTS``)."""
+    app.add_middleware(SameOriginMiddleware, allowed_hosts=list(allowed_hosts), bound_host=bound_host)
 
 
 def startup_checks(store: Store) -> None:

@@ -41,7 +41,7 @@ from uvicorn.protocols.http.h11_impl import STATUS_PHRASES, H11Protocol
 from .security import REFUSAL_HEADERS
 
 __all__ = ["GuardedH11Protocol", "uvicorn_limits", "HEADER_TIMEOUT_S", "KEEP_ALIVE_S", "MAX_CONNECTIONS",
-           "MAX_CONNECTIONS_PER_CLIENT", "BODY_GRACE_S", "MIN_BODY_RATE", "MAX_HEADER_BYTES", "limits_from_env"]
+           "MAX_CONNECTIONS_PER_CLIENT", "BODY_GRACE_S", "MIN_BODY_RATE", "MAX_HEADER_BYTES"]
 
 HEADER_TIMEOUT_S = 10.0
 """Seconds a connection may take to send a complete request head."""
@@ -264,34 +264,9 @@ class GuardedH11Protocol(H11Protocol):
         super().connection_lost(exc)
 
 
-def _positive(env: dict[str, str], name: str, default: float) -> float:
-    raw = env.get(name)
-    if raw is None or raw == "":
-        return default
-    try:
-        v = float(raw)
-    except ValueError:
-        raise ValueError(f"{name}: {raw!r} is not a number") from None
-    if not (v > 0 and v < 1e9):
-        raise ValueError(f"{name}: must be a positive number, got {raw!r}")
-    return v
-
-
-def limits_from_env(env: dict[str, str]) -> dict[str, float]:
-    """The limits a server reads from its environment (``MOTIONTUNE_BODY_GRACE_S``,
-    ``MOTIONTUNE_MIN_BODY_RATE``, ``MOTIONTUNE_HEADER_TIMEOUT_S``, ``MOTIONTUNE_MAX_CONNECTIONS``,
-    ``MOTIONTUNE_MAX_CONNECTIONS_PER_CLIENT``); ``ValueError`` naming a bad one."""
-    return {"body_grace_s": _positive(env, "MOTIONTUNE_BODY_GRACE_S", BODY_GRACE_S),
-            "min_body_rate": _positive(env, "MOTIONTUNE_MIN_BODY_RATE", MIN_BODY_RATE),
-            "header_timeout_s": _positive(env, "MOTIONTUNE_HEADER_TIMEOUT_S", HEADER_TIMEOUT_S),
-            "max_connections": int(_positive(env, "MOTIONTUNE_MAX_CONNECTIONS", MAX_CONNECTIONS)),
-            "max_per_client": int(_positive(env, "MOTIONTUNE_MAX_CONNECTIONS_PER_CLIENT",
-                                            MAX_CONNECTIONS_PER_CLIENT))}
-
-
 def uvicorn_limits(**limits: float) -> dict[str, Any]:
     """Keyword arguments for ``uvicorn.Config``; ``limits`` override the protocol's class defaults
-    (the keys of :func:`limits_from_env`)."""
+    (the keys of ``Settings.http_limits``, server.settings)."""
     proto: type[GuardedH11Protocol] = GuardedH11Protocol
     if limits:
         unknown = set(limits) - {"body_grace_s", "min_body_rate", "header_timeout_s", "max_connections",

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hmac
 import ipaddress
-import os
 from collections.abc import Iterable
 from urllib.parse import quote, unquote, unquote_to_bytes, urlsplit
 
@@ -40,7 +39,7 @@ from starlette.responses import HTMLResponse, JSONResponse, RedirectResponse, Re
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 __all__ = ["TokenMiddleware", "BodyLimit", "SameOriginMiddleware", "COOKIE_NAME", "MIN_EXPOSED_TOKEN_LEN",
-           "check_token", "csp_for", "allowed_hosts_from_env", "REFUSAL_HEADERS", "JSON_BODY_LIMIT", "is_json_body"]
+           "check_token", "csp_for", "REFUSAL_HEADERS", "JSON_BODY_LIMIT", "is_json_body"]
 
 COOKIE_NAME = "motiontune_token"
 MIN_EXPOSED_TOKEN_LEN = 16
@@ -192,11 +191,6 @@ def csp_for(path: str) -> str:
     if path.startswith("/api/") or path == "/openapi.json":
         return _API_CSP
     return _DASHBOARD_CSP
-
-
-def allowed_hosts_from_env() -> list[str]:
-    raw = os.environ.get("MOTIONTUNE_ALLOWED_HOSTS", "")
-    return [h.strip() for h in raw.split(",") if h.strip()]
 
 
 def _norm_host(name: str) -> str:

@@ -29,7 +29,6 @@ from pathlib import Path
 
 import motioncore as mc
 
-from .param_meta import split_meta
 from .store import NotFound, Store
 
 __all__ = ["seed_store", "PAPER_ILLUSTRATIVE", "FIRST_SCREEN"]
@@ -81,9 +80,9 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
                 counts["skipped"] += 1
                 continue
             try:
-                ps, meta = _parameter_set(d, p)
+                ps = _parameter_set(d, p)
                 doc_id = FIRST_SCREEN.get(p.name)
-                store.add_parameter_set(ps, origin="seed", meta=meta, doc_id=doc_id)
+                store.add_parameter_set(ps, origin="seed", doc_id=doc_id)
                 if doc_id is not None:
                     store.set_meta(f"seeded:{doc_id}", p.name)
                 counts["parameter_sets"] += 1
@@ -105,13 +104,12 @@ def seed_store(store: Store, samples_dir: Path | None) -> dict[str, int]:
     return counts
 
 
-def _parameter_set(d: dict[str, object], p: Path) -> tuple[mc.ParameterSet, dict[str, object]]:
-    """A parameter set and its optimiser metadata from a JSON object (``ValueError`` if it is none)."""
-    core, meta = split_meta(d)
-    ps = mc.ParameterSet.from_dict(core)
+def _parameter_set(d: dict[str, object], p: Path) -> mc.ParameterSet:
+    """A parameter set (with its optimiser provenance, if any) from a JSON object (``ValueError`` if it is none)."""
+    ps = mc.ParameterSet.from_dict(d)
     if "name" not in d:
         ps = dataclasses.replace(ps, name=p.stem.removesuffix(".params"))
-    return ps, meta
+    return ps
 
 
 def _seed_first_screen_late(store: Store, samples_dir: Path | None) -> int:
@@ -133,11 +131,11 @@ def _seed_first_screen_late(store: Store, samples_dir: Path | None) -> int:
             d = json.loads(p.read_text(encoding="utf-8"))
             if not isinstance(d, dict):
                 raise ValueError("not a JSON object")
-            ps, meta = _parameter_set(d, p)
+            ps = _parameter_set(d, p)
         except (OSError, UnicodeDecodeError, ValueError) as e:
             log.warning("seed: %s skipped: %s", fname, e)
             continue
-        store.add_parameter_set(ps, origin="seed", meta=meta, doc_id=doc_id)
+        store.add_parameter_set(ps, origin="seed", doc_id=doc_id)
         store.set_meta(f"seeded:{doc_id}", fname)
         log.info("seeded %s as parameter set %r", fname, doc_id)
         added += 1

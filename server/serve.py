@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import ipaddress
 import logging
 import os
@@ -16,13 +17,11 @@ import sys
 from typing import Any
 from urllib.parse import quote
 
-from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
-
 from .app import create_app
 from .datalock import DataDirBusy, DataDirLock
-from .httpserver import limits_from_env, uvicorn_limits
+from .httpserver import uvicorn_limits
 from .security import check_token
-from .services import bound_setting
+from .settings import Settings
 from .state import AppState
 
 __all__ = ["serve", "is_loopback", "check_dask_setting"]
@@ -75,7 +74,15 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     """
     import uvicorn
 
-    token = token or os.environ.get("MOTIONTUNE_TOKEN") or None
+    try:
+        settings = Settings.from_env(
+            data_dir=data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, allowed_hosts=allowed_hosts,
+            bound_host=host, dask_scheduler=dask_scheduler, dask_connect_timeout=dask_connect_timeout,
+            max_accel_g=max_accel_g, max_angular_accel_deg_s2=max_angular_accel_deg_s2)
+    except ValueError as e:  # a bound, an HTTP limit or the thread count refused
+        sys.stderr.write(f"motiontune serve: {e}\n")
+        return 2
+    token = settings.token
     if not is_loopback(host) and not token:
         sys.stderr.write(f"motiontune serve: refusing to bind {host} without an access token "
                          "(give --token or set MOTIONTUNE_TOKEN)\n")
@@ -83,22 +90,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
     if not (0 <= port <= 65535) or not (0 <= viewer_port <= 65535):
         sys.stderr.write("motiontune serve: ports must be in 0..65535\n")
         return 2
-    dask_scheduler = dask_scheduler or os.environ.get("MOTIONTUNE_DASK_SCHEDULER") or None
-    why = check_dask_setting(dask_scheduler, dask_connect_timeout)
+    why = check_dask_setting(settings.dask_scheduler, settings.dask_connect_timeout)
     if why:
         sys.stderr.write(f"motiontune serve: {why}\n")
-        return 2
-    try:
-        max_accel_g = bound_setting(max_accel_g, "MOTIONTUNE_MAX_ACCEL_G", MAX_ACCEL_G)
-        max_angular_accel_deg_s2 = bound_setting(max_angular_accel_deg_s2, "MOTIONTUNE_MAX_ANGULAR_ACCEL_DEG_S2",
-                                                 MAX_ANGULAR_ACCEL_DEG_S2)
-    except ValueError as e:
-        sys.stderr.write(f"motiontune serve: {e}\n")
-        return 2
-    try:
-        limits = limits_from_env(dict(os.environ))
-    except ValueError as e:
-        sys.stderr.write(f"motiontune serve: {e}\n")
         return 2
     why = check_token(token, exposed=not is_loopback(host)) if token else None
     if why:
@@ -114,13 +108,10 @@ def serve(host: str = "127.0.0.1", port: int = 8000, data_dir: str | os.PathLike
         return 2
     # viser itself listens on loopback only; the page reaches it through /viewer on this port,
     # behind the same token check (server/viewer_proxy.py)
-    app = create_app(data_dir, token=token, viewer_host="127.0.0.1", viewer_port=viewer_port, public_host=shown,
-                     allowed_hosts=allowed_hosts, bound_host=host, dask_scheduler=dask_scheduler,
-                     dask_connect_timeout=dask_connect_timeout, max_accel_g=max_accel_g,
-                     max_angular_accel_deg_s2=max_angular_accel_deg_s2)
+    app = create_app(dataclasses.replace(settings, public_host=shown))
 
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False,
-                            timeout_graceful_shutdown=3, **uvicorn_limits(**limits))  # timeouts, connection caps
+                            timeout_graceful_shutdown=3, **uvicorn_limits(**settings.http_limits))  # timeouts, connection caps
     from .lifecycle import CleanExitServer
 
     server = CleanExitServer(config)  # SIGTERM / SIGINT: graceful shutdown, exit 0

@@ -8,8 +8,6 @@ and may be CPU-bound: routes call it through ``run_in_threadpool``.
 from __future__ import annotations
 
 import json
-import math
-import os
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -24,7 +22,6 @@ from motioncore.metrics import LEGS
 from motioncore.perception import PerceptionConfig
 
 from .apierror import ApiInvalid, ApiNotFound
-from .param_meta import parameter_set_from_dict
 from .store import NotFound, Store
 
 __all__ = ["TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
@@ -167,11 +164,11 @@ class Services:
             try:
                 body = self.store.get_parameter_set(ref)["body"]
             except NotFound as e:
-                raise ApiNotFound(f"{what}: {e}") from None
-            return parameter_set_from_dict(body)
+                raise e.at(what) from None
+            return mc.ParameterSet.from_dict(body)
         if isinstance(ref, Mapping):
             try:
-                return parameter_set_from_dict(ref)
+                return mc.ParameterSet.from_dict(ref)
             except ValueError as e:
                 raise ApiInvalid(f"{what}: {e}") from None
         raise ApiInvalid(f"{what}: give a parameter-set id or a parameter-set object")
@@ -400,26 +397,6 @@ def parse_mapping(mapping: str | None) -> str | dict[str, Any] | None:
     if not isinstance(obj, dict):
         raise ApiInvalid("mapping: must be a preset name or a JSON object")
     return obj
-
-
-def bound_setting(value: float | None, env: str, default: float) -> float:
-    """A physical bound of the server's configuration: ``value`` (a command-line option), else the
-    environment variable ``env``, else ``default``; a positive finite number (ValueError otherwise,
-    naming the setting)."""
-    what = env
-    if value is None:
-        raw = os.environ.get(env, "").strip()
-        if not raw:
-            return default
-        try:
-            value = float(raw)
-        except ValueError:
-            raise ValueError(f"{env}: {raw!r} is not a number") from None
-    else:
-        what = "--" + env.removeprefix("MOTIONTUNE_").lower().replace("_", "-")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{what}: must be a positive finite number, got {value:g}")
-    return float(value)
 
 
 def parse_upload(data: bytes | BinaryIO, name: str, mapping: str | dict[str, Any] | None, *,

@@ -23,6 +23,7 @@ import motioncore as mc
 from motioncore.trajectory import parse_trajectory
 from server.app import create_app
 from server.jobs.manager import ProcessJobRunner
+from server.settings import Settings
 
 
 class ThreadJobRunner:
@@ -51,7 +52,7 @@ class InProcessAPI:
     sync API may hold an event loop in the main thread), called synchronously."""
 
     def __init__(self, data_dir: Path) -> None:
-        self.app = create_app(data_dir, viewer=False, warm_up=False, test_jobs=True)
+        self.app = create_app(Settings.from_env(data_dir=data_dir, viewer=False, warm_up=False, test_jobs=True))
         self.loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self.loop.run_forever, name="mt-test-asgi", daemon=True)
         self._thread.start()

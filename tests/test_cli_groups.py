@@ -106,7 +106,7 @@ def test_optimize_group_reports_every_member_and_the_held_out(tmp_path: Path) ->
 def test_member_report_judges_the_real_limits_apart_from_the_margin() -> None:
     """A member past a tuning margin below 1 but inside the simulator's limits: feasible at the margin
     is False, feasible_at_limits True (the same as evaluate at margin 1.0)."""
-    from server.groups import member_report
+    from motioncore.reports import member_report
 
     traj = mc.read_trajectory("sample_trajectories/double_pulse_surge.csv")
     params = mc.load_parameter_set("sample_trajectories/shuttle_standard.json")

@@ -17,7 +17,7 @@ from fastapi import FastAPI
 
 from server.apierror import ApiBusy, ApiConflict, ApiError, ApiInvalid, ApiNotFound
 from server.errors import install_error_handlers
-from server.store import NotFound
+from server.store import Conflict, NotFound, StoreError
 
 CASES: dict[str, tuple[Exception, int, str]] = {
     "not-found": (ApiNotFound("trajectory 'x' not found"), 404, "trajectory 'x' not found"),
@@ -91,9 +91,12 @@ def test_a_class_refuses_a_status_it_does_not_answer() -> None:
 
 def test_the_app_has_one_handler_for_the_tree_and_the_store() -> None:
     from server.app import create_app
+    from server.settings import Settings
 
-    app: Any = create_app("/nonexistent-not-opened", viewer=False, warm_up=False)  # the lifespan never runs
+    app: Any = create_app(Settings.from_env(data_dir="/nonexistent-not-opened", viewer=False, warm_up=False))
+    # (the lifespan never runs)
     handlers = app.exception_handlers
-    assert handlers[ApiError] is handlers[NotFound]
+    assert handlers[ApiError] is handlers[StoreError]
+    assert NotFound not in handlers and Conflict not in handlers  # the base's handler answers both
     # no handler of its own for a subclass: they all go through the one for ApiError
     assert not {ApiNotFound, ApiInvalid, ApiConflict, ApiBusy} & set(handlers)

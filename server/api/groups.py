@@ -7,8 +7,10 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query
 from starlette.concurrency import run_in_threadpool
 
+from motioncore.reports import group_report
+
 from ..concurrency import run_heavy
-from ..groups import group_report
+from ..groups import add_group, put_group
 from ..models import GroupBody, GroupEvaluate, GroupPublic
 from ..state import StateDep
 from ._route import JsonRoute
@@ -29,7 +31,7 @@ async def list_groups(st: StateDep) -> list[dict[str, Any]]:
              responses={409: {"description": "a group of that name exists"},
                         422: {"description": "no members, all held out, an unknown or repeated trajectory"}})
 async def create_group(st: StateDep, body: GroupBody) -> dict[str, Any]:
-    gid = await run_in_threadpool(st.store.add_group, body.name, body.description, _members(body))
+    gid = await run_in_threadpool(add_group, st.store, body.name, body.description, _members(body))
     return await run_in_threadpool(st.store.get_group, gid)
 
 
@@ -39,8 +41,8 @@ async def get_group(st: StateDep, gid: str) -> dict[str, Any]:
 
 
 @router.put("/{gid}", response_model=GroupPublic, responses={409: {"description": "another group has that name"}})
-async def put_group(st: StateDep, gid: str, body: GroupBody) -> dict[str, Any]:
-    await run_in_threadpool(st.store.put_group, gid, body.name, body.description, _members(body))
+async def replace_group(st: StateDep, gid: str, body: GroupBody) -> dict[str, Any]:
+    await run_in_threadpool(put_group, st.store, gid, body.name, body.description, _members(body))
     return await run_in_threadpool(st.store.get_group, gid)
 
 

@@ -35,10 +35,10 @@ def load_simulator(name: str) -> Any:
 def load_params(path: str, what: str) -> Any:
     """The parameter set at ``path`` (product section 4, or an optimiser's output); bad input is a UsageError
     naming ``what`` (params, start)."""
-    from ..param_meta import load_parameter_set
+    import motioncore as mc
 
     try:
-        return load_parameter_set(path)
+        return mc.load_parameter_set(path)
     except (ValueError, OSError) as e:
         raise UsageError(f"{what}: {e}") from None
 
@@ -146,13 +146,13 @@ def open_store(data_dir: str, must_exist: bool = True) -> Any:
 def store_errors(fn: Any, *a: Any) -> Any:
     """Run a store call, a refusal (unknown name, bad member) as a one-line usage error."""
     from ..apierror import ApiError
-    from ..store import NotFound
+    from ..store import StoreError
 
     try:
         return fn(*a)
     except ApiError as e:
         raise UsageError(e.detail) from None
-    except NotFound as e:
+    except StoreError as e:
         raise UsageError(str(e)) from None
 
 
@@ -204,7 +204,7 @@ def trajectory_bounds(args: argparse.Namespace) -> dict[str, Any]:
     else the library's defaults."""
     from motioncore.trajectory import MAX_ACCEL_G, MAX_ANGULAR_ACCEL_DEG_S2
 
-    from ..services import bound_setting
+    from ..settings import bound_setting
 
     try:
         return {"max_accel_g": bound_setting(getattr(args, "max_accel_g", None), "MOTIONTUNE_MAX_ACCEL_G",

@@ -44,6 +44,8 @@ def cmd_group(args: argparse.Namespace) -> int:
     """``motiontune group list|show|create|delete``: the store's trajectory groups, without a server."""
     import motioncore as mc
 
+    from ..groups import add_group
+
     if args.group_cmd == "create":
         held = list(args.held_out or [])
         if not args.trajectories and not held:
@@ -59,7 +61,7 @@ def cmd_group(args: argparse.Namespace) -> int:
             new.append((traj, os.path.basename(path), is_held))
         store = open_store(args.data_dir, must_exist=False)
         try:
-            gid = store_errors(store.add_group, args.name, args.description, [], "user", new)
+            gid = store_errors(add_group, store, args.name, args.description, [], "user", new)
             print(json_line(store.get_group(gid)))
         finally:
             store.close()

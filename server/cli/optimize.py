@@ -195,7 +195,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 def _held_out_report(held_out: list[tuple[str, Any]], params: Any, sim: Any, weights: Any,
                      margin: float, units: str) -> list[dict[str, Any]]:
     """Each held-out member driven with the result (rms in ``units``, as the rest of the output)."""
-    from ..groups import member_report
+    from motioncore.reports import member_report
 
     return [metrics_out({"name": name, "held_out": True, **member_report(traj, params, sim, weights, margin)}, units)
             for name, traj in held_out]

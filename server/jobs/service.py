@@ -15,15 +15,14 @@ from typing import TYPE_CHECKING, Any
 
 import motioncore as mc
 
-from ..apierror import ApiInvalid, ApiNotFound
+from ..apierror import ApiInvalid
 from ..models import JobCreate
-from ..param_meta import split_meta
 from ..services import Services
 from ..store import Store
 from .manager import JobManager
 
 if TYPE_CHECKING:
-    from ..state import Settings
+    from ..settings import Settings
 
 __all__ = ["job_payload", "submit_request", "save_job_result", "start_manager"]
 
@@ -78,7 +77,7 @@ def _group_targets(services: Services, gid: str) -> dict[str, Any]:
     try:
         g = services.store.get_group(gid)
     except NotFound as e:
-        raise ApiNotFound(f"group: {e}") from None
+        raise e.at("group") from None
 
     def arrays(m: Mapping[str, Any]) -> dict[str, Any]:
         t = services.trajectories.get(str(m["trajectory"]), keep=False)
@@ -131,8 +130,7 @@ def save_job_result(store: Store, job_id: str, kind: str, request: Mapping[str, 
         return result
     target = request.get("group") or request.get("trajectory") or "trajectory"
     name = request.get("name") or f"optimized-{target}-{job_id}"
-    core, _ = split_meta(result["params"])
-    ps = mc.ParameterSet.from_dict(core)
+    ps = mc.ParameterSet.from_dict(result["params"])
     emc = result.get("metrics", {}).get("emc")
     notes = (f"optimised by job {job_id} ({result.get('method', 'global')}): seed {result.get('seed')}, "
              f"margin {request.get('margin', 1.0)}, E_MC {emc}; {result.get('message', '')}").strip()

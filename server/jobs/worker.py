@@ -213,11 +213,10 @@ def _executor(dask: dict[str, Any] | None) -> Iterator[tuple[Any, dict[str, Any]
 
 
 def _held_out(payload: dict[str, Any], params: Any, sim: Any) -> dict[str, Any]:
-    """A group job's held-out members driven with the result (server.groups.member_report; rms SI)."""
+    """A group job's held-out members driven with the result (motioncore.reports.member_report; rms SI)."""
 
     import motioncore as mc
-
-    from ..groups import member_report
+    from motioncore.reports import member_report
 
     weights = mc.parse_weights(payload.get("weights"))
     rows = []
