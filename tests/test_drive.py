@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -392,3 +393,19 @@ def test_reused_output_buffers_give_the_twins_result(seed: int) -> None:
     before = fast.position.copy()
     mc.drive(traj, mc.ParameterSet.uniform(0.3, 1.5), sim, out=bufs)
     assert not np.array_equal(fast.position, before)
+
+
+def test_kernel_cache_is_keyed_on_every_kernel_file(tmp_path: Path) -> None:
+    """numba keys a cached function on its own file only; the drive's locators add a digest of every
+    kernel file, so an edit of ``_step.py`` alone recompiles ``_kernel.run`` that inlines it."""
+    from motioncore.drive import _cache, _kernel, _step
+
+    for fn in (_kernel.run, _step._step):
+        assert isinstance(fn._cache._impl._locator, (_cache.DriveInTreeLocator, _cache.DriveUserProvidedLocator))
+    for name in ("_step.py", "_kernel.py"):
+        (tmp_path / name).write_text("x = 1\n")
+    before = _cache.sources_digest(tmp_path)
+    (tmp_path / "_step.py").write_text("x = 2\n")
+    assert _cache.sources_digest(tmp_path) != before
+    stamp = _kernel.run._cache._impl._locator.get_source_stamp()
+    assert stamp[1] == _cache.sources_digest()

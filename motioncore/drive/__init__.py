@@ -21,7 +21,10 @@ import numpy.typing as npt
 from ..hexapod import stroke_margin
 from ..params import ParameterSet, Simulator
 from ..trajectory import Trajectory
-from . import _kernel
+from . import (
+    _cache,  # noqa: F401  (first: installs the cache locators keyed on every kernel file)
+    _kernel,
+)
 from .config import (
     CFG_DTYPE,
     FLAG_ACCEL,
