@@ -3,7 +3,8 @@ the time and server memory of the 92-byte trade-off request.
 
 Starts ``motiontune serve`` from a source tree (this repository by default, or ``--tree DIR``, e.g.
 an export of an older commit for the "before" figure) on a free loopback port with a temporary data
-dir, then, one after the other, while a prober calls ``GET /api/health`` every 50 ms:
+dir (``bench_load.serve_tree``: measured once its job workers are warm), then, one after the other,
+while a prober (a process of its own) calls ``GET /api/health`` every 50 ms:
 
 - ``slow_body``: ``--slow`` connections (at most 600) each send a head announcing
   ``Content-Length: 100000`` and then one byte a second, for ``--seconds``; also counted: how many of
@@ -15,7 +16,7 @@ dir, then, one after the other, while a prober calls ``GET /api/health`` every 5
 
 Loopback only (target 127.0.0.1); bounded in connections and time (at most 60 s a phase).
 
-    python bench/bench_attacks.py --label after [--tree DIR] [--slow 511] [--seconds 15]
+    python bench/bench_attacks.py --label after [--tree DIR] [--slow 511] [--seconds 15] [--only big_json]
 
 Prints a summary and merges ``{label: {...}}`` into ``bench/results/attacks.json``.
 """
@@ -25,19 +26,16 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
+import multiprocessing as mp
 import platform
-import shutil
-import signal
 import socket
-import subprocess
-import sys
-import tempfile
-import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
+from bench_load import pct, serve_tree
+from bench_series_rss import status_kib
 from runinfo import loadavg, run_info
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,58 +43,47 @@ OUT = ROOT / "bench" / "results" / "attacks.json"
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def pct(xs: list[float], q: float) -> float:
-    if not xs:
-        return float("nan")
-    s = sorted(xs)
-    return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
-
-
-def _status_kb(pid: int, key: str) -> int:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith(key + ":"):
-            return int(line.split()[1])
-    return 0
+def _probe(url: str, stop: Any, out: Any) -> None:
+    lat: list[float] = []
+    other: dict[str, int] = {}
+    with httpx.Client(base_url=url, timeout=60.0) as c:
+        while not stop.is_set():
+            t0 = time.perf_counter()
+            try:
+                r = c.get("/api/health")
+                key = None if r.status_code == 200 else f"{r.status_code} {r.headers.get('content-type', '')}"
+            except httpx.HTTPError as e:
+                key = type(e).__name__
+            if key is None:
+                lat.append(time.perf_counter() - t0)
+            else:
+                other[key] = other.get(key, 0) + 1
+            stop.wait(0.05)
+    out.send((lat, other))
 
 
 class Prober:
-    """GET /api/health every 50 ms in a thread: latencies of the 200s, and the other outcomes."""
+    """GET /api/health every 50 ms, in a process of its own (so the attack's client code, in this
+    one, does not delay it through the GIL): latencies of the 200s, and the other outcomes."""
 
     def __init__(self, url: str) -> None:
-        self.url = url
+        ctx = mp.get_context("spawn")
+        self._stop = ctx.Event()
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._p = ctx.Process(target=_probe, args=(url, self._stop, send), daemon=True)
         self.lat: list[float] = []
         self.other: dict[str, int] = {}
-        self._stop = threading.Event()
-        self._t = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        with httpx.Client(base_url=self.url, timeout=60.0) as c:
-            while not self._stop.is_set():
-                t0 = time.perf_counter()
-                try:
-                    r = c.get("/api/health")
-                    key = None if r.status_code == 200 else f"{r.status_code} {r.headers.get('content-type', '')}"
-                except httpx.HTTPError as e:
-                    key = type(e).__name__
-                if key is None:
-                    self.lat.append(time.perf_counter() - t0)
-                else:
-                    self.other[key] = self.other.get(key, 0) + 1
-                self._stop.wait(0.05)
 
     def __enter__(self) -> Prober:
-        self._t.start()
+        self._p.start()
+        time.sleep(1.0)  # the prober's own start (spawn, imports) before the attack begins
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
-        self._t.join(70)
+        if self._recv.poll(70):
+            self.lat, self.other = self._recv.recv()
+        self._p.join(10)
 
     def summary(self) -> dict[str, object]:
         return {"health_n": len(self.lat), "health_p50_ms": round(pct(self.lat, 50) * 1e3, 1),
@@ -180,14 +167,14 @@ def tradeoff(port: int, pid: int) -> dict[str, object]:
     url = f"http://127.0.0.1:{port}"
     tid = httpx.get(url + "/api/trajectories", timeout=30).json()[0]["id"]
     body = {"kind": "tradeoff", "trajectory": tid, "margins": "0.0000001:1:0.0000001"}
-    rss0 = _status_kb(pid, "VmRSS")
-    hwm0 = _status_kb(pid, "VmHWM")
+    rss0 = status_kib(pid, "VmRSS")
+    hwm0 = status_kib(pid, "VmHWM")
     t0 = time.perf_counter()
     r = httpx.post(url + "/api/jobs", json=body, timeout=300)
     wall = time.perf_counter() - t0
     return {"request_bytes": len(json.dumps(body)), "margins": body["margins"],
             "status": r.status_code, "detail": r.json().get("detail"), "wall_ms": round(wall * 1e3, 1),
-            "rss_before_mb": round(rss0 / 1024, 1), "peak_rss_growth_mb": round(max(0, _status_kb(pid, "VmHWM")
+            "rss_before_mb": round(rss0 / 1024, 1), "peak_rss_growth_mb": round(max(0, status_kib(pid, "VmHWM")
                                                                                    - max(hwm0, rss0)) / 1024, 1)}
 
 
@@ -197,52 +184,27 @@ def main() -> int:
     ap.add_argument("--tree", default=str(ROOT), help="source tree to run the server from")
     ap.add_argument("--slow", type=int, default=511)
     ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--only", choices=["slow_body", "big_json", "tradeoff"], default=None,
+                    help="run this one attack (after the idle figure)")
     args = ap.parse_args()
     n = max(1, min(args.slow, 600))
     seconds = max(2.0, min(args.seconds, 60.0))
     tree = Path(args.tree).resolve()
     load0 = loadavg()
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    tmp = Path(tempfile.mkdtemp(prefix="mt-attack-"))
-    env = {k: v for k, v in os.environ.items() if k != "MOTIONTUNE_TOKEN"}
-    env["MOTIONTUNE_SAMPLES_DIR"] = str(ROOT / "sample_trajectories")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(port),
-                             "--data-dir", str(tmp / "data")], cwd=tree, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
     res: dict[str, object] = {}
-    try:
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                if httpx.get(url + "/api/health", timeout=1).status_code == 200:
-                    time.sleep(5.0)  # the job workers' warm-up, off the measurement
-                    break
-            except (httpx.HTTPError, ValueError):
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                print("server did not come up", file=sys.stderr)
-                return 1
-            time.sleep(0.2)
+    with serve_tree(tree, prefix="mt-attack-") as (url, proc):
+        port = int(url.rsplit(":", 1)[1])
         with Prober(url) as idle:
             time.sleep(3.0)
         res["idle"] = idle.summary()
-        res["slow_body"] = slow_body(port, n, seconds)
-        time.sleep(2.0)
-        res["big_json"] = big_json(port, seconds)
-        time.sleep(2.0)
-        res["tradeoff"] = tradeoff(port, proc.pid)
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        shutil.rmtree(tmp, ignore_errors=True)
+        if args.only in (None, "slow_body"):
+            res["slow_body"] = slow_body(port, n, seconds)
+            time.sleep(2.0)
+        if args.only in (None, "big_json"):
+            res["big_json"] = big_json(port, seconds)
+            time.sleep(2.0)
+        if args.only in (None, "tradeoff"):
+            res["tradeoff"] = tradeoff(port, proc.pid)
     info = run_info(tree, load0)
     res.update({"tree": str(tree), "commit": info["git_commit"], **info, "python": platform.python_version()})
     print(json.dumps({args.label: res}, indent=2))

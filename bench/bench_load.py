@@ -26,6 +26,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -47,6 +49,57 @@ def pct(xs: list[float], q: float) -> float:
         return float("nan")
     s = sorted(xs)
     return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
+
+
+@contextmanager
+def serve_tree(tree: Path, *, prefix: str = "mt-bench-", samples_dir: Path | None = None,
+               up_timeout_s: float = 90.0, warm_timeout_s: float = 300.0) -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
+    """``motiontune serve`` from the source tree ``tree`` on a free loopback port with a temporary
+    data dir (the repository's samples seeded unless ``samples_dir``): yields ``(url, process)`` once
+    ``/api/health`` answers and its job workers are warm (``jobs_ready``, or ``warm_timeout_s``
+    passed: their warm-up is CPU the measurement should not share); stopped (SIGTERM, then SIGKILL
+    of its process group) and the data dir removed on exit.  ``RuntimeError`` if it does not come up."""
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    tmp = Path(tempfile.mkdtemp(prefix=prefix))
+    env = {k: v for k, v in os.environ.items() if k != "MOTIONTUNE_TOKEN"}
+    env["MOTIONTUNE_SAMPLES_DIR"] = str(samples_dir or ROOT / "sample_trajectories")
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(port),
+                             "--data-dir", str(tmp / "data")], cwd=tree, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + up_timeout_s
+        while True:
+            try:
+                r = httpx.get(url + "/api/health", timeout=1)
+                if r.status_code == 200:
+                    break
+            except (httpx.HTTPError, ValueError):
+                pass
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError("server did not come up")
+            time.sleep(0.2)
+        deadline = time.monotonic() + warm_timeout_s
+        while time.monotonic() < deadline:  # the job workers' warm-up, off the measurement
+            try:
+                if httpx.get(url + "/api/health", timeout=5).json().get("jobs_ready", True):
+                    break
+            except (httpx.HTTPError, ValueError):
+                pass
+            time.sleep(0.5)
+        time.sleep(1.0)
+        yield url, proc
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 async def run_load(url: str, clients: int, seconds: float) -> dict[str, object]:
@@ -108,39 +161,8 @@ def main() -> int:
     seconds = max(2.0, min(args.seconds, 120.0))
     tree = Path(args.tree).resolve()
     load0 = loadavg()
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    tmp = Path(tempfile.mkdtemp(prefix="mt-load-"))
-    env = {k: v for k, v in os.environ.items() if k != "MOTIONTUNE_TOKEN"}
-    env["MOTIONTUNE_SAMPLES_DIR"] = str(ROOT / "sample_trajectories")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(port),
-                             "--data-dir", str(tmp / "data")], cwd=tree, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(url + "/api/health", timeout=1).status_code == 200:
-                    time.sleep(5.0)  # the job workers' warm-up, off the measurement
-                    break
-            except (httpx.HTTPError, ValueError):
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                print("server did not come up", file=sys.stderr)
-                return 1
-            time.sleep(0.2)
+    with serve_tree(tree, prefix="mt-load-") as (url, _proc):
         res = asyncio.run(run_load(url, clients, seconds))
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        shutil.rmtree(tmp, ignore_errors=True)
     info = run_info(tree, load0)
     res.update({"tree": str(tree), "commit": info["git_commit"], **info, "python": platform.python_version()})
     print(json.dumps({args.label: res}, indent=2))

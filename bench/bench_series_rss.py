@@ -43,16 +43,20 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def status_kib(pid: int, key: str = "VmRSS") -> int:
+    """A ``kB`` figure of ``/proc/PID/status`` (``VmRSS``, ``VmHWM``, ...); 0 when the process is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(key + ":"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
 def rss_kib(pids: list[int]) -> int:
-    total = 0
-    for pid in pids:
-        try:
-            for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-                if line.startswith("VmRSS:"):
-                    total += int(line.split()[1])
-        except OSError:
-            pass
-    return total
+    """The summed resident set of ``pids`` (kB)."""
+    return sum(status_kib(pid) for pid in pids)
 
 
 def csv_file(path: Path, rows: int) -> None:

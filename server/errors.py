@@ -8,7 +8,8 @@
   integer range), so a strange id is a 404/422, never a 500.
 - ``check_json_depth``: a JSON text nested deeper than ``MAX_JSON_DEPTH`` is refused before it is
   parsed (Python's parser would recurse); the depth is counted by vectorised byte operations
-  (``json_depth``), and ``JsonDepthMiddleware`` runs the checks of a large body in a thread.
+  (``json_depth``), and ``JsonDepthMiddleware`` reads at most a few large bodies at once and checks
+  and parses each in a thread.
 - ``StorageError`` handling: SQLite / OS errors from the store become ``{"detail": ...}`` with 507
   (disk full), 503 (read-only or locked data directory) or 500, and a line in the log.
 - a last-resort handler turns any other exception into a JSON 500.
@@ -18,12 +19,14 @@ from __future__ import annotations
 
 import asyncio
 import errno
+import json
 import logging
 import re
 import sqlite3
 import unicodedata
 from typing import Any
 
+import msgspec
 import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -35,7 +38,7 @@ from .store import NotFound
 
 __all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message", "api_error_of",
            "error_response", "install_error_handlers", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware",
-           "json_depth", "check_json_body", "lone_surrogate_escape", "name_problem", "valid_name"]
+           "json_depth", "check_json_body", "check_and_parse_json", "PARSED_JSON_KEY", "lone_surrogate_escape", "name_problem", "valid_name"]
 
 log = logging.getLogger("motiontune")
 
@@ -193,19 +196,64 @@ def check_json_body(body: bytes, limit: int = MAX_JSON_DEPTH) -> None:
         raise ApiInvalid(f"request body: {lone!r} is not valid text (a lone surrogate)")
 
 
+PARSED_JSON_KEY = "motiontune.json"
+"""Where :class:`JsonDepthMiddleware` leaves a large body it has parsed (the ASGI scope), for
+:class:`server.api._route.JsonRoute` to use instead of parsing it again on the event loop."""
+
+
+def check_and_parse_json(body: bytes, limit: int = MAX_JSON_DEPTH) -> Any:
+    """:func:`check_json_body`, then the body parsed (msgspec's compiled reader; what it refuses but
+    Python's accepts, ``NaN`` or integers past 64 bits, by ``json.loads``).  Malformed JSON gives
+    ``_UNPARSED``: the route then raises the same 422 it always did."""
+    check_json_body(body, limit)
+    try:
+        return msgspec.json.decode(body)
+    except (msgspec.DecodeError, RecursionError):
+        try:
+            return json.loads(body)
+        except ValueError:
+            return _UNPARSED
+
+
+_UNPARSED = object()
+
+
 class JsonDepthMiddleware:
     """Refuse a JSON request body nested deeper than ``MAX_JSON_DEPTH``, or with a lone surrogate,
     with a 422, before FastAPI parses it.
 
     Only JSON bodies (a JSON Content-Type, or none) are buffered here; ``BodyLimit`` bounds them to
-    1 MB wherever they arrive.  Bodies over ``OFFLOOP_BYTES`` are checked in a worker thread, so the
-    event loop goes on serving other requests meanwhile."""
+    1 MB wherever they arrive.  A body over ``OFFLOOP_BYTES`` (declared, or sent chunked) is read only
+    while it holds one of ``LARGE_BODY_SLOTS``; until then the server does not read it (uvicorn's
+    flow control leaves it in the socket, and the body-rate clock of
+    :class:`server.httpserver.GuardedH11Protocol` does not run for a paused read), so however many
+    arrive at once the event loop reads and parses at most that many.  The checks and the parse of
+    such a body run in a worker thread; the parsed value is left in the scope under
+    ``PARSED_JSON_KEY``.  (The parsers hold the GIL, so a thread alone would not free the loop: the
+    slots bound how much of its time large bodies take.)"""
 
     OFFLOOP_BYTES = 64 * 1024
+    LARGE_BODY_SLOTS = 2
+    _slots: asyncio.Semaphore | None = None
+    _slots_loop: asyncio.AbstractEventLoop | None = None
 
     def __init__(self, app: Any, limit: int = MAX_JSON_DEPTH) -> None:
         self.app = app
         self.limit = limit
+
+    def _large_slot(self) -> asyncio.Semaphore:
+        loop = asyncio.get_running_loop()
+        if self._slots is None or self._slots_loop is not loop:
+            self._slots, self._slots_loop = asyncio.Semaphore(self.LARGE_BODY_SLOTS), loop
+        return self._slots
+
+    def _is_large(self, scope: Any) -> bool:
+        for k, v in scope.get("headers", ()):
+            if k == b"content-length":
+                return not (v.isdigit() and int(v) <= self.OFFLOOP_BYTES)
+            if k == b"transfer-encoding":
+                return True
+        return False
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http" or scope.get("method") in ("GET", "HEAD", "OPTIONS", "DELETE"):
@@ -218,29 +266,29 @@ class JsonDepthMiddleware:
         if ctype and b"json" not in ctype:  # FastAPI reads a body without Content-Type as JSON too
             await self.app(scope, receive, send)
             return
-        messages: list[Any] = []
-        body = bytearray()
-        while True:
-            try:
-                msg = await receive()
-            except StarletteHTTPException as e:  # BodyLimit: the body is past its bound
-                await JSONResponse({"detail": e.detail}, status_code=e.status_code)(scope, receive, send)
+        if self._is_large(scope):
+            async with self._large_slot():
+                got = await self._read(scope, receive, send)
+                if got is None:
+                    return
+                messages, data = got
+                try:
+                    parsed = await asyncio.to_thread(check_and_parse_json, data, self.limit)
+                except ApiError as e:
+                    await error_response(e)(scope, receive, send)
+                    return
+            if parsed is not _UNPARSED:
+                scope[PARSED_JSON_KEY] = parsed
+        else:
+            got = await self._read(scope, receive, send)
+            if got is None:
                 return
-            messages.append(msg)
-            if msg["type"] != "http.request":
-                break
-            body += msg.get("body", b"")
-            if not msg.get("more_body", False):
-                break
-        data = bytes(body)
-        try:
-            if len(data) > self.OFFLOOP_BYTES:
-                await asyncio.to_thread(check_json_body, data, self.limit)
-            else:
+            messages, data = got
+            try:
                 check_json_body(data, self.limit)
-        except ApiError as e:
-            await error_response(e)(scope, receive, send)
-            return
+            except ApiError as e:
+                await error_response(e)(scope, receive, send)
+                return
         it = iter(messages)
 
         async def replay() -> Any:
@@ -250,6 +298,25 @@ class JsonDepthMiddleware:
                 return await receive()
 
         await self.app(scope, replay, send)
+
+    @staticmethod
+    async def _read(scope: Any, receive: Any, send: Any) -> tuple[list[Any], bytes] | None:
+        """The body's messages and bytes; None when it was refused here (past ``BodyLimit``'s bound)."""
+        messages: list[Any] = []
+        body = bytearray()
+        while True:
+            try:
+                msg = await receive()
+            except StarletteHTTPException as e:  # BodyLimit: the body is past its bound
+                await JSONResponse({"detail": e.detail}, status_code=e.status_code)(scope, receive, send)
+                return None
+            messages.append(msg)
+            if msg["type"] != "http.request":
+                break
+            body += msg.get("body", b"")
+            if not msg.get("more_body", False):
+                break
+        return messages, bytes(body)
 
 
 # --------------------------------------------------------------------------------------------

@@ -6,7 +6,8 @@ that is tens of milliseconds of every other request's time (hundreds on a loaded
 What msgspec refuses but Python's reader accepts (``NaN`` / ``Infinity`` literals, integers past
 64 bits) falls back to ``json.loads``, so what a body means never changes; malformed JSON still
 raises ``json.JSONDecodeError``, which FastAPI answers as a 422.  (The JSON guard,
-:class:`server.errors.JsonDepthMiddleware`, has already bounded its depth and size.)
+:class:`server.errors.JsonDepthMiddleware`, has already bounded its depth and size, and parsed a
+large body in a worker thread: that value is used here, not parsed again.)
 """
 
 from __future__ import annotations
@@ -19,11 +20,15 @@ import msgspec
 from fastapi import Request, Response
 from fastapi.routing import APIRoute
 
+from ..errors import PARSED_JSON_KEY
+
 __all__ = ["JsonRoute"]
 
 
 class _JsonRequest(Request):
     async def json(self) -> Any:
+        if not hasattr(self, "_json") and PARSED_JSON_KEY in self.scope:
+            self._json = self.scope[PARSED_JSON_KEY]  # a large body, parsed off the event loop
         if not hasattr(self, "_json"):
             body = await self.body()
             try:

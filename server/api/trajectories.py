@@ -18,8 +18,9 @@ from ..models import TrajectoryDetail, TrajectoryPublic
 from ..services import ROUND_DECIMALS, parse_mapping, parse_upload
 from ..state import StateDep
 from ..streaming import json_stream
+from ._route import JsonRoute
 
-router = APIRouter(tags=["trajectories"])
+router = APIRouter(tags=["trajectories"], route_class=JsonRoute)
 
 UPLOAD_BODY_LIMIT = MAX_BYTES + 5 * 1024 * 1024
 """Whole multipart body (the file plus the form overhead)."""
