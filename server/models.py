@@ -235,11 +235,11 @@ class JobCreate(BaseModel):
     robust: Literal["mean", "worst", "cvar"] = Field(
         default="mean", description="group only: minimise the weighted mean of the members' E_MC, the worst, "
                                          "or the CVaR (mean of the worst 1 - cvar_level fraction of members)")
-    cvar_level: float = Field(default=_OPT.cvar_level, gt=0.0, lt=1.0, description="group only: the CVaR level")
+    cvar_level: Number = Field(default=_OPT.cvar_level, gt=0.0, lt=1.0, description="group only: the CVaR level")
     start: Ref | None = None
     simulator: Ref | None = "vms"
-    weights: dict[str, float] | None = None
-    margin: float = Field(default=_OPT.margin, gt=0.0, le=1.0)
+    weights: dict[str, Number] | None = None
+    margin: Number = Field(default=_OPT.margin, gt=0.0, le=1.0)
     seed: int = Field(default=_OPT.seed, ge=0, le=2**31 - 1)
     method: Literal["global", "local"] = Field(
         default="global", description="global: differential evolution to convergence + polish; local: trust-constr "
@@ -247,7 +247,7 @@ class JobCreate(BaseModel):
     per_axis: bool = Field(
         default=True, description="the per-axis rule 'no axis worse than the start set' as the core decides by "
                                   "default (on when the start set is feasible); false turns it off")
-    per_axis_tolerance: float = Field(default=_OPT.no_worse_tolerance, ge=0.0, le=10.0,
+    per_axis_tolerance: Number = Field(default=_OPT.no_worse_tolerance, ge=0.0, le=10.0,
                                       description="each axis' RMS may reach (1 + this) x the start set's")
     min_fidelity: dict[AxisName, FidelityLevel] | None = Field(
         default=None, description="least fidelity class per axis, e.g. {\"surge\": \"medium\"}")
@@ -259,7 +259,7 @@ class JobCreate(BaseModel):
                             description="keep every cue: per axis the result's Sinacori gain K = |H(j1)| is at least "
                                         "cue_floor x the start set's (on by default); off, the result still lists "
                                         "the axes below it in cues_lost")
-    cue_floor: float = Field(default=_OPT.cue_floor, gt=0.0, le=1.0,
+    cue_floor: Number = Field(default=_OPT.cue_floor, gt=0.0, le=1.0,
                              description="the keep_cues floor, a fraction of the start set's K per axis")
     name: str | None = Field(default=None, max_length=200, description="name of the saved result parameter set")
     objective: Literal["emc", "perceived"] = Field(
@@ -268,7 +268,7 @@ class JobCreate(BaseModel):
     margins: list[float] | str | None = Field(
         default=None, description="tradeoff jobs: the travel margins, a list of fractions or start:stop:step "
                                   "(stop included), e.g. \"0.6:1.0:0.05\" (the default)")
-    duration_s: float | None = Field(default=None, ge=0.0, le=600.0, description="test jobs only")
+    duration_s: Number | None = Field(default=None, ge=0.0, le=600.0, description="test jobs only")
 
     def optimize_options(self) -> OptimizeOptions:
         """The request's :class:`OptimizeOptions` (a value the core refuses raises ValueError naming it)."""
