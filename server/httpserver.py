@@ -192,16 +192,9 @@ class GuardedH11Protocol(H11Protocol):
             return
         # too slow: answer 408 if the app has not answered yet, and close
         if not cycle.response_started:
-            status, headers, body = _refusal(
-                408, f"request body too slow: {self._body_bytes} bytes in {elapsed:.0f} s (at least "
-                     f"{self.min_body_rate // 1024} kB/s after the first {self.body_grace_s:g} s)")
-            try:
-                out = self.conn.send(h11.Response(status_code=status, headers=headers, reason=STATUS_PHRASES[status]))
-                out = (out or b"") + (self.conn.send(h11.Data(data=body)) or b"")
-                out += self.conn.send(h11.EndOfMessage()) or b""
-                self.transport.write(out)
-            except h11.LocalProtocolError:
-                pass
+            self._write_refusal(408, f"request body too slow: {self._body_bytes} bytes in {elapsed:.0f} s (at "
+                                     f"least {self.min_body_rate // 1024} kB/s after the first "
+                                     f"{self.body_grace_s:g} s)")
             cycle.response_started = True
             cycle.response_complete = True
         cycle.disconnected = True
@@ -233,16 +226,21 @@ class GuardedH11Protocol(H11Protocol):
 
     def send_400_response(self, msg: str) -> None:
         """A malformed request, or a head still incomplete past ``MAX_HEADER_BYTES``: JSON 400."""
-        status, headers, body = _refusal(400, f"invalid HTTP request (malformed, or its head larger than "
-                                              f"{self.max_header_bytes // 1024} kB)")
+        self._write_refusal(400, f"invalid HTTP request (malformed, or its head larger than "
+                                 f"{self.max_header_bytes // 1024} kB)")
+        self.transport.close()
+
+    def _write_refusal(self, status: int, detail: str) -> None:
+        """Answer ``status`` with :func:`_refusal`'s JSON, written by the protocol itself (no ASGI
+        task: the request never reached the app, or the app is still waiting on its body)."""
+        status, headers, body = _refusal(status, detail)
         try:
             out = self.conn.send(h11.Response(status_code=status, headers=headers, reason=STATUS_PHRASES[status]))
             out = (out or b"") + (self.conn.send(h11.Data(data=body)) or b"")
             out += self.conn.send(h11.EndOfMessage()) or b""
             self.transport.write(out)
         except h11.LocalProtocolError:
-            pass
-        self.transport.close()
+            pass  # a response was already begun on this connection: only closing is left
 
     def on_response_complete(self) -> None:
         super().on_response_complete()
