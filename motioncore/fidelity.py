@@ -103,9 +103,15 @@ def classify_kp(k: float, p: float, axis: str = "translation") -> str:
 
 
 def classify(gain: float, omega: float, axis: str = "translation", zeta: float = 0.7) -> str:
-    """Region ("high", "medium", "low") of a (G, Omega) point, tested in (G, Omega) space."""
-    if not math.isfinite(gain):
-        raise ValueError(f"gain must be finite, got {gain}")
+    """Region ("high", "medium", "low") of a (G, Omega) point, tested in (G, Omega) space.
+
+    The point must be one a parameter set can hold (what ``drive`` accepts): ``0 < gain <= 2``
+    (above 1 only with ``allow_gain_above_one``) and ``0 <= omega <= 20`` rad/s; else ``ValueError``."""
+    if not (math.isfinite(gain) and 0.0 < gain <= 2.0):
+        raise ValueError(f"gain = {gain:g} is outside (0, 2] (a parameter set's gain G; above 1 only with "
+                         "allow_gain_above_one)")
+    if not (math.isfinite(omega) and 0.0 <= omega <= 20.0):
+        raise ValueError(f"omega = {omega:g} rad/s is outside [0, 20] (a parameter set's washout frequency)")
     for level in ("high", "medium"):
         gb = boundary_gain(omega, axis, level, zeta)
         if gb is not None and gain >= gb:
