@@ -6,8 +6,10 @@ Kept import-light (no FastAPI, no viser): a spawned worker imports this module (
 ``cancel.is_set()`` asks whether to stop.  It returns ``{"status": "done"|"cancelled", "result":
 {...}}``; an exception marks the job failed with the exception's one-line message.
 
-An optimisation's ``result`` is ``OptimizationResult.to_dict()`` as the core made it; the job's
-status comes from the result's typed ``status`` (:data:`JOB_STATUS_OF_RESULT`).
+An optimisation's ``result`` is ``OptimizationResult.to_dict()`` as the core made it, with the
+user-facing ``labels`` and ``summary`` of :func:`motioncore.labels.labelled` (its progress items carry
+``worst_constraint_text``); the job's status comes from the result's typed ``status``
+(:data:`JOB_STATUS_OF_RESULT`).
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ import math
 import os
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, Protocol
+
+from motioncore.labels import labelled, worst_constraint_text
 
 __all__ = ["run_job", "watch_parent", "jsonable", "warm_up", "job_status_of", "JOB_KINDS", "TEST_JOB_KINDS"]
 
@@ -90,6 +94,14 @@ class _Reporter:
             self._last_poll = now
             self._cancelled = bool(self.cancel_flag.is_set())
         return self._cancelled
+
+
+def _worded(progress: Callable[[dict[str, Any]], None]) -> Callable[[dict[str, Any]], None]:
+    """The optimiser's progress items with the worst constraint also said in words."""
+    def report(item: dict[str, Any]) -> None:
+        progress({**item, "worst_constraint_text": worst_constraint_text(item.get("worst_constraint"))})
+
+    return report
 
 
 def run_job(job_id: str, kind: str, payload: dict[str, Any], channel: Channel, cancel: Flag) -> dict[str, Any]:
@@ -172,9 +184,9 @@ def _optimize(job_id: str, payload: dict[str, Any], rep: _Reporter) -> dict[str,
         if executor is not None:
             robust_kw["executor"] = executor
         res = optimize(target, sim, start=start, weights=mc.parse_weights(payload.get("weights")), options=options,
-                       progress=rep.progress, cancel=rep.cancelled,
+                       progress=_worded(rep.progress), cancel=rep.cancelled,
                        command=f"POST /api/jobs (job {job_id}) {payload.get('command', '')}".strip(), **robust_kw)
-    result = res.to_dict()
+    result = labelled(res.to_dict())  # user-facing labels for the internal names (motioncore.labels)
     if group is not None:
         result["executor"] = where  # where the members' evaluations ran (the server's Dask setting)
         tuning = payload["members"]
