@@ -33,7 +33,7 @@ import queue as queue_mod
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -125,14 +125,25 @@ class ProcessJobRunner:
     def started(self) -> bool:
         return self._manager is not None
 
-    def warm(self, timeout_s: float = 120.0) -> list[dict[str, Any]]:
+    def warm(self, timeout_s: float = 120.0, *, patience_s: float = 900.0) -> list[dict[str, Any]]:
         """Start the manager and every pool process now, and load the optimiser into each
         (:func:`server.jobs.worker.warm_up`: imports, numba caches, scipy), so that a user's first job
-        pays none of it.  Blocking; returns one ``{pid, warm_s}`` per process."""
+        pays none of it.  Blocking; returns one ``{pid, warm_s}`` per process.
+
+        A warm-up still running after ``timeout_s`` is said in the log (on a first start with an
+        empty numba cache every worker compiles the kernels, minutes on a busy machine) and waited
+        for up to ``patience_s`` in all (then ``TimeoutError``)."""
         m = self._ensure_manager()
         barrier = m.Barrier(self._max_workers)
         futs = [self.submit(worker.warm_up, barrier, 30.0) for _ in range(self._max_workers)]
-        return [f.result(timeout=timeout_s) for f in futs]
+        done, pending = wait(futs, timeout=timeout_s)
+        if pending:
+            log.info("the job workers are still warming after %.0f s: a first start compiles the numba kernels "
+                     "into the cache (once); jobs are accepted meanwhile and the first one waits for it", timeout_s)
+            done, pending = wait(futs, timeout=max(0.0, patience_s - timeout_s))
+            if pending:
+                raise TimeoutError(f"the job workers were not warm after {patience_s:.0f} s")
+        return [f.result() for f in futs]
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False, timeout: float = 5.0) -> None:
         pool, self._pool = self._pool, None
@@ -151,6 +162,13 @@ class ProcessJobRunner:
                 m.shutdown()
             except Exception:  # noqa: BLE001
                 pass
+
+
+def describe_error(e: BaseException) -> str:
+    """An exception in one line for the log: its message, or its type's name when it has none
+    (``TimeoutError()``, ``EOFError()``); the type is named beside a message too."""
+    msg = " ".join(str(e).split())
+    return f"{type(e).__name__}: {msg}" if msg else f"{type(e).__name__} (no message)"
 
 
 @dataclass
@@ -213,7 +231,7 @@ class JobManager:
                          ", ".join(f"pid {i['pid']} {i['warm_s']:.1f} s" for i in info))
             except Exception as e:  # noqa: BLE001 - jobs still run, only the first one is slower
                 if not self._stopping.is_set():
-                    log.warning("warming the job workers failed: %s", e)
+                    log.warning("warming the job workers failed: %s", describe_error(e))
             finally:
                 self._ready.set()
 
