@@ -207,6 +207,16 @@ def header_problems(header: Sequence[str], *, header_row: int = 1, missing_fix: 
 # table rules
 
 
+def rate_window_samples(n: int, dt: float, window_s: float) -> int:
+    """Samples in :func:`differentiate_rate`'s window: ``window_s / dt`` rounded to an odd count, at
+    least 5 and at most the ``n`` samples there are.  The window actually applied spans
+    ``(samples - 1) * dt`` (at 10 Hz a 0.05 s request is 5 samples: 0.4 s)."""
+    w = max(5, int(round(window_s / dt)) | 1)
+    if w > n:
+        w = n if n % 2 == 1 else n - 1
+    return w
+
+
 def differentiate_rate(time: FloatArray, rate: FloatArray, window_s: float = 0.05) -> FloatArray:
     """Angular acceleration from an angular-rate signal, with smoothing.
 
@@ -224,9 +234,7 @@ def differentiate_rate(time: FloatArray, rate: FloatArray, window_s: float = 0.0
 
     n = rate.size
     dt = float((time[-1] - time[0]) / (n - 1))
-    w = max(5, int(round(window_s / dt)) | 1)
-    if w > n:
-        w = n if n % 2 == 1 else n - 1
+    w = rate_window_samples(n, dt, window_s)
     if w < 3:
         return np.gradient(rate, dt)
     return np.asarray(savgol_filter(rate, w, min(2, w - 1), deriv=1, delta=dt, mode="interp"), dtype=np.float64)
@@ -400,7 +408,12 @@ def from_table(
             continue
         with np.errstate(all="ignore"):
             rates[j] = differentiate_rate(t, data[:, i] * factors[axis], rate_window_s)
-        warn.append(f"{axis} given as a rate; differentiated (Savitzky-Golay, {rate_window_s:g} s window)")
+        dt = float((t[-1] - t[0]) / (t.size - 1))
+        applied = rate_window_samples(t.size, dt, rate_window_s)
+        span = (applied - 1) * dt  # first to last sample of the fit
+        asked = "" if abs(span - rate_window_s) <= 1e-6 * rate_window_s else f"; {rate_window_s:g} s asked"
+        warn.append(f"{axis} given as a rate; differentiated (Savitzky-Golay, {span:.3g} s window: "
+                    f"{applied} samples{asked})")
         rate_bound = _bound(axis, max_accel_g, max_angular_accel_deg_s2)
         k = _first_over(rates[j], rate_bound) if rate_bound is not None else None
         if k is not None:

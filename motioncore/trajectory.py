@@ -90,6 +90,19 @@ def _hint(header: Header) -> str | None:
     return mapping_hint(preset) if preset is not None else None
 
 
+def _preset_first(err: TrajectoryError, header: Header | None) -> TrajectoryError:
+    """``err`` led by "not a canonical trajectory: read it with the preset" when the header is that
+    of a known log (:func:`recognise_log`): that is the fix, and the cell problems that follow are
+    only what reading a log as a trajectory gives."""
+    hint = _hint(header) if header is not None else None
+    if header is None or hint is None:
+        return err
+    lead = TrajectoryError("the file is not a canonical trajectory CSV", row=header.line, column=None, fix=hint)
+    rest = [p if p.fix != hint else TrajectoryError(p.problem, row=p.row, column=p.column, fix="the preset reads them")
+            for p in err.problems]
+    return TrajectoryError.combine([lead, *rest])
+
+
 def parse_trajectory(
     data: Source,
     *,
@@ -136,12 +149,17 @@ def parse_trajectory(
             raise
         combined = TrajectoryError.combine([*probs, e])  # what is wrong with the header too, in one message
     if combined is not None:  # raised outside the handler: no __context__ keeping the reader's frames
-        raise combined
+        raise _preset_first(combined, seen[0] if seen else None)
     head = table.header
     warn = [] if head.delimiter == "," else [f"columns are separated by {delimiter_name(head.delimiter)}, not commas"]
-    return from_table(list(head.cells), table.values, name=name, line_numbers=table.lines, warnings=warn,
-                      header_row=head.line, max_accel_g=max_accel_g, max_angular_accel_deg_s2=max_angular_accel_deg_s2,
-                      missing_fix=_hint(head), consume=True)
+    failed: TrajectoryError | None = None
+    try:
+        return from_table(list(head.cells), table.values, name=name, line_numbers=table.lines, warnings=warn,
+                          header_row=head.line, max_accel_g=max_accel_g,
+                          max_angular_accel_deg_s2=max_angular_accel_deg_s2, missing_fix=_hint(head), consume=True)
+    except TrajectoryError as e:
+        failed = e
+    raise _preset_first(failed, head)
 
 
 def read_trajectory(

@@ -10,7 +10,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    StrictBool,
+)
 
 from motioncore.options import OptimizeOptions
 
@@ -53,6 +61,14 @@ def _plain_name(v: str) -> str:
     return v
 
 
+def shown_figure(v: float) -> float:
+    return float(f"{v:.10g}") if math.isfinite(v) else v
+
+
+Figure = Annotated[float, PlainSerializer(shown_figure, return_type=float)]
+"""A measured float answered to 10 significant digits: a duration or rate computed from samples
+(``852.7000000001939`` s, ``9.999999999997726`` Hz) reads ``852.7`` and ``10.0``; what is stored keeps
+every digit."""
 Number = Annotated[float, BeforeValidator(_not_nan)]
 """A float whose NaN is refused as "not a number" before any bound is checked."""
 Name = Annotated[str, AfterValidator(_plain_name)]
@@ -76,8 +92,8 @@ class TrajectoryPublic(BaseModel):
     name: str
     filename: str
     created: float
-    duration_s: float
-    rate_hz: float
+    duration_s: Figure
+    rate_hz: Figure
     n: int
     channels: list[str]
     warnings: list[str]
@@ -188,8 +204,8 @@ class GroupMemberPublic(BaseModel):
     filename: str
     held_out: bool
     weight: float
-    duration_s: float
-    rate_hz: float
+    duration_s: Figure
+    rate_hz: Figure
     n: int
 
 

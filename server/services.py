@@ -24,6 +24,7 @@ from motioncore.metrics import LEGS
 from motioncore.perception import PerceptionConfig
 
 from .apierror import ApiInvalid, ApiNotFound
+from .models import shown_figure
 from .param_meta import parameter_set_from_dict
 from .store import NotFound, Store
 
@@ -217,6 +218,7 @@ class Services:
         for a in mc.AXES:
             series["heave_plus_g" if a == "heave" else a] = s[a] + mc.G0 if a == "heave" else s[a]
         out: dict[str, Any] = meta.to_dict()
+        out["duration_s"], out["rate_hz"] = shown_figure(out["duration_s"]), shown_figure(out["rate_hz"])
         out["series"] = series
         out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
                         "heave": "heave_plus_g is A_heave + g (0 at rest)"}

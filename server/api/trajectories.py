@@ -45,7 +45,8 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
                             mapping: Annotated[str | None, Form(max_length=100_000,
                                                description="preset (jsbsim, flightgear) or mapping JSON")] = None,
                             ) -> dict[str, Any]:
-    """Upload a canonical CSV (or a foreign log with ``mapping``); nothing is stored if it fails."""
+    """Upload a canonical CSV (or a foreign log with ``mapping``); nothing is stored if it fails.  A
+    name already shown by a stored trajectory gets a number: ``shuttle (2)``."""
     # the multipart parser has already spooled the file (to disk past 1 MB): measure it there and hand
     # the file object to the parser, which reads it in blocks — no copy of the upload in memory
     size = await run_in_threadpool(_spooled_size, file.file)
@@ -58,6 +59,7 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     nm = (name or "").strip() or stem or "trajectory"
     valid_name(nm, "name" if (name or "").strip() else "name (taken from the file name; give name)")
     mp = parse_mapping(mapping)
+    nm = await run_in_threadpool(_name_apart, st.store, nm)
     traj: Any = None
     fault: BaseException | None = None
     try:
@@ -72,6 +74,18 @@ async def upload_trajectory(st: StateDep, file: Annotated[UploadFile, File(descr
     if fault is not None:
         raise fault
     return meta.to_dict()
+
+
+def _name_apart(store: Any, name: str) -> str:
+    """``name``, or when a stored trajectory is already shown under it (the same file uploaded again)
+    the first free ``name (2)``, ``name (3)``, ...: two trajectories never read the same in a list."""
+    taken = {m.name for m in store.list_trajectories()}
+    if name not in taken:
+        return name
+    k = 2
+    while f"{name} ({k})" in taken:
+        k += 1
+    return f"{name} ({k})"
 
 
 @router.get("/trajectories/{tid}", response_model=TrajectoryDetail)
