@@ -884,7 +884,7 @@ def cmd_optimize_batch(args: argparse.Namespace) -> int:
 def _add_optimize_batch_parser(sub: Any) -> None:
     b = sub.add_parser("optimize-batch", help="tune every trajectory of a directory on its own; a summary table")
     b.add_argument("source", metavar="DIR_OR_GROUP",
-                   help="a directory of trajectory CSVs (product section 3), or a group's name or id in --data-dir "
+                   help="a directory of trajectory CSVs (docs/formats.md), or a group's name or id in --data-dir "
                         "(every member, tuning and held out, tuned on its own)")
     b.add_argument("--out", required=True, metavar="DIR",
                    help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")

@@ -343,3 +343,26 @@ def test_the_accel_table_written_over_the_read_table_is_the_same(order: list[int
     b = from_table(header, rows, consume=True)
     assert np.array_equal(a.accel, b.accel) and np.array_equal(a.time, b.time) and a.warnings == b.warnings
     assert b.accel.flags.c_contiguous and b.accel.shape == (n, 6)
+
+
+def test_the_format_page_examples_read() -> None:
+    """docs/formats.md's examples are what the readers accept: the trajectory CSV, the mapping (on the
+    FlightGear sample), the parameter set and the simulator."""
+    import json
+    import re
+
+    import motioncore as mc
+    from motioncore.importers import load_mapping
+
+    repo = Path(__file__).resolve().parent.parent
+    page = (repo / "docs" / "formats.md").read_text(encoding="utf-8")
+    csv_block = re.search(r"```\n(time \[s\],.*?)```", page, re.S)
+    assert csv_block is not None
+    rows = csv_block.group(1).splitlines()
+    t = [f"{0.01 * i:.2f}" for i in range(300)]
+    text = rows[0] + "\n" + "".join(f"{x},{rows[1].split(',', 1)[1]}\n" for x in t)
+    assert mc.parse_trajectory(text).n == 300
+    mapping, pset, sim = (json.loads(b) for b in re.findall(r"```json\n(.*?)```", page, re.S))
+    assert mc.read_trajectory(repo / "tests" / "data" / "flightgear_log.csv", mapping=load_mapping(mapping)).n > 100
+    assert mc.ParameterSet.from_dict(pset).gains == (0.6,) * 6
+    assert mc.Simulator.from_dict(sim).name == "vms"
