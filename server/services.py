@@ -22,6 +22,7 @@ from motioncore.metrics import LEGS
 from motioncore.perception import PerceptionConfig
 
 from .apierror import ApiInvalid, ApiNotFound
+from .models import shown_figure
 from .store import NotFound, Store
 
 __all__ = ["TrajectoryCache", "Services", "decimate_minmax", "decimate_indices"]
@@ -214,6 +215,7 @@ class Services:
         for a in mc.AXES:
             series["heave_plus_g" if a == "heave" else a] = s[a] + mc.G0 if a == "heave" else s[a]
         out: dict[str, Any] = meta.to_dict()
+        out["duration_s"], out["rate_hz"] = shown_figure(out["duration_s"]), shown_figure(out["rate_hz"])
         out["series"] = series
         out["units"] = {"time": "s", "translational": "m/s^2", "rotational": "rad/s^2",
                         "heave": "heave_plus_g is A_heave + g (0 at rest)"}

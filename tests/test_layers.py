@@ -55,14 +55,6 @@ PACKAGES = ("server", "motioncore")
 MAX_PY_LINES = 600
 MAX_JS_LINES = 500
 
-_SPLIT_IN_PARALLEL = {
-    # split by other helpers of issue 22 at the same time as this test was written; the lead empties
-    # this set when their branches are merged (then every file obeys the limits)
-    "motioncore/csvio.py",
-    "motioncore/params.py",
-}
-
-
 def _module_name(path: Path, root: Path) -> str:
     parts = list(path.relative_to(root).with_suffix("").parts)
     if parts[-1] == "__init__":
@@ -207,7 +199,7 @@ def _too_long(root: Path = ROOT) -> list[str]:
     for p, limit in sorted(files):
         rel = p.relative_to(root).as_posix()
         n = len(p.read_text(encoding="utf-8").splitlines())
-        if n > limit and rel not in _SPLIT_IN_PARALLEL:
+        if n > limit:
             found.append(f"{rel}: {n} lines (limit {limit})")
     return found
 
@@ -228,11 +220,6 @@ def test_the_size_rule_sees_a_long_file(tmp_path: Path) -> None:
     (tmp_path / "web" / "long.js").write_text("x;\n" * (MAX_JS_LINES + 1))
     assert _too_long(tmp_path) == [f"motioncore/long.py: {MAX_PY_LINES + 1} lines (limit {MAX_PY_LINES})",
                                    f"web/long.js: {MAX_JS_LINES + 1} lines (limit {MAX_JS_LINES})"]
-
-
-def test_the_split_in_parallel_files_exist() -> None:
-    """The exemptions name real files (a typo would exempt nothing and hide a long file)."""
-    assert [f for f in sorted(_SPLIT_IN_PARALLEL) if not (ROOT / f).is_file()] == []
 
 
 _ENV_NAME = re.compile(r"(MOTIONTUNE_[A-Z0-9_]+|DASK_SCHEDULER)")

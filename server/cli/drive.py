@@ -10,9 +10,9 @@ from ._common import UsageError, add_input_options, json_line, load_inputs, load
 
 def register(sub: Any) -> None:
     d = sub.add_parser("drive", help="drive a trajectory with a parameter set and print its metrics")
-    d.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+    d.add_argument("trajectory", help="trajectory CSV (docs/formats.md), or a foreign log with --mapping")
     add_input_options(d)
-    d.add_argument("--params", required=True, help="parameter set JSON (product section 4)")
+    d.add_argument("--params", required=True, help="parameter set JSON (docs/formats.md)")
     d.add_argument("--pure-filter", action="store_true",
                    help="tilt, coordination, limiter and pilot offset off: each axis is exactly the paper's filter")
     d.add_argument("--out", default=None, help="write the time histories (run, then settling tail) to this CSV")

@@ -13,7 +13,7 @@ def register(sub: Any) -> None:
     from motioncore.units import UNIT_SYSTEMS
 
     o = sub.add_parser("omct", help="Objective Motion Cueing Test: the ten frequency responses of a parameter set")
-    o.add_argument("--params", required=True, help="parameter set JSON (product section 4)")
+    o.add_argument("--params", required=True, help="parameter set JSON (docs/formats.md)")
     o.add_argument("--simulator", default="vms", help=f"shipped name ({shipped_simulators()}) or a simulator JSON (default vms)")
     o.add_argument("--criteria", default=None,
                    help="criterion bands: a JSON file (docs/omct.md) or a shipped name (example-illustrative, an "

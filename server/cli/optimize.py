@@ -34,7 +34,7 @@ from ._search import (
 def register(sub: Any) -> None:
     d = sub.add_parser("optimize", help="find the best parameter set under the travel limits")
     d.add_argument("trajectory", nargs="*",
-                   help="trajectory CSV (product section 3), or a foreign log with --mapping; two or more: "
+                   help="trajectory CSV (docs/formats.md), or a foreign log with --mapping; two or more: "
                         "a family, one set tuned for all of them (--robust); none with --group")
     add_input_options(d)
     d.add_argument("--start", default=None,

@@ -14,7 +14,7 @@ from ._search import add_search_options, options_from_args
 
 def register(sub: Any) -> None:
     t = sub.add_parser("tradeoff", help="the fidelity-margin curve: the optimum at a sweep of travel margins")
-    t.add_argument("trajectory", help="trajectory CSV (product section 3), or a foreign log with --mapping")
+    t.add_argument("trajectory", help="trajectory CSV (docs/formats.md), or a foreign log with --mapping")
     t.add_argument("--start", required=True, help="the user's parameter set JSON (start and per-axis reference)")
     t.add_argument("--simulator", default="vms", help=f"shipped name ({shipped_simulators()}) or a simulator JSON "
                                                      "(default vms)")
