@@ -91,7 +91,8 @@ export class OptimizePanel {
     this._progress(p.fraction);
     const parts = [`iteration ${p.iteration ?? "–"}`, `evaluations ${p.evaluations ?? "–"}`];
     if (p.best_emc !== undefined && p.best_emc !== null) parts.push(`best E_MC ${fmt(p.best_emc, 4)}`);
-    if (p.worst_constraint !== undefined && p.worst_constraint !== null) parts.push(`worst constraint ${fmt(p.worst_constraint, 3)}`);
+    if (p.worst_constraint_text) parts.push(p.worst_constraint_text);
+    else if (p.worst_constraint !== undefined && p.worst_constraint !== null) parts.push(`worst constraint ${fmt(p.worst_constraint, 3)}`);
     this._status(`running · ${parts.join(" · ")}`);
   }
 
@@ -174,6 +175,7 @@ export class OptimizePanel {
     const rule = r.rules?.no_worse;
     const minFid = r.rules?.min_fidelity ?? {};
     const bounds = r.at_bounds ?? [];
+    const boundLabels = r.labels?.at_bounds ?? bounds;   // user-facing words (motioncore.labels), names in the title
     const cuesLost = r.cues_lost ?? [];
     const cueRule = r.rules?.keep_cues;
     const floor = cueRule?.cue_floor ?? 0.5;
@@ -197,10 +199,10 @@ export class OptimizePanel {
           cuesLost.map((a) => `<code class="chip" title="K ${fmt(r.cues?.[a]?.k, 3)}, start ${fmt(r.cues?.[a]?.k_start, 3)}">${esc(a)} ${fmt((r.cues?.[a]?.k_ratio ?? NaN) * 100, 3)} %</code>`).join(" ")
         : `every cue kept (K ≥ ${fmt(floor * 100, 3)} % of the start set's${cueRule?.active ? "" : "; rule off"})`}</div>` +
       `<div class="res-bounds">${bounds.length
-        ? `<span class="flag">⚑</span> at a search bound: ${bounds.map((b) => `<code class="chip">${esc(b)}</code>`).join(" ")}`
+        ? `<span class="flag">⚑</span> at a search bound: ${bounds.map((b, i) => `<code class="chip" title="${esc(b)}">${esc(boundLabels[i] ?? b)}</code>`).join(" ")}`
         : "no parameter at a search bound"}</div>` +
       (viol ? `<ul class="res-viol">${viol}</ul>` : "") +
-      (r.message && !["converged", "max_iterations"].includes(r.status) ? `<div class="muted res-msg">${esc(r.message)}</div>` : "");
+      ((r.summary ?? r.message) && !["converged", "max_iterations"].includes(r.status) ? `<div class="muted res-msg">${esc(r.summary ?? r.message)}</div>` : "");
     el.hidden = false;
   }
 
