@@ -1,14 +1,15 @@
 """Errors at the boundary: input validation helpers and JSON answers for every failure.
 
 - the one handler of the error tree (:mod:`server.apierror`): every ``ApiError`` — and the store's
-  ``NotFound``, translated here and nowhere else — answers ``{"detail": ...}`` with its status and
+  refusals (``NotFound`` 404, ``Conflict`` 409), translated here and nowhere else — answers ``{"detail": ...}`` with its status and
   headers; request-validation errors and ``HTTPException`` answer the same shape.
 - ``valid_id`` / ``valid_job_id``: ids and job numbers checked before they reach the store
   (length, printable characters, no lone surrogates; job numbers ASCII digits within SQLite's
   integer range), so a strange id is a 404/422, never a 500.
 - ``check_json_depth``: a JSON text nested deeper than ``MAX_JSON_DEPTH`` is refused before it is
   parsed (Python's parser would recurse); the depth is counted by vectorised byte operations
-  (``json_depth``), and ``JsonDepthMiddleware`` runs the checks of a large body in a thread.
+  (``json_depth``), and ``JsonDepthMiddleware`` reads at most a few large bodies at once and checks
+  and parses each in a thread.
 - ``StorageError`` handling: SQLite / OS errors from the store become ``{"detail": ...}`` with 507
   (disk full), 503 (read-only or locked data directory) or 500, and a line in the log.
 - a last-resort handler turns any other exception into a JSON 500.
@@ -18,24 +19,26 @@ from __future__ import annotations
 
 import asyncio
 import errno
+import json
 import logging
 import re
 import sqlite3
 import unicodedata
 from typing import Any
 
+import msgspec
 import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from .apierror import ApiError, ApiInvalid, ApiNotFound
-from .store import NotFound
+from .apierror import ApiConflict, ApiError, ApiInvalid, ApiNotFound
+from .store import Conflict, NotFound, StoreError, disk_full
 
 __all__ = ["valid_id", "valid_job_id", "check_json_depth", "storage_status", "storage_message", "api_error_of",
            "error_response", "install_error_handlers", "MAX_ID_LEN", "MAX_JSON_DEPTH", "JsonDepthMiddleware",
-           "json_depth", "check_json_body", "lone_surrogate_escape", "name_problem", "valid_name"]
+           "json_depth", "check_json_body", "check_and_parse_json", "PARSED_JSON_KEY", "lone_surrogate_escape", "name_problem", "valid_name"]
 
 log = logging.getLogger("motiontune")
 
@@ -137,17 +140,14 @@ def check_json_depth(text: str | bytes, limit: int = MAX_JSON_DEPTH, what: str =
 # --------------------------------------------------------------------------------------------
 def storage_status(exc: BaseException) -> int | None:
     """HTTP status of a storage failure (507 full, 503 read-only / busy, 500 other), None if not one."""
+    if disk_full(exc):
+        return 507
     if isinstance(exc, OSError):
-        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            return 507
         if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
             return 503
         return 500
     if isinstance(exc, sqlite3.Error):
         msg = str(exc).lower()
-        code = getattr(exc, "sqlite_errorcode", None)
-        if "full" in msg or code == sqlite3.SQLITE_FULL:
-            return 507
         if "readonly" in msg or "read-only" in msg or "locked" in msg or "busy" in msg:
             return 503
         return 500
@@ -193,19 +193,64 @@ def check_json_body(body: bytes, limit: int = MAX_JSON_DEPTH) -> None:
         raise ApiInvalid(f"request body: {lone!r} is not valid text (a lone surrogate)")
 
 
+PARSED_JSON_KEY = "motiontune.json"
+"""Where :class:`JsonDepthMiddleware` leaves a large body it has parsed (the ASGI scope), for
+:class:`server.api._route.JsonRoute` to use instead of parsing it again on the event loop."""
+
+
+def check_and_parse_json(body: bytes, limit: int = MAX_JSON_DEPTH) -> Any:
+    """:func:`check_json_body`, then the body parsed (msgspec's compiled reader; what it refuses but
+    Python's accepts, ``NaN`` or integers past 64 bits, by ``json.loads``).  Malformed JSON gives
+    ``_UNPARSED``: the route then raises the same 422 it always did."""
+    check_json_body(body, limit)
+    try:
+        return msgspec.json.decode(body)
+    except (msgspec.DecodeError, RecursionError):
+        try:
+            return json.loads(body)
+        except ValueError:
+            return _UNPARSED
+
+
+_UNPARSED = object()
+
+
 class JsonDepthMiddleware:
     """Refuse a JSON request body nested deeper than ``MAX_JSON_DEPTH``, or with a lone surrogate,
     with a 422, before FastAPI parses it.
 
     Only JSON bodies (a JSON Content-Type, or none) are buffered here; ``BodyLimit`` bounds them to
-    1 MB wherever they arrive.  Bodies over ``OFFLOOP_BYTES`` are checked in a worker thread, so the
-    event loop goes on serving other requests meanwhile."""
+    1 MB wherever they arrive.  A body over ``OFFLOOP_BYTES`` (declared, or sent chunked) is read only
+    while it holds one of ``LARGE_BODY_SLOTS``; until then the server does not read it (uvicorn's
+    flow control leaves it in the socket, and the body-rate clock of
+    :class:`server.httpserver.GuardedH11Protocol` does not run for a paused read), so however many
+    arrive at once the event loop reads and parses at most that many.  The checks and the parse of
+    such a body run in a worker thread; the parsed value is left in the scope under
+    ``PARSED_JSON_KEY``.  (The parsers hold the GIL, so a thread alone would not free the loop: the
+    slots bound how much of its time large bodies take.)"""
 
     OFFLOOP_BYTES = 64 * 1024
+    LARGE_BODY_SLOTS = 2
+    _slots: asyncio.Semaphore | None = None
+    _slots_loop: asyncio.AbstractEventLoop | None = None
 
     def __init__(self, app: Any, limit: int = MAX_JSON_DEPTH) -> None:
         self.app = app
         self.limit = limit
+
+    def _large_slot(self) -> asyncio.Semaphore:
+        loop = asyncio.get_running_loop()
+        if self._slots is None or self._slots_loop is not loop:
+            self._slots, self._slots_loop = asyncio.Semaphore(self.LARGE_BODY_SLOTS), loop
+        return self._slots
+
+    def _is_large(self, scope: Any) -> bool:
+        for k, v in scope.get("headers", ()):
+            if k == b"content-length":
+                return not (v.isdigit() and int(v) <= self.OFFLOOP_BYTES)
+            if k == b"transfer-encoding":
+                return True
+        return False
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http" or scope.get("method") in ("GET", "HEAD", "OPTIONS", "DELETE"):
@@ -218,29 +263,29 @@ class JsonDepthMiddleware:
         if ctype and b"json" not in ctype:  # FastAPI reads a body without Content-Type as JSON too
             await self.app(scope, receive, send)
             return
-        messages: list[Any] = []
-        body = bytearray()
-        while True:
-            try:
-                msg = await receive()
-            except StarletteHTTPException as e:  # BodyLimit: the body is past its bound
-                await JSONResponse({"detail": e.detail}, status_code=e.status_code)(scope, receive, send)
+        if self._is_large(scope):
+            async with self._large_slot():
+                got = await self._read(scope, receive, send)
+                if got is None:
+                    return
+                messages, data = got
+                try:
+                    parsed = await asyncio.to_thread(check_and_parse_json, data, self.limit)
+                except ApiError as e:
+                    await error_response(e)(scope, receive, send)
+                    return
+            if parsed is not _UNPARSED:
+                scope[PARSED_JSON_KEY] = parsed
+        else:
+            got = await self._read(scope, receive, send)
+            if got is None:
                 return
-            messages.append(msg)
-            if msg["type"] != "http.request":
-                break
-            body += msg.get("body", b"")
-            if not msg.get("more_body", False):
-                break
-        data = bytes(body)
-        try:
-            if len(data) > self.OFFLOOP_BYTES:
-                await asyncio.to_thread(check_json_body, data, self.limit)
-            else:
+            messages, data = got
+            try:
                 check_json_body(data, self.limit)
-        except ApiError as e:
-            await error_response(e)(scope, receive, send)
-            return
+            except ApiError as e:
+                await error_response(e)(scope, receive, send)
+                return
         it = iter(messages)
 
         async def replay() -> Any:
@@ -251,15 +296,37 @@ class JsonDepthMiddleware:
 
         await self.app(scope, replay, send)
 
+    @staticmethod
+    async def _read(scope: Any, receive: Any, send: Any) -> tuple[list[Any], bytes] | None:
+        """The body's messages and bytes; None when it was refused here (past ``BodyLimit``'s bound)."""
+        messages: list[Any] = []
+        body = bytearray()
+        while True:
+            try:
+                msg = await receive()
+            except StarletteHTTPException as e:  # BodyLimit: the body is past its bound
+                await JSONResponse({"detail": e.detail}, status_code=e.status_code)(scope, receive, send)
+                return None
+            messages.append(msg)
+            if msg["type"] != "http.request":
+                break
+            body += msg.get("body", b"")
+            if not msg.get("more_body", False):
+                break
+        return messages, bytes(body)
+
 
 # --------------------------------------------------------------------------------------------
 def api_error_of(exc: Exception) -> ApiError:
-    """The ``ApiError`` an exception answers as: itself, or the store's ``NotFound`` (its message
-    names the kind and the id, ``"trajectory 'x' not found"``) as ``ApiNotFound``."""
+    """The ``ApiError`` an exception answers as: itself, or a refusal of the store: ``NotFound`` (its
+    message names the kind and the id, ``"trajectory 'x' not found"``, after the request field when a
+    caller named one) as ``ApiNotFound``, ``Conflict`` as ``ApiConflict``."""
     if isinstance(exc, ApiError):
         return exc
     if isinstance(exc, NotFound):
         return ApiNotFound(str(exc))
+    if isinstance(exc, Conflict):
+        return ApiConflict(str(exc))
     raise TypeError(f"not an API error: {type(exc).__name__}")
 
 
@@ -268,7 +335,7 @@ def error_response(exc: ApiError) -> JSONResponse:
 
 
 async def _api_error(request: Request, exc: Exception) -> JSONResponse:
-    """The one handler of the error tree (registered for ``ApiError`` and the store's ``NotFound``)."""
+    """The one handler of the error tree (registered for ``ApiError`` and the store's ``StoreError``)."""
     return error_response(api_error_of(exc))
 
 
@@ -315,7 +382,7 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 def install_error_handlers(app: FastAPI) -> None:
     """Every error answers ``{"detail": "one line"}``."""
     app.add_exception_handler(ApiError, _api_error)
-    app.add_exception_handler(NotFound, _api_error)
+    app.add_exception_handler(StoreError, _api_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(sqlite3.Error, _storage_error)

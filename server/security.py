@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hmac
 import ipaddress
-import os
 from collections.abc import Iterable
 from urllib.parse import quote, unquote, unquote_to_bytes, urlsplit
 
@@ -40,7 +39,7 @@ from starlette.responses import HTMLResponse, JSONResponse, RedirectResponse, Re
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 __all__ = ["TokenMiddleware", "BodyLimit", "SameOriginMiddleware", "COOKIE_NAME", "MIN_EXPOSED_TOKEN_LEN",
-           "check_token", "csp_for", "allowed_hosts_from_env", "REFUSAL_HEADERS", "JSON_BODY_LIMIT", "is_json_body"]
+           "check_token", "csp_for", "REFUSAL_HEADERS", "JSON_BODY_LIMIT", "is_json_body"]
 
 COOKIE_NAME = "motiontune_token"
 MIN_EXPOSED_TOKEN_LEN = 16
@@ -73,9 +72,10 @@ def _same_origin_path(path: str) -> str:
 
 
 class TokenMiddleware:
-    def __init__(self, app: ASGIApp, token: str) -> None:
+    def __init__(self, app: ASGIApp, token: str, open_get: frozenset[str] = frozenset()) -> None:
         self.app = app
         self._token = token.encode("utf-8")
+        self._open_get = open_get   # exact paths a GET/HEAD may read without the token (the live watch)
 
     def _ok(self, candidate: bytes | None) -> bool:
         return candidate is not None and hmac.compare_digest(candidate, self._token)
@@ -92,7 +92,9 @@ class TokenMiddleware:
             elif k == b"cookie":
                 cookie_header += (b"; " if cookie_header else b"") + v
         cookie = _cookie(cookie_header, COOKIE_NAME)
-        if self._ok(bearer) or self._ok(cookie):
+        if self._ok(bearer) or self._ok(cookie) or (
+                scope["type"] == "http" and scope.get("method") in ("GET", "HEAD")
+                and scope.get("path") in self._open_get):
             await self.app(scope, receive, send)
             return
         path: str = scope.get("path", "/")
@@ -192,11 +194,6 @@ def csp_for(path: str) -> str:
     if path.startswith("/api/") or path == "/openapi.json":
         return _API_CSP
     return _DASHBOARD_CSP
-
-
-def allowed_hosts_from_env() -> list[str]:
-    raw = os.environ.get("MOTIONTUNE_ALLOWED_HOSTS", "")
-    return [h.strip() for h in raw.split(",") if h.strip()]
 
 
 def _norm_host(name: str) -> str:

@@ -18,11 +18,13 @@ import httpx
 import numpy as np
 import pytest
 from mt_server import csv_bytes
+from mt_testutil import timeout_factor
 
 import motioncore as mc
 from motioncore.trajectory import parse_trajectory
 from server.app import create_app
 from server.jobs.manager import ProcessJobRunner
+from server.settings import Settings
 
 
 class ThreadJobRunner:
@@ -51,7 +53,7 @@ class InProcessAPI:
     sync API may hold an event loop in the main thread), called synchronously."""
 
     def __init__(self, data_dir: Path) -> None:
-        self.app = create_app(data_dir, viewer=False, warm_up=False, test_jobs=True)
+        self.app = create_app(Settings.from_env(data_dir=data_dir, viewer=False, warm_up=False, test_jobs=True))
         self.loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self.loop.run_forever, name="mt-test-asgi", daemon=True)
         self._thread.start()
@@ -138,7 +140,7 @@ def test_an_optimisation_job_runs_in_the_thread_runner(api: InProcessAPI, small:
                                     "simulator": "vms", "margin": 0.9, "seed": 3, "method": "local"})
     assert r.status_code == 202, r.text
     jid = r.json()["id"]
-    deadline = time.monotonic() + 600   # a ceiling only: the loop ends when the job does
+    deadline = time.monotonic() + 600 * timeout_factor()   # a ceiling only: the loop ends when the job does
     while (job := api.get(f"/api/jobs/{jid}").json())["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, job
         time.sleep(0.05)

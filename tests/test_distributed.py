@@ -12,12 +12,12 @@ import os
 import socket
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from mt_testutil import timeout_factor
 
 pytest.importorskip("distributed")
 
@@ -43,9 +43,9 @@ OPT = {"population": 8, "generations": 4, "seed": 3, "margin": 0.9}
 
 
 @pytest.fixture(scope="module")
-def client() -> Iterator[Any]:
-    with md.cluster(workers=2) as c:
-        yield c
+def client(dask_client: Any) -> Any:
+    """The session's cluster of two local worker processes (tests/conftest.py)."""
+    return dask_client
 
 
 def _comparable(res: mc.OptimizationResult) -> dict[str, Any]:
@@ -58,7 +58,7 @@ def test_motioncore_imports_without_dask() -> None:
     code = ("import sys; sys.modules['dask'] = None; sys.modules['distributed'] = None\n"
             "import motioncore, motioncore.distributed as md\n"
             "try:\n    md.cluster(workers=1).__enter__()\nexcept ImportError as e:\n    print(e)\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120 * timeout_factor())
     assert p.returncode == 0, p.stderr
     assert "'dask' extra" in p.stdout
 

@@ -3,8 +3,10 @@ invariants, convergence and the paper's illustrative example."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,11 +110,18 @@ def _assert_matches_twin(fast: mc.DriveResult, ref: mc.DriveResult) -> None:
                                 f"{tol[k]:.3e} that rounding and the limiter's slopes explain")
 
 
+@functools.cache
+def _reference_of(seed: int) -> mc.DriveResult:
+    """The plain-Python twin's drive of case ``seed``, computed once per session (it is deterministic and
+    costs seconds; two tests compare against case 7)."""
+    return reference_drive(*_random_case(seed))
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_compiled_matches_reference(seed: int) -> None:
     traj, ps, sim = _random_case(seed)
     fast = mc.drive(traj, ps, sim)
-    ref = reference_drive(traj, ps, sim)
+    ref = _reference_of(seed)
     _assert_matches_twin(fast, ref)
     assert (fast.leg_length.shape[0] == fast.time.size) == (sim.hexapod is not None)
     # deterministic: the same call again in this process gives the same bits
@@ -126,7 +135,7 @@ def test_twin_tolerance_is_no_looser_than_the_limiter_explains() -> None:
     what a 1e-6 error in an acceleration would need (the bound is a local slope, not a blanket)."""
     traj, ps, sim = _random_case(7)   # the operational case whose braking law amplifies most
     fast = mc.drive(traj, ps, sim)
-    ref = reference_drive(traj, ps, sim)
+    ref = _reference_of(7)
     bound = _limiter_gain_bound(fast, ref)
     limited = (ref.limiter_flags & (FLAG_POSITION | FLAG_VELOCITY)).any(axis=1)
     assert np.all(bound[~limited] == 0.0) and limited.any()
@@ -367,3 +376,36 @@ def test_max_tilt_may_reach_but_not_exceed_the_rotational_limit() -> None:
     replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim))
     with pytest.raises(ValueError, match="tilt.surge.max_tilt_rad"):
         replace(VMS, tilt_surge=replace(VMS.tilt_surge, max_tilt_rad=lim * 1.01))
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_reused_output_buffers_give_the_twins_result(seed: int) -> None:
+    """drive(..., out=DriveBuffers()) on buffers grown by a longer, different drive (stale data in
+    them) still matches the twin, and the result's histories are views into the buffers (no copy)."""
+    traj, ps, sim = _random_case(seed)
+    bufs = mc.DriveBuffers()
+    long_traj = mc.Trajectory(np.arange(4000) * 0.01, rest(np.arange(4000) * 0.01) + 1.0)
+    mc.drive(long_traj, mc.ParameterSet.uniform(0.9, 0.2), HEXAPOD, out=bufs)   # 7 rows: legs too
+    fast = mc.drive(traj, ps, sim, out=bufs)
+    _assert_matches_twin(fast, reference_drive(traj, ps, sim))
+    assert fast.tilt_pitch.flags.c_contiguous and np.shares_memory(fast.position, bufs._block)
+    # the documented hazard: the next drive with the same buffers overwrites this result
+    before = fast.position.copy()
+    mc.drive(traj, mc.ParameterSet.uniform(0.3, 1.5), sim, out=bufs)
+    assert not np.array_equal(fast.position, before)
+
+
+def test_kernel_cache_is_keyed_on_every_kernel_file(tmp_path: Path) -> None:
+    """numba keys a cached function on its own file only; the drive's locators add a digest of every
+    kernel file, so an edit of ``_step.py`` alone recompiles ``_kernel.run`` that inlines it."""
+    from motioncore.drive import _cache, _kernel, _step
+
+    for fn in (_kernel.run, _step._step):
+        assert isinstance(fn._cache._impl._locator, (_cache.DriveInTreeLocator, _cache.DriveUserProvidedLocator))
+    for name in ("_step.py", "_kernel.py"):
+        (tmp_path / name).write_text("x = 1\n")
+    before = _cache.sources_digest(tmp_path)
+    (tmp_path / "_step.py").write_text("x = 2\n")
+    assert _cache.sources_digest(tmp_path) != before
+    stamp = _kernel.run._cache._impl._locator.get_source_stamp()
+    assert stamp[1] == _cache.sources_digest()

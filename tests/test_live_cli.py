@@ -1,5 +1,6 @@
-"""The `live` and `base-emulator` commands: bad arguments exit 2 naming the option; a replayed trajectory
-runs through a real live process into a real emulator and parks (exit 0, JSON summary on stdout)."""
+"""The `live` and `base-emulator` commands: bad arguments exit 2 naming the option (``main`` in this
+process); a replayed trajectory runs through a real live process into a real emulator and parks (exit 0,
+JSON summary on stdout)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ import json
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mt_testutil import run_cli
 
 import motioncore as mc
 
@@ -39,11 +42,12 @@ def test_bad_arguments_exit_2_naming_the_option(swap: dict[str, str], words: str
     opts = {"--input": "fgnetfdm://127.0.0.1:5599", "--output": "mbe://127.0.0.1:7000",
             "--params": str(tmp_path / "set.json"), "--simulator": "vms", "--rate": "100"}
     opts.update(swap)
-    p = _run("live", *[x for kv in opts.items() for x in kv])
+    p = run_cli("live", *[x for kv in opts.items() for x in kv])   # in this process: refused before it starts
     assert p.returncode == 2, p.stderr
     assert words in p.stderr and p.stdout == ""
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_replay_into_the_emulator_parks_and_reproduces(tmp_path: Path) -> None:
     """replay:// streams a stored trajectory in real time (the sample double pulse, 100 Hz, cut to 6 s)."""
     t = np.arange(600) / 100.0
@@ -95,6 +99,7 @@ def _set(path: Path) -> None:
                                          ("surge", "sway", "heave", "roll", "pitch", "yaw")}}))
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_6dof2000e_output_into_its_emulator(tmp_path: Path) -> None:
     _replay_csv(tmp_path / "in.csv")
     _set(tmp_path / "set.json")
@@ -121,6 +126,7 @@ def test_6dof2000e_output_into_its_emulator(tmp_path: Path) -> None:
     assert sway > 1e-3
 
 
+@pytest.mark.slow   # a real live process into a real emulator, in real time (not --fast)
 def test_template_output_over_udp(tmp_path: Path) -> None:
     _replay_csv(tmp_path / "in.csv", 3.0)
     _set(tmp_path / "set.json")
@@ -155,3 +161,81 @@ def test_template_output_over_udp(tmp_path: Path) -> None:
     a = [int(m.group(1)) for m in vals if m]
     assert set(a) - {511, 512}                 # moved off mid-scale (sway pulse), SMC3 10-bit
     assert all(0 <= v <= 1023 for v in a) and abs(a[-1] - 511.5) <= 1   # back at neutral at the end
+
+
+def _pty_reader(master: int, got: bytearray, stop: list[bool]) -> None:
+    import os
+    import select
+
+    while not stop[0]:
+        r, _, _ = select.select([master], [], [], 0.1)
+        if r:
+            try:
+                got.extend(os.read(master, 4096))
+            except OSError:        # the other side closed (EIO on Linux)
+                return
+
+
+def test_template_output_over_serial_to_a_pty_reader() -> None:
+    """pyserial opens the pty's slave end like a USB-serial rig; a reader on the master end gets the frames."""
+    import os
+    import threading
+
+    from motioncore.live import AxisMap
+    from server.live.io import Endpoint, TemplateOutput
+
+    pytest.importorskip("serial")
+    master, slave = os.openpty()
+    got = bytearray()
+    stop = [False]
+    th = threading.Thread(target=_pty_reader, args=(master, got, stop))
+    th.start()
+    try:
+        out = TemplateOutput(Endpoint("template", os.ttyname(slave), 115200, "serial"), "X<x:d>R<roll:u10>\\n",
+                             np.array([0.5, 0.5, 0.5, 0.3, 0.3, 0.3]), AxisMap("x,y,z,roll,pitch,yaw"))
+        # x 0.1234 m -> 123 mm; roll +0.15 rad of +-0.3 -> (0.5 + 1) / 2 * 1023 = 767.25 -> 767
+        out.send("engage", np.array([0.1234, 0.0, 0.0, 0.15, 0.0, 0.0]))
+        out.send("null", np.array([-0.002, 0.0, 0.0, -0.3, 0.0, 0.0]))      # -2 mm; roll at -limit -> 0
+        out.close()
+        t_end = time.monotonic() + 5
+        while len(got) < len(b"X123R767\nX-2R0\n") and time.monotonic() < t_end:
+            time.sleep(0.02)
+    finally:
+        stop[0] = True
+        th.join()
+        os.close(master)
+        os.close(slave)
+    assert bytes(got) == b"X123R767\nX-2R0\n"
+    assert out.packets == 2 and out.status() == (False, True, False)    # engaged once live said so
+
+
+def test_live_streams_a_template_over_serial(tmp_path: Path) -> None:
+    """`motiontune live --output template://serial/PTY@115200` end to end, the frames read off the pty."""
+    import os
+    import re
+    import threading
+
+    pytest.importorskip("serial")
+    _replay_csv(tmp_path / "in.csv", 3.0)
+    _set(tmp_path / "set.json")
+    master, slave = os.openpty()
+    got = bytearray()
+    stop = [False]
+    th = threading.Thread(target=_pty_reader, args=(master, got, stop))
+    th.start()
+    try:
+        p = _run("live", "--input", f"replay://{tmp_path / 'in.csv'}", "--output",
+                 f"template://serial/{os.ttyname(slave)}@115200", "--template", "[A<y:u10>][B<roll:u10>]\\n",
+                 "--params", str(tmp_path / "set.json"), "--simulator", "vms", "--rate", "50")
+    finally:
+        stop[0] = True
+        th.join()
+        os.close(master)
+        os.close(slave)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    frames = re.findall(rb"\[A(\d+)\]\[B(\d+)\]\n", bytes(got))
+    assert len(frames) == s["packets_out"] and bytes(got) == b"".join(
+        b"[A%s][B%s]\n" % f for f in frames)       # every frame whole, nothing else on the line
+    a = [int(f[0]) for f in frames]
+    assert set(a) - {511, 512} and all(0 <= v <= 1023 for v in a) and abs(a[-1] - 511.5) <= 1

@@ -14,6 +14,7 @@ from typing import Any
 import httpx
 import pytest
 from mt_server import REPO, ServerProcess, csv_bytes
+from mt_testutil import timeout_factor
 from test_jobs import TERMINAL, sse_events, wait_status
 
 CSV = csv_bytes(4.0, 50.0)
@@ -64,7 +65,7 @@ def test_tradeoff_job_progress_and_result_equal_the_cli(client: httpx.Client, sm
     start.write_text(json.dumps(client.get("/api/parameter-sets/paper-illustrative").json()["body"]))
     out = subprocess.run([sys.executable, "-m", "server.cli", "tradeoff", str(traj_csv), "--start", str(start),
                           "--margins", "0.5:0.9:0.2", "--seed", "4"], cwd=REPO, capture_output=True, text=True,
-                         timeout=300)
+                         timeout=300 * timeout_factor())
     assert out.returncode in (0, 1), out.stderr
     cli = json.loads(out.stdout)
     assert set(cli) == set(res)
@@ -132,7 +133,7 @@ def test_tradeoff_job_cancel_keeps_finished_margins(client: httpx.Client) -> Non
     assert r.status_code == 202, r.text
     jid = r.json()["id"]
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 240:  # wait until the first margin is done
+    while time.monotonic() - t0 < 240 * timeout_factor():  # wait until the first margin is done
         p = client.get(f"/api/jobs/{jid}").json()["progress"]
         if p and p.get("point", 0) >= 1:
             break

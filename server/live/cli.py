@@ -13,7 +13,8 @@ from typing import Any
 def register(sub: Any) -> None:
     lv = sub.add_parser("live", help="drive a motion base live from a running simulator's telemetry")
     lv.add_argument("--input", required=True, metavar="URL",
-                    help="fgnetfdm://HOST:PORT | xplane://HOST:PORT (where live listens) | replay://FILE.csv")
+                    help="fgnetfdm://HOST:PORT | xplane://HOST:PORT (where live listens) | "
+                         "xplane-rref://XPHOST:49000 (X-Plane's receive port: live subscribes) | replay://FILE.csv")
     lv.add_argument("--output", required=True, metavar="URL",
                     help="mbe://HOST:PORT | 6dof2000e://HOST:PORT (the base) | template://udp/HOST:PORT | "
                          "template://serial/DEVICE@BAUD (with --template)")
@@ -37,6 +38,13 @@ def register(sub: Any) -> None:
     lv.add_argument("--template", default=None, help="template string for template:// outputs (docs/live.md)")
     lv.add_argument("--ramp-speed", default="20,1", metavar="MM_S,DEG_S",
                     help="engage/park ramp speeds: translation mm/s, rotation deg/s (default 20,1)")
+    lv.add_argument("--spin-us", type=float, default=None, metavar="US",
+                    help="sleep until US microseconds before each deadline, then spin on the clock "
+                         "(default min(300, a quarter period); 0: sleep only)")
+    lv.add_argument("--no-realtime", action="store_true",
+                    help="do not ask for SCHED_FIFO for the loop's thread (default: ask, fall back quietly; "
+                         "the summary's realtime.policy says which was used)")
+    lv.add_argument("--cpu", type=int, default=None, metavar="N", help="pin the loop's thread to CPU N")
     lv.set_defaults(func=cmd_live)
 
     be = sub.add_parser("base-emulator", help="a Moog MB-E emulator (state machine, message 200 replies)")
@@ -52,27 +60,15 @@ def register(sub: Any) -> None:
     be.set_defaults(func=cmd_emulator)
 
 
-def _cli() -> Any:
-    """The running ``server.cli`` module: under ``python -m server.cli`` it is ``__main__`` (a second import
-    would have its own UsageError class, which main() would not catch)."""
-    main = sys.modules.get("__main__")
-    spec = getattr(main, "__spec__", None)
-    if spec is not None and spec.name == "server.cli":
-        return main
-    import server.cli
-
-    return server.cli
-
-
 def _usage(msg: str) -> Exception:
-    err: Exception = _cli().UsageError(msg)
-    return err
+    from ..cli._common import UsageError
+
+    return UsageError(msg)
 
 
 def cmd_emulator(args: argparse.Namespace) -> int:
+    from ..cli._common import load_simulator as _load_simulator
     from .emulator import run_emulator
-
-    _load_simulator = _cli()._load_simulator
 
     if not 0 <= args.port < 65536:
         raise _usage(f"--port {args.port}: must be 0..65535")
@@ -89,13 +85,14 @@ def cmd_live(args: argparse.Namespace) -> int:
 
     from motioncore.live import AxisMap
     from motioncore.live.axismap import MBE_IDENTITY
-    _load_params, _load_simulator = _cli()._load_params, _cli()._load_simulator
 
-    from .io import MoogOutput, ReplayInput, TemplateOutput, UdpInput, parse_url
+    from ..cli._common import load_params as _load_params
+    from ..cli._common import load_simulator as _load_simulator
+    from .io import MoogOutput, ReplayInput, RrefInput, TemplateOutput, UdpInput, parse_url
     from .session import LiveSession, SessionConfig
 
     try:
-        ie = parse_url(args.input, ("fgnetfdm", "xplane", "replay"), "--input")
+        ie = parse_url(args.input, ("fgnetfdm", "xplane", "xplane-rref", "replay"), "--input")
         oe = parse_url(args.output, ("mbe", "6dof2000e", "template"), "--output")
     except ValueError as e:
         raise _usage(str(e)) from None
@@ -113,6 +110,11 @@ def cmd_live(args: argparse.Namespace) -> int:
             raise ValueError
     except ValueError:
         raise _usage("--ramp-speed: write MM_S,DEG_S with 0 < mm/s <= 200 and 0 < deg/s <= 20, e.g. 20,1") from None
+    period_us = 1e6 / args.rate
+    if args.spin_us is not None and not (math.isfinite(args.spin_us) and 0.0 <= args.spin_us < period_us):
+        raise _usage(f"--spin-us {args.spin_us:g}: must be 0 <= US < the period ({period_us:g} us at {args.rate:g} Hz)")
+    if args.cpu is not None and args.cpu < 0:
+        raise _usage(f"--cpu {args.cpu}: must be a CPU number >= 0")
     if oe.scheme == "template" and not args.template:
         raise _usage("--template: a template:// output needs a template string, e.g. '<x:f4>,<y:f4>\\n'")
     params = _load_params(args.params, "params")
@@ -125,7 +127,12 @@ def cmd_live(args: argparse.Namespace) -> int:
     speeds = np.array([mm / 1000.0] * 3 + [math.radians(deg)] * 3)
     log = _stderr_log
     try:
-        inp: Any = ReplayInput(ie.path) if ie.scheme == "replay" else UdpInput(ie.scheme, ie.host, ie.port)
+        if ie.scheme == "replay":
+            inp: Any = ReplayInput(ie.path)
+        elif ie.scheme == "xplane-rref":
+            inp = RrefInput(ie.host, ie.port)
+        else:
+            inp = UdpInput(ie.scheme, ie.host, ie.port)
     except OSError as e:
         raise _usage(f"--input {args.input}: cannot listen: {e.strerror}") from None
     except ValueError as e:
@@ -140,6 +147,8 @@ def cmd_live(args: argparse.Namespace) -> int:
         raise _usage(f"--output {args.output}: {e}") from None
     cfg = SessionConfig(rate_hz=args.rate, loss_timeout_s=args.loss_timeout_ms / 1000.0, duration_s=args.duration,
                         record=args.record, speeds=speeds,
+                        spin_s=None if args.spin_us is None else args.spin_us * 1e-6,
+                        realtime=not args.no_realtime, cpu=args.cpu,
                         max_ticks=int(min(4_000_000, (args.duration or 3600.0) * args.rate + 100_000)))
     try:
         session = LiveSession(params, sim, inp, out, cfg, log=log)
@@ -155,8 +164,10 @@ def cmd_live(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, _park) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         session.start()
-        while not session.join(0.2):
-            pass
+        # block without waking: a main thread that woke every 0.2 s would take the GIL, and, preempted
+        # while holding it on a busy machine, stall the loop for milliseconds (SIGINT/SIGTERM still run
+        # their handler here: a lock wait is interrupted by a signal on POSIX)
+        session.join()
     finally:
         for s, h in old.items():
             signal.signal(s, h)

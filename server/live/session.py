@@ -12,6 +12,9 @@ from __future__ import annotations
 import gc
 import json
 import math
+import os
+import queue
+import sys
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -40,6 +43,13 @@ class SessionConfig:
     speeds: FloatArray = field(default_factory=lambda: DEFAULT_SPEEDS.copy())
     guard_slack: float = 1.05
     max_ticks: int = 4_000_000        # preallocated history (timing, recording): 66 min at 1 kHz
+    # real time (docs/live.md, "Real time"): the loop sleeps until spin_s before each deadline, then spins
+    # on the clock; realtime: ask for SCHED_FIFO (priority rt_priority) for the loop's thread, quietly
+    # falling back to the normal scheduler; cpu: pin the loop's thread to that CPU (None: not pinned)
+    spin_s: float | None = None       # None: min(0.3 ms, a quarter period)
+    realtime: bool = True
+    rt_priority: int = 10
+    cpu: int | None = None
 
 
 def _pct(a: FloatArray) -> dict[str, float | None]:
@@ -64,7 +74,10 @@ class LiveSession:
         eff = params.apply(self.sim)
         self.guard = EnvelopeGuard.for_simulator(eff, self.dt, cfg.guard_slack)
         self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds)
+        # the loop never writes itself (a write to a slow pipe or disk would stall a tick): it queues,
+        # and a logger thread calls ``log``
         self.log = log or (lambda msg: None)
+        self._logq: queue.SimpleQueue[str | None] = queue.SimpleQueue()
         n = cfg.max_ticks
         self.compute = np.zeros(n)
         self.latency = np.zeros(n)
@@ -73,6 +86,7 @@ class LiveSession:
         self.n_ticks = self.n_lat = self.n_rec = 0
         self.misses = 0
         self.max_pause = 0.0
+        self.max_pause_at = 0.0
         self.cmd = np.zeros(6)
         self.prev_cmd = np.zeros(6)
         self.vel = np.zeros(6)
@@ -87,7 +101,11 @@ class LiveSession:
         self._last_rx: float | None = None
         self._unserved_rx: float | None = None
         self.t_start = 0.0
-        self.cpu0 = self.cpu_s = self.wall_s = 0.0
+        self.cpu0 = self.cpu_s = self.wall_s = self.loop_cpu_s = 0.0
+        self.spin_s = float(cfg.spin_s) if cfg.spin_s is not None else min(3e-4, 0.25 * self.dt)
+        if not 0.0 <= self.spin_s < self.dt:
+            raise ValueError(f"spin_s: must be 0 <= spin_s < the period ({self.dt * 1e3:g} ms), got {cfg.spin_s}")
+        self.realtime: dict[str, Any] = {}
 
     # ---- control (any thread) ------------------------------------------------------------------
     def start(self) -> None:
@@ -101,6 +119,8 @@ class LiveSession:
         self._pending = params
 
     def join(self, timeout: float | None = None) -> bool:
+        """Wait for the loop to end; True once it has.  A caller on the same process should block here
+        (or elsewhere) rather than poll with short timeouts: each wake-up takes the GIL from the loop."""
         assert self._thread is not None
         self._thread.join(timeout)
         return not self._thread.is_alive()
@@ -112,10 +132,60 @@ class LiveSession:
                 "guard_events": self.guard.n_events}
 
     # ---- the loop --------------------------------------------------------------------------------
+    def _realtime(self) -> dict[str, Any]:
+        """Ask for what the machine permits, in the loop's own thread (each call acts on the calling thread
+        on Linux): SCHED_FIFO, no timer slack, a CPU.  Every refusal is quiet and reported."""
+        cfg = self.cfg
+        rt: dict[str, Any] = {"policy": "SCHED_OTHER", "cpu": None, "timer_slack_ns": None,
+                              "spin_us": round(self.spin_s * 1e6, 1), "gc": "frozen and disabled in the loop"}
+        if cfg.realtime:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(cfg.rt_priority))
+                rt["policy"] = f"SCHED_FIFO {cfg.rt_priority}"
+            except (AttributeError, OSError) as e:
+                rt["policy"] = f"SCHED_OTHER (SCHED_FIFO refused: {getattr(e, 'strerror', None) or e})"
+            try:   # prctl(PR_SET_TIMERSLACK, 1 ns): sleeps end when asked, not up to 50 us later
+                import ctypes
+
+                libc = ctypes.CDLL(None, use_errno=True)
+                if libc.prctl(29, 1, 0, 0, 0) == 0:
+                    rt["timer_slack_ns"] = int(libc.prctl(30, 0, 0, 0, 0))
+            except (OSError, AttributeError):
+                pass
+        if cfg.cpu is not None:
+            try:
+                os.sched_setaffinity(0, {cfg.cpu})
+                rt["cpu"] = cfg.cpu
+            except (AttributeError, OSError, ValueError) as e:
+                rt["cpu"] = f"not pinned ({getattr(e, 'strerror', None) or e})"
+        return rt
+
+    def _logger(self) -> None:
+        while True:
+            msg = self._logq.get()
+            if msg is None:
+                return
+            self.log(msg)
+
     def _run(self) -> None:
+        # touch every page of the history now: a first touch in the loop is a page fault (with
+        # transparent huge pages, a 2 MB page zeroed or compacted) in the middle of a tick
+        for a in (self.compute, self.latency, self.sends, self.rec_in):
+            a.fill(0.0)
+        logger = threading.Thread(target=self._logger, name="motiontune-live-log", daemon=True)
+        logger.start()
         gc_was = gc.isenabled()
+        gc.collect()
+        gc.freeze()    # what exists now is never scanned again: a collection elsewhere in the process is short
         gc.disable()   # a collection is a pause of milliseconds; nothing in the loop makes cycles
+        switch = sys.getswitchinterval()
         try:
+            self.realtime = self._realtime()
+            if self.cfg.realtime:
+                # another thread running Python keeps the GIL up to the switch interval (5 ms by default)
+                # once the loop asks for it: 0.5 ms while a session runs (restored after)
+                sys.setswitchinterval(min(switch, 5e-4))
+                self.realtime["gil_switch_interval_ms"] = round(sys.getswitchinterval() * 1e3, 3)
             self._loop()
         except BaseException as e:   # noqa: BLE001 - reported by the caller
             self.error = e
@@ -123,6 +193,10 @@ class LiveSession:
             self.safety.transitions.append({"t": round(time.monotonic() - self.t_start, 4), "from": "?",
                                             "to": "fault", "reason": f"loop error: {e!r}"})
         finally:
+            self._logq.put(None)
+            logger.join(5.0)
+            sys.setswitchinterval(switch)
+            gc.unfreeze()
             if gc_was:
                 gc.enable()
 
@@ -137,15 +211,22 @@ class LiveSession:
         record = self.cfg.record is not None
         self.t_start = t0 = clock()
         self.cpu0 = time.process_time()
+        thr0 = time.thread_time()
         t_next = t0 + period
         n_tr = 0
         t_end = t0 + self.cfg.duration_s if self.cfg.duration_s is not None else math.inf
         last_send = math.nan
+        spin = self.spin_s
+        pos = stream.position
         while True:
-            now = clock()
-            if t_next > now:
-                sleep(t_next - now)
+            # sleep until a margin before the deadline (a wake-up is late by tens of microseconds, more
+            # under load), then spin on the clock to the deadline itself
+            wait = t_next - clock() - spin
+            if wait > 0.0:
+                sleep(wait)
             ts = clock()
+            while ts < t_next:
+                ts = clock()
             late = ts - t_next
             if late > period:                     # a whole slot passed: count it, keep the grid
                 skipped = int(late / period)
@@ -170,7 +251,7 @@ class LiveSession:
             while n_tr < len(safety.transitions):
                 tr = safety.transitions[n_tr]
                 tr["t"] = round(ts - t0, 4)          # wall time since start; the machine runs on command time
-                self.log(f"state {tr['from']} -> {tr['to']} at {tr['t']:.2f} s: {tr['reason']}")
+                self._logq.put(f"state {tr['from']} -> {tr['to']} at {tr['t']:.2f} s: {tr['reason']}")
                 n_tr += 1
             if mode is Mode.DONE:
                 break
@@ -182,14 +263,14 @@ class LiveSession:
                         stream.set_params(new)       # bumpless: states carry over, settings blend
                         self.params = new
                         self.switches.append({"t": round(ts - t0, 4), "k": self.n_rec, "name": new.name})
-                        self.log(f"parameter set switched to {new.name!r} at {ts - t0:.2f} s")
+                        self._logq.put(f"parameter set switched to {new.name!r} at {ts - t0:.2f} s")
                     except ValueError as e:
-                        self.log(f"parameter switch refused: {e}")
+                        self._logq.put(f"parameter switch refused: {e}")
                 # the stream's first step starts at the steady state of its sample (tilt at its target):
                 # a first step on rest input keeps the start at neutral at rest, continuous with the ramp
                 u = feed.row if mode is Mode.DRIVE and stream.k > 0 else self.rest
-                o = stream.step(u)
-                cmd[:] = o.position
+                stream.step(u)
+                cmd[:] = pos                          # stream.position: a view of its output, made once
                 if record and self.n_rec < cap:
                     self.rec_in[self.n_rec] = u
                     self.n_rec += 1
@@ -205,7 +286,7 @@ class LiveSession:
                 cmd[:] = 0.0
             if guard.check(cmd, ts - t0) and safety.state in ("running", "engaging"):
                 if not self.guard_tripped:
-                    self.log(f"envelope guard: {guard.events[-1].as_dict() if guard.events else ''}; parking")
+                    self._logq.put(f"envelope guard: {guard.events[-1].as_dict() if guard.events else ''}; parking")
                 self.guard_tripped = True
             out.send(word, cmd)
             t_send = clock()
@@ -228,9 +309,11 @@ class LiveSession:
                 gap = t_send - last_send
                 if gap > self.max_pause:
                     self.max_pause = gap
+                    self.max_pause_at = t_send - t0
             last_send = t_send
             t_next += period
         self.cpu_s = time.process_time() - self.cpu0
+        self.loop_cpu_s = time.thread_time() - thr0
         self.wall_s = clock() - t0
 
     # ---- results ---------------------------------------------------------------------------------
@@ -270,6 +353,7 @@ class LiveSession:
             "compute_ms": _pct(self.compute[:n] * 1e3),
             "period_jitter_ms": _pct(jit),
             "max_pause_ms": round(self.max_pause * 1e3, 3),
+            "max_pause_at_s": round(self.max_pause_at, 3),
             "states": self.safety.transitions,
             "final_state": self.safety.state,
             "guard_events": [e.as_dict() for e in self.guard.events],
@@ -277,5 +361,7 @@ class LiveSession:
             "rate_hz": self.cfg.rate_hz,
             "param_switches": self.switches,
             "cpu_pct": round(100.0 * self.cpu_s / self.wall_s, 1) if self.wall_s > 0 else None,
+            "loop_cpu_pct": round(100.0 * self.loop_cpu_s / self.wall_s, 1) if self.wall_s > 0 else None,
+            "realtime": self.realtime,
             "error": repr(self.error) if self.error else None,
         }
