@@ -8,7 +8,8 @@ import shutil
 import pytest
 from mt_browser import ARTIFACTS, open_dashboard, point_position, shot, wait_js
 
-from motioncore.omct import CriterionPoint, _in_band
+from motioncore.omct import CriterionPoint
+from motioncore.omct._criteria import _in_band
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
