@@ -87,7 +87,7 @@ const optimize = new OptimizePanel({
   start: $("opt-start"), cancel: $("opt-cancel"), progress: $("opt-progress"), status: $("opt-status"),
   result: $("opt-result"), method: $("opt-method"), perAxis: $("opt-per-axis"), perAxisTol: $("opt-per-axis-tol"),
   minFid: $("opt-min-fid"), tuneTilt: $("opt-tune-tilt"), tuneInit: $("opt-tune-init"), objective: $("opt-objective"),
-  keepCues: $("opt-keep-cues"), cueFloor: $("opt-cue-floor"),
+  keepCues: $("opt-keep-cues"), cueFloor: $("opt-cue-floor"), otolith: $("opt-otolith"),
 }, {
   // a group: one set for its tuning members (robust), the held-out ones reported with the result
   getRequest: () => (!S.traj || !S.a ? null

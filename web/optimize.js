@@ -15,16 +15,17 @@ import { escapeHtml as esc } from "./html.js";
 export const DEFAULT_WEIGHTS = { surge: 10, sway: 1, heave: 10, roll: 1, pitch: 5, yaw: 1 };
 const STATUS_TEXT = { converged: "converged", max_iterations: "stopped at the iteration limit",
                       infeasible: "no feasible set found", cancelled: "cancelled" };
+const OTOLITH_TEXT = { young_meiry: "Young–Meiry", telban_cardullo: "Telban–Cardullo" };
 
 
 export class OptimizePanel {
   constructor({ weights, margin, seed, slot, start, cancel, progress, status, result, method, perAxis, perAxisTol,
-                minFid, tuneTilt, tuneInit, objective = null, keepCues = null, cueFloor = null },
+                minFid, tuneTilt, tuneInit, objective = null, keepCues = null, cueFloor = null, otolith = null },
               { getRequest, onDone, onMargin, onWeights }) {
     Object.assign(this, { weightsEl: weights, marginEl: margin, seedEl: seed, slotEl: slot, startBtn: start,
                           cancelBtn: cancel, progressEl: progress, statusEl: status, resultEl: result,
                           methodEl: method, perAxisEl: perAxis, perAxisTolEl: perAxisTol, tuneTiltEl: tuneTilt,
-                          tuneInitEl: tuneInit, objectiveEl: objective, keepCuesEl: keepCues, cueFloorEl: cueFloor,
+                          tuneInitEl: tuneInit, objectiveEl: objective, keepCuesEl: keepCues, cueFloorEl: cueFloor, otolithEl: otolith,
                           getRequest, onDone });
     this.minFid = {};
     for (const axis of AXES) {
@@ -64,6 +65,10 @@ export class OptimizePanel {
     guard(perAxisTol, { min: 0, max: 100, name: "tolerance", unit: "%" },
           { kept: () => this.lastTol, onValid: (v) => { this.lastTol = v; } });
     this.lastFloor = Number(cueFloor?.value) || 50;
+    // the otolith model matters only to the perceived objective (docs/perception.md): shown with it
+    const showOtolith = () => { if (otolith) otolith.closest("label").hidden = this.objective() !== "perceived"; };
+    objective?.addEventListener("change", showOtolith);
+    showOtolith();
     if (cueFloor) {
       guard(cueFloor, { min: 1, max: 100, name: "cue floor", unit: "%" },
             { kept: () => this.lastFloor, onValid: (v) => { this.lastFloor = v; } });
@@ -109,6 +114,7 @@ export class OptimizePanel {
       tune_tilt: this.tuneTiltEl.checked,
       tune_initial_position: this.tuneInitEl.checked,
       objective: this.objective(),
+      ...(this.objective() === "perceived" && this.otolithEl ? { otolith_model: this.otolithEl.value } : {}),
       // keep every cue (docs/optimizer.md): per axis K = |H(j1)| >= floor x set A's
       keep_cues: this.keepCuesEl ? this.keepCuesEl.checked : true,
       cue_floor: this.lastFloor / 100,
@@ -186,7 +192,7 @@ export class OptimizePanel {
     el.innerHTML =
       `<div class="res-head"><span class="res-status ${esc(r.status)}" data-status="${esc(r.status)}">${esc(STATUS_TEXT[r.status] ?? r.status)}</span>` +
       ` · ${esc(r.method ?? "global")} · ${feas} · ${saved}</div>` +
-      (r.rules?.objective === "perceived" ? `<div class="res-objective">minimised: perceived error ${fmt(m.perceived?.error, 4)} ` +
+      (r.rules?.objective === "perceived" ? `<div class="res-objective">minimised: perceived error${r.rules?.perception ? ` (otolith ${esc(OTOLITH_TEXT[r.rules.perception] ?? r.rules.perception)})` : ""} ${fmt(m.perceived?.error, 4)} ` +
         `<span class="muted">(start ${fmt(s.perceived?.error, 4)})</span></div>` : "") +
       `<div>E<sub>MC</sub> ${fmt(m.emc, 4)} <span class="muted">(start ${fmt(s.emc, 4)})</span>` +
       ` · ${r.evaluations ?? "–"} evaluations · ${fmt(r.wall_s, 3)} s</div>` +

@@ -44,6 +44,7 @@ def test_tradeoff_sweep_click_loads_b(page, mt_server, tmp_path, browser) -> Non
     out = run_sweep(page)
     body = out["body"]
     assert body["kind"] == "tradeoff" and body["margins"] == "0.7:0.9:0.1" and "method" not in body
+    assert "otolith_model" not in body   # only the perceived objective names an otolith model
     assert body["objective"] == "emc" and body["trajectory"] == page.evaluate("() => window.__mt.state.traj.id")
     assert any(s.startswith("running · margin") for s in out["seen"]), sorted(set(out["seen"]))[:5]
     assert page.get_attribute("#tradeoff-progress", "aria-valuenow") == "100"
@@ -141,16 +142,19 @@ def test_objective_reaches_the_jobs(page, mt_server, tmp_path) -> None:  # type:
     upload(page, small_pulse_csv(tmp_path / "objective_pulse.csv", seconds=3.0))
     page.wait_for_selector("#upload-messages .msg.ok >> text=Loaded")
     page.wait_for_function("() => window.__mt.state.drive && window.__mt.state.drive.time.at(-1) < 4")
+    assert not page.locator("#opt-otolith").is_visible()   # the otolith model matters only to "perceived"
     page.select_option("#opt-objective", "perceived")
+    page.select_option("#opt-otolith", "telban_cardullo")
     page.click("#opt-options summary")
     page.select_option("#opt-method", "local")
     with page.expect_request(lambda r: r.url.endswith("/api/jobs") and r.method == "POST") as req:
         page.click("#opt-start")
     body = json.loads(req.value.post_data or "{}")
     assert body["objective"] == "perceived" and body["kind"] == "optimize"
+    assert body["otolith_model"] == "telban_cardullo"
     page.wait_for_function("() => document.getElementById('opt-status').textContent.match(/^(done|failed|cancelled)/)",
                            timeout=240_000)
-    assert "minimised: perceived error" in page.locator("#opt-result").inner_text()
+    assert "minimised: perceived error (otolith Telban–Cardullo)" in page.locator("#opt-result").inner_text()
     # the sweep takes the same objective; a bad margins text is refused before anything is sent
     page.fill("#tradeoff-margins", "1:0.5:0.1")
     page.click("#tradeoff-start")
