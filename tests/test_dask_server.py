@@ -59,6 +59,9 @@ def _comparable(res: dict[str, Any]) -> dict[str, Any]:
     id, and the command line (it names the job)."""
     d = {k: v for k, v in res.items() if k not in ("wall_s", "executor", "parameter_set_id")}
     d["provenance"] = {k: v for k, v in d["provenance"].items() if k != "command"}
+    # the work done, not the result: in process the search cuts losing trials short (docs/optimizer.md
+    # "Cut-off"), through an executor it drives them whole; the search's path and numbers are the same
+    d["convergence"] = {k: v for k, v in d["convergence"].items() if k != "drive_steps"}
     d["params"] = {**d["params"], "provenance": {k: v for k, v in d["params"]["provenance"].items() if k != "command"}}
     return d
 

@@ -51,6 +51,9 @@ def client(dask_client: Any) -> Any:
 def _comparable(res: mc.OptimizationResult) -> dict[str, Any]:
     d = res.to_dict()
     d.pop("wall_s")
+    # the work done, not the result: in process the search cuts losing trials short (docs/optimizer.md
+    # "Cut-off"), through an executor it drives them whole; the search's path and numbers are the same
+    d["convergence"] = {k: v for k, v in d["convergence"].items() if k != "drive_steps"}
     return d
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import concurrent.futures
 import json
 from pathlib import Path
 
@@ -76,7 +77,9 @@ def test_the_token_opens_only_the_watch_and_only_for_reading() -> None:
                 "/api/live/engage", headers={"Authorization": "Bearer a-token-of-16-chars"})).status_code
         return out
 
-    got = asyncio.run(go())
+    # its own thread and loop: independent of whatever loop an earlier test left set on this thread
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        got = pool.submit(asyncio.run, go()).result()
     assert got[("GET", "/api/live")] == 200 and got[("GET", "/api/live/events")] == 200
     assert got[("POST", "/api/live")] == 401 and got[("POST", "/api/live/events")] == 401
     assert got[("GET", "/api/live/engage")] == 401 and got[("POST", "/api/live/engage")] == 401

@@ -183,7 +183,9 @@ def test_a_known_log_without_mapping_names_the_preset(log: str, preset: str) -> 
     with pytest.raises(TrajectoryError) as ei:
         mc.read_trajectory(DATA / log)
     msg = str(ei.value)
-    assert ei.value.problem.startswith("missing channels surge, sway, heave")  # FlightGear's Roll_rate is a channel name
+    # the recognised preset is said first (issue 26: not buried under the rest), then what is missing
+    assert ei.value.problem.startswith("the file is not a canonical trajectory CSV")
+    assert msg.index(f"mapping={preset}") < msg.index("missing channels surge, sway, heave")
     assert f"--mapping {preset}" in msg and f"mapping={preset} on upload" in msg
     assert "\n" not in msg
     assert mc.read_trajectory(DATA / log, mapping=preset).n > 100  # and with it, it reads

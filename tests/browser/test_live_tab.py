@@ -99,11 +99,24 @@ def _engaged_steps_within_limits(rows: list[dict[str, float]]) -> tuple[float, f
     order = (3, 4, 5, 0, 1, 2)                      # MB-E channels: roll, pitch, yaw, x, y, heave
     vel = np.array([sim.limits[i].velocity for i in order])
     acc = np.array([sim.limits[i].acceleration for i in order])
-    eng = np.array([[r[f"b{k}"] for k in range(6)] for r in rows if r["state"] == 3 and r["command"] == 0])
+    # each engagement on its own: the test engages twice, and the step from the last command of one
+    # flight to the first of the next (a park and a new engage between them) is no step of either
+    segments: list[list[list[float]]] = [[]]
+    for r in rows:
+        if r["state"] == 3 and r["command"] == 0:
+            segments[-1].append([r[f"b{k}"] for k in range(6)])
+        elif segments[-1]:
+            segments.append([])
     dt = 0.01                                        # --live-rate 100: one command per 10 ms of command time
-    d1 = np.abs(np.diff(eng, axis=0))
-    d2 = np.abs(np.diff(eng, n=2, axis=0))
-    return float(np.max(d1 / (vel * dt))), float(np.max(d2 / (acc * dt * dt)))
+    v_frac = a_frac = 0.0
+    for seg in segments:
+        if len(seg) < 3:
+            continue
+        eng = np.array(seg)
+        v_frac = max(v_frac, float(np.max(np.abs(np.diff(eng, axis=0)) / (vel * dt))))
+        a_frac = max(a_frac, float(np.max(np.abs(np.diff(eng, n=2, axis=0)) / (acc * dt * dt))))
+    assert sum(len(seg) >= 3 for seg in segments) >= 1
+    return v_frac, a_frac
 
 
 def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # type: ignore[no-untyped-def]
