@@ -61,7 +61,7 @@ def _comparable(res: dict[str, Any]) -> dict[str, Any]:
     d["provenance"] = {k: v for k, v in d["provenance"].items() if k != "command"}
     # the work done, not the result: in process the search cuts losing trials short (docs/optimizer.md
     # "Cut-off"), through an executor it drives them whole; the search's path and numbers are the same
-    d["convergence"] = {k: v for k, v in d["convergence"].items() if k != "drive_steps"}
+    d["convergence"] = {k: v for k, v in d["convergence"].items() if k not in ("drive_steps", "cut_off")}
     d["params"] = {**d["params"], "provenance": {k: v for k, v in d["params"]["provenance"].items() if k != "command"}}
     return d
 

@@ -53,7 +53,7 @@ def _comparable(res: mc.OptimizationResult) -> dict[str, Any]:
     d.pop("wall_s")
     # the work done, not the result: in process the search cuts losing trials short (docs/optimizer.md
     # "Cut-off"), through an executor it drives them whole; the search's path and numbers are the same
-    d["convergence"] = {k: v for k, v in d["convergence"].items() if k != "drive_steps"}
+    d["convergence"] = {k: v for k, v in d["convergence"].items() if k not in ("drive_steps", "cut_off")}
     return d
 
 

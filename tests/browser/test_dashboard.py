@@ -264,8 +264,10 @@ def test_optimisation_progress_and_comparison(page, mt_server, tmp_path) -> None
     flagged = page.evaluate("""[...document.querySelectorAll('#ptable td.b.at-bound, #pextras td.b.at-bound')].length""")
     assert flagged == len(res["at_bounds"]), (flagged, res["at_bounds"])
     assert page.locator("#ptable input.at-bound, #pextras td.a.at-bound").count() == 0
-    for name in res["at_bounds"]:
-        assert name in card.inner_text()
+    # each in words (motioncore.labels), its internal name in the chip's title
+    for name, label in zip(res["at_bounds"], res["labels"]["at_bounds"], strict=True):
+        assert label in card.inner_text() and name not in card.inner_text()
+        assert page.locator(f'#opt-result .res-bounds code.chip[title="{name}"]').inner_text() == label
     # the result set carries its tuned tilt, shown next to the table
     assert page.evaluate("window.__mt.state.b.tilt") == res["params"]["tilt"]
     assert page.locator("#pextras tr[data-param='tilt.surge.max_tilt_rad'] td.b").inner_text() != "sim"

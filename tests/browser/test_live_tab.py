@@ -192,6 +192,10 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
                 rec["trajectory"], timeout=120_000)
         assert page.locator("#overlays").is_visible()
         page.screenshot(path=str(ARTIFACTS / "live-recording-tuning.png"))
+        # the paper's operational margin: the set is flown on the flight that goes on, not on the
+        # recording itself (at margin 1 a set that fills the travel on the recording met the envelope
+        # guard's hard limit 2.4 s into the next flight: surge -0.9159 m against 0.9144 m, and parked)
+        page.select_option("#margin", "0.85")
         page.click("#opt-options summary")
         page.select_option("#opt-method", "local")
         page.select_option("#result-slot", "B")
