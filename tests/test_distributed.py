@@ -248,6 +248,8 @@ def test_cli_optimize_family_with_two_workers_matches_in_process(tmp_path: Path,
         d.pop("wall_s")
         d["provenance"].pop("command")
         d["params"]["provenance"].pop("command")
+        # the work, not the result: only the in-process path cuts losing trials short (see _comparable)
+        d["convergence"] = {k: v for k, v in d["convergence"].items() if k not in ("drive_steps", "cut_off")}
     assert a == b and len(b["members"]) == 2
 
 
