@@ -3,8 +3,12 @@ and the plain-Python twin; nothing is allocated per step; parameter switches are
 
 from __future__ import annotations
 
-import tracemalloc
+import json
+import os
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +18,7 @@ import motioncore as mc
 from motioncore.drive.config import tail_steps
 from motioncore.drive.reference import reference_drive
 
+HERE = Path(__file__).resolve().parent
 VMS = mc.load_simulator("vms")
 SIMS = ("vms", "hexapod", "hexapod-ffs")
 # stream vs drive(): the same compiled step function on the same inputs; the compiler may still pick
@@ -135,7 +140,13 @@ def test_reset_starts_over_and_bad_samples_change_nothing() -> None:
     assert s.state.tobytes() == before
 
 
-def test_step_allocates_nothing() -> None:
+_MEASURE_ALLOCATIONS = """
+import json, tracemalloc
+from test_drive_stream import _case, _drive_input
+import motioncore as mc
+
+
+def measure():
     traj, ps, sim = _case(1, "hexapod")
     s = mc.DriveStream(ps, sim)
     u, _ = _drive_input(traj, s)
@@ -151,10 +162,26 @@ def test_step_allocates_nothing() -> None:
         cur, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
+    return {"net": cur - base, "peak": peak - base}
+
+
+print(json.dumps(measure()))
+"""
+
+
+def test_step_allocates_nothing() -> None:
+    # tracemalloc counts every thread of the process: in the suite's process the session's Dask client
+    # threads allocate meanwhile (seen on CI: 4,942 bytes net over the 2,000 steps). The measurement runs
+    # in a process of its own, with no other thread, so what it counts is the step's.
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _MEASURE_ALLOCATIONS], capture_output=True, text=True,
+                         env=env, cwd=HERE.parent, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
     # 2000 steps: a single float64 (6,) per step would be >= 2000 * 48 bytes; allow a few hundred bytes
     # of interpreter noise (the loop, a frame), far below one allocation per step
-    assert cur - base < 512, cur - base
-    assert peak - base < 1024, peak - base
+    assert got["net"] < 512, got
+    assert got["peak"] < 1024, got
 
 
 def _with_jerk(sim: mc.Simulator, trans: float, rot: float) -> mc.Simulator:

@@ -405,14 +405,21 @@ class JobManager:
             except Exception as e:  # noqa: BLE001
                 log.exception("saving the result of job %s failed", job_id)
                 status, error = "failed", f"the job finished but its result could not be saved: {e}"
-        self._finish(job_id, status, result, error)
+        final = out.get("progress")
+        self._finish(job_id, status, result, error, final if isinstance(final, dict) else None)
 
-    def _finish(self, job_id: str, status: str, result: dict[str, Any] | None, error: str | None) -> None:
+    def _finish(self, job_id: str, status: str, result: dict[str, Any] | None, error: str | None,
+                final_progress: dict[str, Any] | None = None) -> None:
+        """Record the job's end. ``final_progress`` is the job's last progress item as the worker returned
+        it with the result: its copy on the progress channel may arrive after this (and is then dropped),
+        so without it the stored progress could be the one before the last."""
         if status == "interrupted" and error is None:
             error = "the server stopped while this job was queued or running"
         with self._lock:
             a = self._active.pop(job_id, None)
         progress = dict(a.progress) if a is not None and a.progress else None
+        if final_progress is not None:
+            progress = dict(final_progress)
         if progress is not None and status == "done":
             progress["fraction"] = 1.0
             progress["final"] = True

@@ -74,6 +74,9 @@ class _Reporter:
         self._last = 0.0
         self._last_poll = 0.0
         self._cancelled = False
+        self.final_progress: dict[str, Any] | None = None
+        """The last progress item marked final (also returned with the job's result: the channel's copy
+        may reach the manager after the job's end, and is then dropped)."""
 
     def put(self, typ: str, data: dict[str, Any]) -> None:
         self.channel.put((self.job_id, typ, jsonable(data)))
@@ -83,6 +86,8 @@ class _Reporter:
         if p.get("final") or now - self._last >= PROGRESS_INTERVAL_S:
             self._last = now
             self.put("progress", dict(p))
+            if p.get("final"):
+                self.final_progress = jsonable(dict(p))
 
     def cancelled(self) -> bool:
         if self._cancelled:
@@ -110,12 +115,16 @@ def run_job(job_id: str, kind: str, payload: dict[str, Any], channel: Channel, c
         return {"status": "cancelled", "result": None, "message": "cancelled before it started"}
     rep.put("started", {"pid": os.getpid()})
     if kind == "optimize":
-        return _optimize(job_id, payload, rep)
-    if kind == "tradeoff":
-        return _tradeoff(job_id, payload, rep)
-    if kind == "sleep":
-        return _sleep(payload, rep)
-    raise ValueError(f"unknown job kind {kind!r}")
+        out = _optimize(job_id, payload, rep)
+    elif kind == "tradeoff":
+        out = _tradeoff(job_id, payload, rep)
+    elif kind == "sleep":
+        out = _sleep(payload, rep)
+    else:
+        raise ValueError(f"unknown job kind {kind!r}")
+    if rep.final_progress is not None:
+        out["progress"] = rep.final_progress
+    return out
 
 
 def _sleep(payload: dict[str, Any], rep: _Reporter) -> dict[str, Any]:
