@@ -10,7 +10,8 @@ while a prober (a process of its own) calls ``GET /api/health`` every 50 ms:
   ``Content-Length: 100000`` and then one byte a second, for ``--seconds``; also counted: how many of
   them the server closed by the end;
 - ``big_json``: 20 clients post 1 MB JSON bodies in a loop (``[0,0,...]`` and ``["\\ud800",...``),
-  plus one 54 MB ``[0,0,...]`` body to the upload route, for ``--seconds``;
+  plus one 54 MB ``[0,0,...]`` body to the upload route, for ``--seconds``; also the server process's
+  VmRSS before the attack and 2 s after it;
 - ``tradeoff``: one ``POST /api/jobs`` with ``margins: "0.0000001:1:0.0000001"``: its answer, wall
   time and the server process's peak RSS growth (``VmHWM`` in /proc).
 
@@ -201,8 +202,12 @@ def main() -> int:
             res["slow_body"] = slow_body(port, n, seconds)
             time.sleep(2.0)
         if args.only in (None, "big_json"):
+            rss0 = status_kib(proc.pid, "VmRSS")
             res["big_json"] = big_json(port, seconds)
             time.sleep(2.0)
+            # the server's resident memory around the attack (the issue saw it 110 MB higher after)
+            res["big_json"].update(rss_before_mb=round(rss0 / 1024, 1),
+                                   rss_after_mb=round(status_kib(proc.pid, "VmRSS") / 1024, 1))
         if args.only in (None, "tradeoff"):
             res["tradeoff"] = tradeoff(port, proc.pid)
     info = run_info(tree, load0)
