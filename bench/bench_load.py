@@ -90,16 +90,21 @@ def serve_tree(tree: Path, *, prefix: str = "mt-bench-", samples_dir: Path | Non
         time.sleep(1.0)
         yield url, proc
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        shutil.rmtree(tmp, ignore_errors=True)
+        stop_server(proc, tmp)
+
+
+def stop_server(proc: subprocess.Popen[bytes], tmp: str | Path) -> None:
+    """SIGTERM the server (its own process group), wait up to 15 s, kill what is left, remove ``tmp``."""
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(15)
+    except subprocess.TimeoutExpired:
+        pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 async def run_load(url: str, clients: int, seconds: float) -> dict[str, object]:

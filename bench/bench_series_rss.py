@@ -18,9 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
-import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -30,17 +27,12 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from bench_load import free_port, stop_server
 from runinfo import loadavg, run_info
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "bench" / "results" / "series_rss.json"
 HEADER = "time [s],surge [ft/s^2],sway [ft/s^2],heave [ft/s^2],roll [deg/s^2],pitch [deg/s^2],yaw [deg/s^2]\n"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def status_kib(pid: int, key: str = "VmRSS") -> int:
@@ -154,16 +146,7 @@ def run_case(tree: Path, rows: int, readers: int) -> dict[str, object]:
                "health_p50_ms": round(hs[len(hs) // 2] * 1e3, 1) if hs else None,
                "health_max_ms": round(hs[-1] * 1e3, 1) if hs else None}
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        shutil.rmtree(tmp, ignore_errors=True)
+        stop_server(proc, tmp)
     return res
 
 

@@ -8,7 +8,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -115,6 +117,28 @@ class ServerProcess:
         log = getattr(self, "log", None)
         if log is not None:
             log.close()
+
+
+def module_server(prefix: str, env: dict[str, str] | None = None, client_timeout: float = 30.0) -> tuple[Any, Any]:
+    """A module's own server and a client of it, as two module-scoped fixtures: ``srv, client =
+    module_server("mt-x", env={...})`` at module level (the server started with ``env`` in a fresh data
+    dir under ``prefix``, stopped after the module)."""
+    import pytest
+
+    @pytest.fixture(scope="module")
+    def srv(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+        s = ServerProcess(tmp_path_factory.mktemp(prefix) / "data", env=env).start()
+        try:
+            yield s
+        finally:
+            s.stop()
+
+    @pytest.fixture(scope="module")
+    def client(srv: ServerProcess) -> Iterator[httpx.Client]:
+        with httpx.Client(base_url=srv.url, timeout=client_timeout) as c:
+            yield c
+
+    return srv, client
 
 
 def csv_bytes(duration_s: float = 10.0, rate_hz: float = 100.0, amp: float = 3.0) -> bytes:

@@ -23,7 +23,7 @@ from urllib.parse import quote
 
 import httpx
 import pytest
-from mt_server import REPO, ServerProcess, csv_bytes, free_port
+from mt_server import REPO, ServerProcess, csv_bytes, free_port, module_server
 from mt_testutil import timeout_factor
 
 CHROMIUM = os.environ.get("MOTIONTUNE_CHROMIUM", "/usr/bin/chromium")
@@ -44,19 +44,7 @@ def _have_browser() -> str | None:
 needs_browser = pytest.mark.skipif(_have_browser() is not None, reason=str(_have_browser()))
 
 
-@pytest.fixture(scope="module")
-def srv(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
-    s = ServerProcess(tmp_path_factory.mktemp("mt-hard") / "data").start()
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
-@pytest.fixture(scope="module")
-def client(srv: ServerProcess) -> Iterator[httpx.Client]:
-    with httpx.Client(base_url=srv.url, timeout=30.0) as c:
-        yield c
+srv, client = module_server("mt-hard", client_timeout=30.0)
 
 
 @pytest.fixture(scope="module")

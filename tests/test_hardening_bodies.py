@@ -23,7 +23,7 @@ from typing import Any
 import httpx
 import pytest
 import uvicorn
-from mt_server import ServerProcess, csv_bytes, free_port
+from mt_server import csv_bytes, free_port, module_server
 
 from server import errors
 from server.httpserver import uvicorn_limits
@@ -184,19 +184,7 @@ def test_small_bodies_are_not_queued_behind_large_ones(guarded: tuple[int, dict[
 # a real server
 
 
-@pytest.fixture(scope="module")
-def srv(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
-    s = ServerProcess(tmp_path_factory.mktemp("mt-bodies") / "data", env={"MOTIONTUNE_HEAVY_THREADS": "1"}).start()
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
-@pytest.fixture(scope="module")
-def client(srv: ServerProcess) -> Iterator[httpx.Client]:
-    with httpx.Client(base_url=srv.url, timeout=60.0) as c:
-        yield c
+srv, client = module_server("mt-bodies", env={"MOTIONTUNE_HEAVY_THREADS": "1"}, client_timeout=60.0)
 
 
 def _post_raw(client: httpx.Client, path: str, text: str, pad_to: int = 0) -> httpx.Response:

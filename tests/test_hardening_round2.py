@@ -25,7 +25,7 @@ from urllib.parse import quote
 
 import httpx
 import pytest
-from mt_server import REPO, ServerProcess, csv_bytes
+from mt_server import REPO, ServerProcess, csv_bytes, module_server
 from mt_testutil import timeout_factor
 
 AXES = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
@@ -108,21 +108,9 @@ def _start(data_dir: Path, env: dict[str, str] | None = None, args: tuple[str, .
                          args=args).start()
 
 
-@pytest.fixture(scope="module")
-def srv(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
-    """The production limits but a 1 s body grace and 1 kB/s rate (so a trickle is caught in seconds)."""
-    s = _start(tmp_path_factory.mktemp("mt-r2") / "data",
-               env={"MOTIONTUNE_BODY_GRACE_S": "1", "MOTIONTUNE_MIN_BODY_RATE": "1024"})
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
-@pytest.fixture(scope="module")
-def client(srv: ServerProcess) -> Iterator[httpx.Client]:
-    with httpx.Client(base_url=srv.url, timeout=60.0) as c:
-        yield c
+# the production limits but a 1 s body grace and 1 kB/s rate (so a trickle is caught in seconds)
+srv, client = module_server("mt-r2", env={"MOTIONTUNE_HEAVY_THREADS": "1", "MOTIONTUNE_BODY_GRACE_S": "1",
+                                          "MOTIONTUNE_MIN_BODY_RATE": "1024"}, client_timeout=60.0)
 
 
 # --------------------------------------------------------------------------------------------

@@ -69,6 +69,16 @@ def options_from_args(args: argparse.Namespace, **fields: Any) -> Any:
         raise UsageError(f"{flag}: {msg}" if flag else msg) from None
 
 
+def add_tuning_inputs(p: argparse.ArgumentParser) -> None:
+    """--start, --weights and --margin, as optimize and optimize-batch take them."""
+    p.add_argument("--start", default=None,
+                   help="starting parameter set JSON (default: the paper's illustrative G 0.75, Omega 0.3 rad/s)")
+    p.add_argument("--weights", default=None,
+                   help="E_MC weights, e.g. surge=10,sway=1 (default the paper's: 10,1,10,1,5,1)")
+    p.add_argument("--margin", type=finite, default=None,
+                   help="fraction of each travel limit allowed, run and settling tail (default 1.0; 0.85 in practice)")
+
+
 def add_search_options(p: argparse.ArgumentParser, generations: bool = True) -> None:
     """The optimiser's cue rule and convergence options, the same on optimize, tradeoff and optimize-batch
     (defaults: motioncore.options.OptimizeOptions)."""

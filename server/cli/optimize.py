@@ -24,6 +24,7 @@ from ._common import (
 from ._search import (
     add_dask_options,
     add_search_options,
+    add_tuning_inputs,
     optimize_dask_kwargs,
     optimize_json,
     options_from_args,
@@ -37,12 +38,7 @@ def register(sub: Any) -> None:
                    help="trajectory CSV (docs/formats.md), or a foreign log with --mapping; two or more: "
                         "a family, one set tuned for all of them (--robust); none with --group")
     add_input_options(d)
-    d.add_argument("--start", default=None,
-                   help="starting parameter set JSON (default: the paper's illustrative G 0.75, Omega 0.3 rad/s)")
-    d.add_argument("--weights", default=None,
-                   help="E_MC weights, e.g. surge=10,sway=1 (default the paper's: 10,1,10,1,5,1)")
-    d.add_argument("--margin", type=finite, default=None,
-                   help="fraction of each travel limit allowed, run and settling tail (default 1.0; 0.85 in practice)")
+    add_tuning_inputs(d)
     d.add_argument("--seed", type=int, default=None, help="random seed (default 0; same seed, same answer)")
     d.add_argument("--method", choices=("global", "local"), default="global",
                    help="global: differential evolution + polish (default); local: trust-constr from the "

@@ -13,7 +13,6 @@ from typing import Any
 from ._common import (
     UsageError,
     add_bound_options,
-    finite,
     json_line,
     load_params,
     load_simulator,
@@ -21,7 +20,14 @@ from ._common import (
     shipped_simulators,
     trajectory_bounds,
 )
-from ._search import add_dask_options, add_search_options, dask_client, optimize_json, options_from_args
+from ._search import (
+    add_dask_options,
+    add_search_options,
+    add_tuning_inputs,
+    dask_client,
+    optimize_json,
+    options_from_args,
+)
 
 
 def register(sub: Any) -> None:
@@ -35,9 +41,7 @@ def register(sub: Any) -> None:
                    help="write one result JSON per trajectory (what optimize prints) and summary.csv / .json here")
     b.add_argument("--simulator", default="vms",
                    help=f"shipped name ({shipped_simulators()}) or a simulator JSON (default vms)")
-    b.add_argument("--start", default=None, help="starting parameter set JSON (default the paper's illustrative set)")
-    b.add_argument("--weights", default=None, help="E_MC weights, e.g. surge=10,sway=1 (default the paper's)")
-    b.add_argument("--margin", type=finite, default=None, help="fraction of each travel limit allowed (default 1.0)")
+    add_tuning_inputs(b)
     b.add_argument("--seed", type=int, default=None, help="random seed for every trajectory (default 0)")
     add_search_options(b)
     b.add_argument("--units", choices=UNIT_SYSTEMS, default="paper", help="units of the RMS figures in the JSONs (default paper)")
