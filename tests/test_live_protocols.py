@@ -368,7 +368,9 @@ def test_safety_walks_parked_engaging_running_returning_parked() -> None:
     assert s.state == "engaging"
     assert s.tick(0.2, input_fresh=True, base_ready=False, base_engaged=False, **kw) is Mode.ENGAGE
     assert s.tick(0.3, input_fresh=True, base_ready=False, base_engaged=True, **kw) is Mode.DRIVE
-    assert s.state == "running"
+    assert s.state == "running" and s.phase == ""  # the engage ramp is over: no phase left behind
+    assert s.tick(0.35, input_fresh=True, base_ready=False, base_engaged=True, **kw) is Mode.DRIVE
+    assert s.phase == ""
     assert s.tick(0.4, input_fresh=False, base_ready=False, base_engaged=True, **kw) is Mode.REST
     assert s.state == "returning"
     modes = [s.tick(0.4 + 0.01 * k, input_fresh=False, base_ready=False, base_engaged=True, **kw) for k in range(1, 40)]

@@ -143,6 +143,7 @@ class Safety:
                     return Mode.ENGAGE
             if self.ramp.done(t):
                 self._to(t, "running", "at the drive's neutral")
+                self.phase = ""  # running has no phase (the page said "running (ramp)" for the whole flight)
                 return Mode.DRIVE
             return Mode.RAMP
         if st == "running":
