@@ -289,6 +289,11 @@ function viewedSet() {
 }
 
 function captionHtml() {
+  const lv = MT.live?.state;   // while a live session flies, the cab is its pose (server/live/hub.py), not set A's drive
+  if (lv?.running && lv.slot) {
+    return `Live · <span class="${lv.slot}">set ${lv.slot.toUpperCase()} · ${escapeHtml(lv.set ?? "")}</span> flying<br>` +
+      `<span class="muted">the cab follows the live session on ${escapeHtml(lv.simulator ?? "")}</span>`;
+  }
   const set = viewedSet();
   if (!set) return "—";
   const who = set === S.a ? "a" : "b";
@@ -315,7 +320,7 @@ function updateLive(t) {
   const box = $("live-bars");
   const d = S.drive;
   setHtml($("viewer-caption"), captionHtml());
-  if (!d) { setHtml(box, ""); return; }
+  if (!d || MT.live?.state?.running) { setHtml(box, ""); return; }   // live: the Live tab has its own bars
   const src = viewedSet() === S.a ? d : d.compare;
   if (!src?.position) { setHtml(box, ""); return; }
   const i = indexAt(d.time, t);
@@ -453,6 +458,7 @@ const live = new LiveTab({
   getSets: () => (S.a ? { a: paramsRef(S.a), b: S.b ? paramsRef(S.b) : null, names: S.a ? names() : {} } : null),
   getUnits: () => S.units,
   omct,
+  onState: () => updateLive(S.t),
   onRecorded: async (e) => {
     await trajPanel.load(trajPanel.select.value);
     const div = document.createElement("div");

@@ -19,9 +19,10 @@ const TITLE = { surge: "A<sub>surge</sub>", sway: "A<sub>sway</sub>", heave: "A<
                 roll: "A<sub>roll</sub>", pitch: "A<sub>pitch</sub>", yaw: "A<sub>yaw</sub>" };
 
 export class LiveTab {
-  /** getSets() -> {a, b, names: {a, b}} (request refs of the page's sets); onRecorded(meta) after a recording is stored. */
-  constructor({ getSets, getUnits, onRecorded, omct }) {
-    Object.assign(this, { getSets, getUnits, onRecorded, omct });
+  /** getSets() -> {a, b, names: {a, b}} (request refs of the page's sets); onRecorded(meta) after a recording is
+   *  stored; onState(state) on every state the server sends (the 3D view's caption follows it). */
+  constructor({ getSets, getUnits, onRecorded, onState, omct }) {
+    Object.assign(this, { getSets, getUnits, onRecorded, onState, omct });
     this.configured = false;
     this.visible = false;
     this.state = null;
@@ -177,6 +178,7 @@ export class LiveTab {
       ? `${st.state}${st.phase ? ` (${st.phase})` : ""}${st.recording ? ` · recording “${st.recording.name}” ${st.recording.since_s.toFixed(0)} s` : ""}`
       : `not engaged${st.state && st.state !== "idle" ? ` · last session ${st.state}` : ""}`;
     const running = !!st.running;
+    this.onState?.(st);
     this.$("live-engage").disabled = running;
     this.$("live-engage").textContent = `Engage (set A${names.a ? ` · ${names.a}` : ""})`;
     const other = st.slot === "b" ? "a" : "b";

@@ -156,6 +156,9 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
         wait_js(page, "window.__mt.live.switches.length === 1 && window.__mt.live.state.slot === 'b'", timeout=30_000)
         time.sleep(2.0)                            # past the 1 s blend
         assert _live(page)["set"] == "gentle B"
+        # the 3D view's caption names what the cab shows: the live session's set B, not the page's set A
+        cap = page.inner_text("#viewer-caption")
+        assert cap.startswith("Live · set B · gentle B flying"), cap
         wait_js(page, "window.__mt.live.draws > 0 && "
                 "document.querySelector('#live-traces').layout.shapes.some((s) => s.line && s.line.dash === 'dot')")
         page.screenshot(path=str(ARTIFACTS / "live-switch.png"))
@@ -169,6 +172,7 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
         page.keyboard.press("Escape")
         wait_js(page, "window.__mt.live.events.some((e) => e.kind === 'record-end' && e.trajectory)", timeout=30_000)
         wait_js(page, "window.__mt.live.state.state === 'parked' && !window.__mt.live.state.running", timeout=60_000)
+        assert page.inner_text("#viewer-caption").startswith("Showing set"), "the caption still says live after the park"
         rec = next(e for e in page.evaluate("window.__mt.live.events") if e["kind"] == "record-end")
         meta = next(t for t in h.get("/api/trajectories").json() if t["id"] == rec["trajectory"])
         assert meta["name"] == "live flight rec" and "fgnetfdm" in meta["filename"]
