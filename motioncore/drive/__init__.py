@@ -30,6 +30,7 @@ from .config import (
     FLAG_ACCEL,
     FLAG_JERK,
     FLAG_POSITION,
+    FLAG_OVERRUN,
     FLAG_VELOCITY,
     N_SUMS,
     SUM_FINAL,
@@ -46,7 +47,7 @@ from .config import (
 )
 
 __all__ = ["DriveBuffers", "DriveResult", "DriveStream", "LegMargin", "drive", "drive_batch", "drive_batch_cut", "BatchSums", "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK",
-           "FLAG_VELOCITY", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
+           "FLAG_VELOCITY", "FLAG_OVERRUN", "run_sums", "SumsExecutor", "LocalExecutor", "SumsTask"]
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -14,11 +14,11 @@ from numba import njit
 from .config import (
     FLAG_ACCEL,
     FLAG_JERK,
+    FLAG_OVERRUN,
     FLAG_POSITION,
     FLAG_VELOCITY,
 )
 
-_EPS_FRAC = 1e-6
 _NO_JERK = 1e299
 """A jerk limit at or above this is none (``pack_config`` writes 1e300 for an unset limit)."""
 # fastmath flags: inputs are validated finite (nnan/ninf), signed zeros do not matter (nsz), and
@@ -66,38 +66,98 @@ def soft_saturate(x: float, lim: float, knee: float) -> float:
 @njit(cache=True, inline="always", error_model="numpy")
 def limit_axis(x: float, v: float, a_cmd: float, a_prev: float, xmax: float, vmax: float, amax: float,
                jmax: float, brake_frac: float, dt: float, pos_on: bool) -> tuple[float, float, int]:
-    """ALARMS-like limiter of one axis: returns (a, v, flags).  See docs/drive.md, 'Limiter'."""
+    """ALARMS-like limiter of one axis: returns (a, v, flags); ``v`` is returned unchanged.  See
+    docs/drive.md, 'Limiter'."""
     flags = 0
     a = _clip(a_cmd, -amax, amax)
     if a != a_cmd:
         flags |= FLAG_ACCEL
-    if pos_on:
-        if v != 0.0:
-            sg = _sign(v)
-            d_rem = xmax - sg * x
-            ab = brake_frac * amax
-            if d_rem <= 0.0:
-                a_b = -sg * amax
-                if sg * a > sg * a_b:
-                    a = a_b
-                    flags |= FLAG_POSITION
-            elif v * v / (2.0 * ab) >= d_rem:
-                a_b = -sg * min(amax, v * v / (2.0 * d_rem))
-                if sg * a > sg * a_b:
-                    a = a_b
-                    flags |= FLAG_POSITION
-        if abs(x) >= xmax * (1.0 - _EPS_FRAC) and _sign(x) * a > 0.0:
-            a = 0.0
-            if _sign(x) * v > 0.0:
-                v = 0.0
-            flags |= FLAG_POSITION
     if jmax < _NO_JERK:
-        return _jerk_stages(a, v, a_prev, vmax, jmax, dt, flags)
-    vn = v + a * dt
-    if abs(vn) > vmax:
-        a = (_sign(vn) * vmax - v) / dt
-        flags |= FLAG_VELOCITY
+        a, v, flags = _jerk_stages(a, v, a_prev, vmax, jmax, dt, flags)
+        jd = jmax * dt
+    else:
+        vn = v + a * dt
+        if abs(vn) > vmax:
+            a = (_sign(vn) * vmax - v) / dt
+            flags |= FLAG_VELOCITY
+        jd = _NO_JERK
+    if pos_on:
+        a, f = _position_bound(x, v, a, a_prev, xmax, amax, jd, brake_frac, dt)
+        flags |= f
+        a, f = _position_bound(-x, -v, -a, -a_prev, xmax, amax, jd, brake_frac, dt)
+        a = -a
+        flags |= f
     return a, v, flags
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stop_peak(x: float, v: float, a0: float, ab: float, jd: float, dt: float) -> float:
+    """The highest position reached (towards +x) when this step's acceleration is ``a0`` and every later
+    one brakes as hard as allowed: down by ``jd`` (j_max dt) a step to ``-ab``, held while v > 0.  The
+    drive's own semi-implicit Euler step: v' = v + a dt, x' = x + v' dt (docs/drive.md, 'Limiter')."""
+    vk = v + a0 * dt
+    xk = x + vk * dt
+    peak = xk
+    ak = a0
+    while ak > -ab:                       # the jerk ramp: at most 2 ab / jd + 1 steps
+        if ak <= 0.0 and vk <= 0.0:
+            return peak
+        ak = ak - jd
+        if ak < -ab:
+            ak = -ab
+        vk += ak * dt
+        xk += vk * dt
+        if xk > peak:
+            peak = xk
+    if vk <= 0.0:
+        return peak
+    # a = -ab from here: v_m = vk - m ab dt for m = 1..n stay positive, x gains dt (n vk - ab dt n(n+1)/2)
+    q = ab * dt
+    n = math.floor(vk / q)
+    if vk - n * q <= 0.0:
+        n -= 1.0
+    if n > 0.0:
+        peak = max(peak, xk + dt * (n * vk - q * n * (n + 1.0) * 0.5))
+    return peak
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _bisect_stop(x: float, v: float, a: float, lo: float, xmax: float, ab: float, jd: float,
+                 dt: float) -> float:
+    """The largest acceleration in [lo, a] whose stop (``_stop_peak``) stays within ``xmax``, given that
+    ``lo``'s does and ``a``'s does not: 60 halvings, to a few ulps of the root."""
+    hi = a
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _stop_peak(x, v, mid, ab, jd, dt) <= xmax:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _position_bound(x: float, v: float, a: float, a_prev: float, xmax: float, amax: float, jd: float,
+                    brake_frac: float, dt: float) -> tuple[float, int]:
+    """The position stage towards +xmax: ``a``, or the largest acceleration below it from which the cab can
+    still stop within +xmax braking at ``brake_frac * amax`` (then, in reserve, at ``amax``) within the jerk
+    limit; flags 2 when it acted, 2 | 16 when no acceleration allowed this step can stop in time."""
+    if v <= 0.0 and a <= 0.0 and x <= xmax:
+        return a, 0                        # moving away or at rest, not pushed outward: nothing to plan
+    ab = brake_frac * amax
+    if _stop_peak(x, v, a, ab, jd, dt) <= xmax:
+        return a, 0
+    lo = max(a_prev - jd, -ab)
+    if lo < a and _stop_peak(x, v, lo, ab, jd, dt) <= xmax:
+        return _bisect_stop(x, v, a, lo, xmax, ab, jd, dt), FLAG_POSITION
+    if _stop_peak(x, v, a, amax, jd, dt) <= xmax:      # the braking reserve
+        return a, FLAG_POSITION
+    lo = max(a_prev - jd, -amax)
+    if lo < a and _stop_peak(x, v, lo, amax, jd, dt) <= xmax:
+        return _bisect_stop(x, v, a, lo, xmax, amax, jd, dt), FLAG_POSITION
+    return min(a, lo), FLAG_POSITION | FLAG_OVERRUN
 
 
 @njit(cache=True, inline="always", error_model="numpy")

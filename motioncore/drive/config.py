@@ -20,7 +20,7 @@ from scipy.linalg import expm
 from ..params import Simulator
 
 __all__ = ["CFG_DTYPE", "pack_config", "MODE_OFF", "MODE_OPTIMIZER", "MODE_OPERATIONAL",
-           "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK", "FLAG_VELOCITY",
+           "FLAG_ACCEL", "FLAG_POSITION", "FLAG_JERK", "FLAG_VELOCITY", "FLAG_OVERRUN",
            "SUM_SQ", "SUM_MAX", "SUM_PLIM", "SUM_TAIL_MAX", "SUM_FINAL", "SUM_TAIL_PLIM", "SUM_LEG_STROKE",
            "SUM_LEG_TAIL_STROKE", "SUM_LEG_VEL", "SUM_LEG_ACC", "N_SUMS", "tail_steps", "STATE_DTYPE", "OUT_DTYPE",
            "WORK_SIZE", "base_work"]
@@ -28,8 +28,11 @@ __all__ = ["CFG_DTYPE", "pack_config", "MODE_OFF", "MODE_OPTIMIZER", "MODE_OPERA
 MODE_OFF, MODE_OPTIMIZER, MODE_OPERATIONAL = 0, 1, 2
 _MODES = {"off": MODE_OFF, "optimizer": MODE_OPTIMIZER, "operational": MODE_OPERATIONAL}
 
-FLAG_ACCEL, FLAG_POSITION, FLAG_JERK, FLAG_VELOCITY = 1, 2, 4, 8
-"""Bits of ``DriveResult.limiter_flags``: which limiting function acted on an axis at a step."""
+FLAG_ACCEL, FLAG_POSITION, FLAG_JERK, FLAG_VELOCITY, FLAG_OVERRUN = 1, 2, 4, 8, 16
+"""Bits of ``DriveResult.limiter_flags``: which limiting function acted on an axis at a step.
+``FLAG_OVERRUN`` (with ``FLAG_POSITION``): operational mode, the state could not be stopped inside the
+travel limit within a_max and j_max (an impossible start); the limiter brakes as hard as it may and the
+position is clipped (docs/drive.md, 'Limiter')."""
 
 # Index 0 of every 2-vector is the surge channel (pitch tilt), index 1 the sway channel (roll tilt).
 CFG_DTYPE = np.dtype([

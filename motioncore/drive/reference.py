@@ -37,7 +37,7 @@ from ..params import AxisLimits, BaseModel, ParameterSet, Simulator, TiltChannel
 from ..trajectory import Trajectory
 from ..washout import Washout
 from . import DriveResult
-from .config import FLAG_ACCEL, FLAG_JERK, FLAG_POSITION, FLAG_VELOCITY
+from .config import FLAG_ACCEL, FLAG_JERK, FLAG_OVERRUN, FLAG_POSITION, FLAG_VELOCITY
 
 __all__ = ["reference_drive", "reference_limit"]
 
@@ -158,52 +158,95 @@ class _Base:
         return out[0], out[1], out[2]
 
 
+def _stop_peak(x: float, v: float, a0: float, ab: float, jd: float, dt: float) -> float:
+    """The highest position (towards +x) when this step's acceleration is ``a0`` and every later one brakes
+    as hard as allowed (down by ``jd`` a step to ``-ab``), stepped as the drive steps (semi-implicit Euler)."""
+    vk = v + a0 * dt
+    xk = x + vk * dt
+    peak = xk
+    ak = a0
+    while ak > -ab:
+        if ak <= 0.0 and vk <= 0.0:
+            return peak
+        ak = max(ak - jd, -ab)
+        vk += ak * dt
+        xk += vk * dt
+        peak = max(peak, xk)
+    if vk <= 0.0:
+        return peak
+    q = ab * dt                     # a = -ab from here: n more steps with v > 0, summed in closed form
+    n = math.floor(vk / q)
+    if vk - n * q <= 0.0:
+        n -= 1
+    if n > 0:
+        peak = max(peak, xk + dt * (n * vk - q * n * (n + 1.0) * 0.5))
+    return peak
+
+
+def _largest_stoppable(x: float, v: float, a: float, lo: float, xmax: float, ab: float, jd: float,
+                       dt: float) -> float:
+    hi = a
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _stop_peak(x, v, mid, ab, jd, dt) <= xmax:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _position_bound(x: float, v: float, a: float, a_prev: float, xmax: float, amax: float, jd: float,
+                    brake_frac: float, dt: float) -> tuple[float, int]:
+    """The position stage towards +xmax (docs/drive.md, 'Limiter')."""
+    if v <= 0.0 and a <= 0.0 and x <= xmax:
+        return a, 0
+    for ab, first in ((brake_frac * amax, True), (amax, False)):
+        if _stop_peak(x, v, a, ab, jd, dt) <= xmax:
+            return a, 0 if first else FLAG_POSITION
+        lo = max(a_prev - jd, -ab)
+        if lo < a and _stop_peak(x, v, lo, ab, jd, dt) <= xmax:
+            return _largest_stoppable(x, v, a, lo, xmax, ab, jd, dt), FLAG_POSITION
+    return min(a, max(a_prev - jd, -amax)), FLAG_POSITION | FLAG_OVERRUN
+
+
 def reference_limit(x: float, v: float, a_cmd: float, a_prev: float, lim: AxisLimits, brake_frac: float,
                     dt: float, position_limiting: bool) -> tuple[float, float, int]:
-    """One axis of the ALARMS-like limiter (domain reference section 3): returns (a, v, flags)."""
+    """One axis of the ALARMS-like limiter (domain reference section 3): returns (a, v, flags), v unchanged."""
     flags = 0
     a = min(max(a_cmd, -lim.acceleration), lim.acceleration)
     if a != a_cmd:
         flags |= FLAG_ACCEL
-    if position_limiting:
-        if v != 0.0:
-            direction = math.copysign(1.0, v)
-            room = lim.position - direction * x
-            if room <= 0.0:
-                allowed = -direction * lim.acceleration
-            elif v * v / (2.0 * brake_frac * lim.acceleration) >= room:
-                allowed = -direction * min(lim.acceleration, v * v / (2.0 * room))
-            else:
-                allowed = None
-            if allowed is not None and direction * a > direction * allowed:
-                a = allowed
-                flags |= FLAG_POSITION
-        if abs(x) >= lim.position * (1.0 - 1e-6) and x * a > 0.0:
-            a = 0.0
-            if x * v > 0.0:
-                v = 0.0
-            flags |= FLAG_POSITION
     if not math.isfinite(lim.jerk):
         if abs(v + a * dt) > lim.velocity:
             a = (math.copysign(lim.velocity, v + a * dt) - v) / dt
             flags |= FLAG_VELOCITY
-        return a, v, flags
-    # with a jerk limit: the acceleration must be able to ramp back to 0 at the jerk limit before the
-    # velocity limit (a ramp from a down by j dt per step adds about a^2/(2 j) + a dt/2 of velocity
-    # after this step's a dt): a^2/(2j) + 1.5 dt a <= v_max - v, and the same towards -v_max
-    j = lim.jerk
-    a_hi = j * (math.sqrt((1.5 * dt) ** 2 + 2.0 * max(lim.velocity - v, 0.0) / j) - 1.5 * dt)
-    a_lo = -j * (math.sqrt((1.5 * dt) ** 2 + 2.0 * max(lim.velocity + v, 0.0) / j) - 1.5 * dt)
-    if not a_lo <= a <= a_hi:
-        a = min(max(a, a_lo), a_hi)
-        flags |= FLAG_VELOCITY
-    lo, hi = a_prev - j * dt, a_prev + j * dt
-    if not lo <= a <= hi:
-        a = min(max(a, lo), hi)
-        flags |= FLAG_JERK
-    if abs(v + a * dt) > lim.velocity:   # last: within the jerk bounds, so the jerk limit always holds
-        a = min(max((math.copysign(lim.velocity, v + a * dt) - v) / dt, lo), hi)
-        flags |= FLAG_VELOCITY
+        jd = 1e299
+    else:
+        # with a jerk limit: the acceleration must be able to ramp back to 0 at the jerk limit before the
+        # velocity limit (a ramp from a down by j dt per step adds about a^2/(2 j) + a dt/2 of velocity
+        # after this step's a dt): a^2/(2j) + 1.5 dt a <= v_max - v, and the same towards -v_max
+        j = lim.jerk
+        a_hi = j * (math.sqrt((1.5 * dt) ** 2 + 2.0 * max(lim.velocity - v, 0.0) / j) - 1.5 * dt)
+        a_lo = -j * (math.sqrt((1.5 * dt) ** 2 + 2.0 * max(lim.velocity + v, 0.0) / j) - 1.5 * dt)
+        if not a_lo <= a <= a_hi:
+            a = min(max(a, a_lo), a_hi)
+            flags |= FLAG_VELOCITY
+        lo, hi = a_prev - j * dt, a_prev + j * dt
+        if not lo <= a <= hi:
+            a = min(max(a, lo), hi)
+            flags |= FLAG_JERK
+        if abs(v + a * dt) > lim.velocity:   # last: within the jerk bounds, so the jerk limit always holds
+            a = min(max((math.copysign(lim.velocity, v + a * dt) - v) / dt, lo), hi)
+            flags |= FLAG_VELOCITY
+        jd = j * dt
+    if position_limiting:   # last: the stop is planned from the acceleration the other stages allow
+        a, f = _position_bound(x, v, a, a_prev, lim.position, lim.acceleration, jd, brake_frac, dt)
+        flags |= f
+        a, f = _position_bound(-x, -v, -a, -a_prev, lim.position, lim.acceleration, jd, brake_frac, dt)
+        a = -a
+        flags |= f
     return a, v, flags
 
 
