@@ -11,7 +11,9 @@ import pytest
 from mt_testutil import rest, smooth_noise
 
 import motioncore as mc
-from motioncore.drive import FLAG_POSITION
+from motioncore.drive import FLAG_OVERRUN, FLAG_POSITION
+from motioncore.drive._kernel import limit_axis
+from motioncore.drive.reference import reference_limit
 
 # position: 1e-9 m (rad) past the limit at most: the law keeps exactly inside, up to rounding of
 # positions of ~1 m over a few thousand steps (~1e-13); acceleration and jerk from second and third
@@ -81,6 +83,26 @@ def test_operational_stays_inside_within_limits(name: str, jerk: tuple[float, fl
     env = envelope(res, sim)
     # the input reaches the stops: position limiting acted
     assert np.any(res.limiter_flags & FLAG_POSITION)
+    # every start here is stoppable (at rest inside the limits): the overrun flag never comes up
+    assert not np.any(res.limiter_flags & FLAG_OVERRUN)
     assert env["pos"] <= POS_TOL, env
     assert env["acc"] <= 1 + ACC_TOL, env
     assert env["jerk"] <= 1 + JERK_TOL, env
+
+
+@pytest.mark.parametrize("jerk", [np.inf, 30.0])
+def test_impossible_start_is_flagged_and_brakes_hardest(jerk: float) -> None:
+    """1 mm from the stop at full speed: nothing allowed stops in time; the limiter says so (flag 16)
+    and brakes as hard as the acceleration and jerk limits allow, kernel and twin alike."""
+    lim = mc.AxisLimits(position=0.9, velocity=1.2, acceleration=3.0, jerk=jerk)
+    dt = 0.01
+    jmax = 1e300 if not np.isfinite(jerk) else jerk
+    for fn, args in ((limit_axis, (0.899, 1.2, 1.0, 0.5, 0.9, 1.2, 3.0, jmax, 0.8, dt, True)),
+                     (reference_limit, (0.899, 1.2, 1.0, 0.5, lim, 0.8, dt, True))):
+        a, v, flags = fn(*args)
+        assert flags & FLAG_OVERRUN and flags & FLAG_POSITION
+        assert v == 1.2                                  # the velocity is never zeroed
+        assert a == pytest.approx(-3.0 if not np.isfinite(jerk) else 0.5 - jerk * dt, abs=1e-12)
+    # a stoppable state towards the stop is braked without the flag
+    a, _, flags = limit_axis(0.7, 1.0, 1.0, 0.0, 0.9, 1.2, 3.0, jmax, 0.8, dt, True)
+    assert flags & FLAG_POSITION and not flags & FLAG_OVERRUN and a < 1.0

@@ -20,6 +20,9 @@ from .config import (
 )
 
 _NO_JERK = 1e299
+_PLAN_MARGIN = 1e-12
+"""The position stage plans its stops this fraction inside the limit: the states it is fed carry the
+rounding of the integration (the rotational angle is a sum of washout and tilt angles), ~1e-16."""
 """A jerk limit at or above this is none (``pack_config`` writes 1e300 for an unset limit)."""
 # fastmath flags: inputs are validated finite (nnan/ninf), signed zeros do not matter (nsz), and
 # reciprocal approximations (arcp) keep the kernel within 1e-9 of the reference; reassociation and
@@ -146,17 +149,22 @@ def _position_bound(x: float, v: float, a: float, a_prev: float, xmax: float, am
     limit; flags 2 when it acted, 2 | 16 when no acceleration allowed this step can stop in time."""
     if v <= 0.0 and a <= 0.0 and x <= xmax:
         return a, 0                        # moving away or at rest, not pushed outward: nothing to plan
+    xs = xmax * (1.0 - _PLAN_MARGIN)       # planned inside by 1e-12 relative: the drive's own rounding
     ab = brake_frac * amax
-    if _stop_peak(x, v, a, ab, jd, dt) <= xmax:
+    if _stop_peak(x, v, a, ab, jd, dt) <= xs:
         return a, 0
     lo = max(a_prev - jd, -ab)
-    if lo < a and _stop_peak(x, v, lo, ab, jd, dt) <= xmax:
-        return _bisect_stop(x, v, a, lo, xmax, ab, jd, dt), FLAG_POSITION
-    if _stop_peak(x, v, a, amax, jd, dt) <= xmax:      # the braking reserve
+    if lo < a:
+        if _stop_peak(x, v, lo, ab, jd, dt) <= xs:
+            return _bisect_stop(x, v, a, lo, xs, ab, jd, dt), FLAG_POSITION
+        a = lo                             # the reserve: at least the gentle stop's hardest (continuous)
+    if _stop_peak(x, v, a, amax, jd, dt) <= xs:
         return a, FLAG_POSITION
     lo = max(a_prev - jd, -amax)
-    if lo < a and _stop_peak(x, v, lo, amax, jd, dt) <= xmax:
-        return _bisect_stop(x, v, a, lo, xmax, amax, jd, dt), FLAG_POSITION
+    if lo < a and _stop_peak(x, v, lo, amax, jd, dt) <= xs:
+        return _bisect_stop(x, v, a, lo, xs, amax, jd, dt), FLAG_POSITION
+    if _stop_peak(x, v, min(a, lo), amax, jd, dt) <= xmax * (1.0 + _PLAN_MARGIN):
+        return min(a, lo), FLAG_POSITION               # within rounding of the margin: no overrun
     return min(a, lo), FLAG_POSITION | FLAG_OVERRUN
 
 

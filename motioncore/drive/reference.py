@@ -202,12 +202,23 @@ def _position_bound(x: float, v: float, a: float, a_prev: float, xmax: float, am
     """The position stage towards +xmax (docs/drive.md, 'Limiter')."""
     if v <= 0.0 and a <= 0.0 and x <= xmax:
         return a, 0
-    for ab, first in ((brake_frac * amax, True), (amax, False)):
-        if _stop_peak(x, v, a, ab, jd, dt) <= xmax:
-            return a, 0 if first else FLAG_POSITION
-        lo = max(a_prev - jd, -ab)
-        if lo < a and _stop_peak(x, v, lo, ab, jd, dt) <= xmax:
-            return _largest_stoppable(x, v, a, lo, xmax, ab, jd, dt), FLAG_POSITION
+    xs = xmax * (1.0 - 1e-12)     # planned 1e-12 relative inside: the states carry rounding
+    ab = brake_frac * amax
+    if _stop_peak(x, v, a, ab, jd, dt) <= xs:
+        return a, 0
+    lo = max(a_prev - jd, -ab)
+    if lo < a:
+        if _stop_peak(x, v, lo, ab, jd, dt) <= xs:
+            return _largest_stoppable(x, v, a, lo, xs, ab, jd, dt), FLAG_POSITION
+        a = lo            # the reserve: at least the gentle stop's hardest braking (continuous in the state)
+    if _stop_peak(x, v, a, amax, jd, dt) <= xs:
+        return a, FLAG_POSITION
+    lo = max(a_prev - jd, -amax)
+    if lo < a and _stop_peak(x, v, lo, amax, jd, dt) <= xs:
+        return _largest_stoppable(x, v, a, lo, xs, amax, jd, dt), FLAG_POSITION
+    hardest = min(a, max(a_prev - jd, -amax))
+    if _stop_peak(x, v, hardest, amax, jd, dt) <= xmax * (1.0 + 1e-12):
+        return hardest, FLAG_POSITION
     return min(a, max(a_prev - jd, -amax)), FLAG_POSITION | FLAG_OVERRUN
 
 
