@@ -116,7 +116,7 @@ def _stop_peak(x: float, v: float, a0: float, ab: float, jd: float, dt: float) -
         return peak
     # a = -ab from here: v_m = vk - m ab dt for m = 1..n stay positive, x gains dt (n vk - ab dt n(n+1)/2)
     q = ab * dt
-    n = math.floor(vk / q)
+    n = float(math.floor(vk / q))
     if vk - n * q <= 0.0:
         n -= 1.0
     if n > 0.0:
