@@ -104,6 +104,6 @@ def test_impossible_start_is_flagged_and_brakes_hardest(jerk: float) -> None:
         assert v == 1.2                                  # the velocity is never zeroed
         assert a == pytest.approx(-3.0 if not np.isfinite(jerk) else 0.5 - jerk * dt, abs=1e-12)
     # a stoppable state towards the stop is braked without the flag
-    x0 = 0.7 if not np.isfinite(jerk) else 0.6         # the jerk ramp lengthens the stop
+    x0 = 0.7 if not np.isfinite(jerk) else 0.65        # the jerk ramp lengthens the stop
     a, _, flags = limit_axis(x0, 1.0, 1.0, 0.0, 0.9, 1.2, 3.0, jmax, 0.8, dt, True)
     assert flags & FLAG_POSITION and not flags & FLAG_OVERRUN and a < 1.0
