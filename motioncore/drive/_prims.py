@@ -93,7 +93,7 @@ def limit_axis(x: float, v: float, a_cmd: float, a_prev: float, xmax: float, vma
     return a, v, flags
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")  # called, not inlined: inlined at 12 sites it took minutes to compile
 def _stop_peak(x: float, v: float, a0: float, ab: float, jd: float, dt: float) -> float:
     """The highest position reached (towards +x) when this step's acceleration is ``a0`` and every later
     one brakes as hard as allowed: down by ``jd`` (j_max dt) a step to ``-ab``, held while v > 0.  The
@@ -124,7 +124,7 @@ def _stop_peak(x: float, v: float, a0: float, ab: float, jd: float, dt: float) -
     return peak
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")  # called, not inlined: inlined at 12 sites it took minutes to compile
 def _bisect_stop(x: float, v: float, a: float, lo: float, xmax: float, ab: float, jd: float,
                  dt: float) -> float:
     """The largest acceleration in [lo, a] whose stop (``_stop_peak``) stays within ``xmax``, given that
@@ -141,7 +141,7 @@ def _bisect_stop(x: float, v: float, a: float, lo: float, xmax: float, ab: float
     return lo
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")  # called, not inlined: inlined at 12 sites it took minutes to compile
 def _position_bound(x: float, v: float, a: float, a_prev: float, xmax: float, amax: float, jd: float,
                     brake_frac: float, dt: float) -> tuple[float, int]:
     """The position stage towards +xmax: ``a``, or the largest acceleration below it from which the cab can

@@ -64,8 +64,11 @@ class LiveSession:
         from motioncore.drive import DriveStream
 
         self.cfg = cfg
-        # the drive runs at the output rate: one drive step per command sent
-        self.sim = replace(sim, rate_hz=float(cfg.rate_hz))
+        # the drive runs at the output rate: one drive step per command sent, and always with the
+        # operational limiter (its position stage keeps the cab inside the travel limits within the
+        # acceleration and jerk limits): a base flies what no optimisation has seen, so the optimiser's
+        # mode (no position stage: the travel constraint holds the tuned run only) is not flown
+        self.sim = replace(sim, rate_hz=float(cfg.rate_hz), limiter_mode="operational")
         self.params = params
         self.stream = DriveStream(params, self.sim)
         self.dt = float(self.stream.dt)
