@@ -9,7 +9,7 @@ import pytest
 from mt_testutil import rest, smooth_noise
 
 import motioncore as mc
-from motioncore.drive import FLAG_JERK
+from motioncore.drive import FLAG_JERK, FLAG_POSITION
 from motioncore.drive.reference import reference_drive
 
 VMS = mc.load_simulator("vms")
@@ -62,7 +62,16 @@ def test_jerk_limited_kernel_matches_the_twin(mode: str) -> None:
     for name in ("produced", "position", "velocity", "acceleration", "tail_position"):
         # the kernel-vs-twin tolerance of tests/test_drive.py (fastmath, polynomial sin/cos)
         np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name)
-    np.testing.assert_array_equal(fast.limiter_flags, ref.limiter_flags)
+    # every limiter decision identical, but the position stage's 'acted' bit (2) in operational mode: during a
+    # planned stop the jerk ramp brakes exactly along the planned profile, so each step's 'does a still stop
+    # inside?' test is an equality, and the two decide it by rounding (seen on AMD EPYC: 12 of 3,600
+    # axis-steps, where the accelerations differ by <= 3.1e-13, far inside the 1e-9 checked above)
+    others = np.uint8(0xFF ^ FLAG_POSITION)   # the flags are uint8
+    np.testing.assert_array_equal(fast.limiter_flags & others, ref.limiter_flags & others)
+    differ = (fast.limiter_flags ^ ref.limiter_flags) & FLAG_POSITION
+    assert np.count_nonzero(differ) <= 0.01 * differ.size, np.count_nonzero(differ)
+    both = fast.limiter_flags & ref.limiter_flags & FLAG_POSITION
+    assert mode == "optimizer" or np.count_nonzero(both) > 10 * np.count_nonzero(differ)  # the stage acts
     assert np.any(fast.limiter_flags & FLAG_JERK)
 
 
