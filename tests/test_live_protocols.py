@@ -296,6 +296,36 @@ def test_ramp_is_smooth_and_no_faster_than_its_speeds() -> None:
         assert np.allclose(v[0], v0, atol=speeds.max() * 2e-3)       # velocity continuous at the start
 
 
+def test_ramp_from_a_fast_start_brakes_first_and_stays_between_its_ends() -> None:
+    """The return after the washout's 30 s timeout on a slow washout (a manual flight: shuttle_optimised,
+    sway Omega 0.076 rad/s): sway 3.2 m out, moving back at 0.18 m/s, 9 x the ramp speed. The old single
+    Hermite took 450 s and carried on at v0 for ~12 m, to the far sway end stop (the guard clamped it at
+    -4.572 m). Now: brake to rest within the ramp acceleration, then a move no faster than the speeds."""
+    r = Ramp()
+    speeds = np.array([0.02] * 3 + [math.radians(1)] * 3)
+    acc = np.array([4.1, 4.1, 4.1, 0.5, 0.5, 0.5])
+    x0 = np.array([-0.006, 3.2, 0.01, 0.0, 0.003, 0.0])
+    v0 = np.array([0.007, -0.18, 0.003, 0.0, 0.0001, -0.001])
+    T = r.start(0.0, x0, v0, np.zeros(6), speeds, acc)
+    ts = np.linspace(0.0, T, 200001)
+    xs = np.array([r.at(t, np.zeros(6)).copy() for t in ts])
+    dt = ts[1] - ts[0]
+    v = np.diff(xs, axis=0) / dt
+    a = np.diff(xs, 2, axis=0) / dt**2
+    assert np.allclose(xs[0], x0) and np.allclose(xs[-1], 0.0)
+    assert np.allclose(v[0], v0, atol=np.max(acc) * 2 * dt)          # velocity continuous at the start
+    lo, hi = np.minimum(x0, 0.0), np.maximum(x0, 0.0)
+    over = np.maximum(xs - hi, lo - xs).max(axis=0)
+    # every axis brakes in the same time T1 (the hardest-braking axis's |v0| / a), so each goes at most
+    # |v0| T1 / 2 further out, here 0.4 % of the travel; and the ramp brakes no longer than it must
+    assert r.T1 == pytest.approx(np.max(np.abs(v0) / acc))
+    assert np.all(over <= np.abs(v0) * r.T1 / 2 + 1e-9), over
+    assert np.all(np.abs(a) <= acc * 1.001), np.abs(a).max(axis=0) / acc
+    after = ts[1:] >= r.T1 + dt                                       # once braked, no faster than the speeds
+    assert np.all(np.abs(v[after]) <= speeds * 1.001)
+    assert T < 1.5 * 3.2 / 0.02 * 1.01 + r.T1                         # minutes, not 450 s of creep
+
+
 def _guard() -> EnvelopeGuard:
     return EnvelopeGuard(np.full(6, 1.0), np.full(6, 0.5), np.full(6, 2.0), 0.01, slack=1.0)
 

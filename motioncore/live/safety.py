@@ -10,7 +10,11 @@ States (docs/live.md has the diagram)::
 
 :meth:`Safety.tick` is called once per output tick and says what to command (:class:`Mode`).
 Ramps are cubic Hermite segments (position and velocity continuous at both ends, so a ramp never
-jumps) whose duration makes the peak speed of every axis at most the configured speed.
+jumps) whose duration makes the peak speed of every axis at most the configured speed and its
+acceleration at most the configured ramp acceleration. A start faster than half the ramp speed (the
+washout's 30 s timeout on a slow washout) is first braked to rest, every axis uniformly in the same
+time and within its ramp acceleration; a Hermite from such a start would carry on in the direction of
+the start velocity for a distance of about its speed times the (long) ramp time.
 """
 
 from __future__ import annotations
@@ -21,12 +25,15 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Safety", "Mode", "Ramp", "STATES", "DEFAULT_SPEEDS"]
+__all__ = ["Safety", "Mode", "Ramp", "STATES", "DEFAULT_SPEEDS", "DEFAULT_ACCELS"]
 
 FloatArray = npt.NDArray[np.float64]
 STATES = ("parked", "engaging", "running", "returning", "fault")
 DEFAULT_SPEEDS = np.array([0.020, 0.020, 0.020, math.radians(1.0), math.radians(1.0), math.radians(1.0)])
 """Ramp speeds, 20 mm/s and 1 deg/s (domain.md section 11)."""
+DEFAULT_ACCELS = np.array([0.5, 0.5, 0.5, math.radians(10.0), math.radians(10.0), math.radians(10.0)])
+"""Ramp accelerations when the session gives none (a session passes its simulator's braking fraction
+times its acceleration limits, the drive's own braking)."""
 
 
 class Mode(enum.Enum):
@@ -40,28 +47,48 @@ class Mode(enum.Enum):
 
 
 class Ramp:
-    """A cubic Hermite move from (x0, v0) to (x1, 0), per axis, with peak speed <= ``speeds``."""
+    """A move from (x0, v0) to (x1, 0), per axis: a uniform brake of v0 to rest when v0 is over half the
+    ramp speed on some axis, then a cubic Hermite whose peak speed is <= ``speeds`` and acceleration
+    <= ``accels``."""
 
     def __init__(self) -> None:
         self.t0 = 0.0
         self.T = 0.0
+        self.T1 = 0.0                    # the brake's duration (0: none)
         self.x0 = np.zeros(6)
         self.v0 = np.zeros(6)
+        self.xb = np.zeros(6)            # where the brake ends and the Hermite starts
+        self.vh = np.zeros(6)            # the Hermite's start velocity (v0, or 0 after a brake)
         self.x1 = np.zeros(6)
 
-    def start(self, t0: float, x0: FloatArray, v0: FloatArray, x1: FloatArray, speeds: FloatArray) -> float:
+    def start(self, t0: float, x0: FloatArray, v0: FloatArray, x1: FloatArray, speeds: FloatArray,
+              accels: FloatArray | None = None) -> float:
+        acc = DEFAULT_ACCELS if accels is None else np.asarray(accels, dtype=np.float64)
         self.t0 = t0
         self.x0[:] = x0
         self.v0[:] = v0
         self.x1[:] = x1
-        d = np.abs(self.x1 - self.x0)
+        speed0 = np.abs(self.v0)
+        if np.any(speed0 > 0.5 * speeds):
+            # brake first: every axis to rest in the same time T1, none harder than its ramp acceleration
+            self.T1 = float(np.max(speed0 / acc))
+            self.xb[:] = self.x0 + 0.5 * self.T1 * self.v0
+            self.vh[:] = 0.0
+        else:
+            self.T1 = 0.0
+            self.xb[:] = self.x0
+            self.vh[:] = self.v0
+        d = np.abs(self.x1 - self.xb)
+        vh = np.abs(self.vh)
         # the Hermite speed is 6 (dx/T)(s - s^2) + v0 (1 - 4 s + 3 s^2): at most 1.5 |dx| / T + |v0|, so
-        # T = 1.5 |dx| / (speed - |v0|) keeps every axis at or below its speed when |v0| <= speed / 2
-        # (a settled washout leaves |v0| <= speed / 10); a faster start still slows down within T
-        v0 = np.abs(self.v0)
-        room = np.maximum(speeds - v0, 0.5 * speeds)
-        self.T = float(np.max(1.5 * d / room)) if np.any(d > 0) else 0.0
-        self.T = max(self.T, 3.0 * float(np.max(v0 / speeds)))
+        # T = 1.5 |dx| / (speed - |v0|) keeps every axis at or below its speed when |v0| <= speed / 2;
+        # its acceleration is largest at an end, at most 6 |dx| / T^2 + 4 |v0| / T: T at or above the
+        # root of a T^2 - 4 |v0| T - 6 |dx| = 0 keeps it within ``accels``
+        room = np.maximum(speeds - vh, 0.5 * speeds)
+        t_speed = 1.5 * d / room
+        t_acc = (4.0 * vh + np.sqrt(16.0 * vh * vh + 24.0 * acc * d)) / (2.0 * acc)
+        th = float(np.max(np.maximum(t_speed, t_acc))) if np.any(d > 0) or np.any(vh > 0) else 0.0
+        self.T = self.T1 + th
         return self.T
 
     def done(self, t: float) -> bool:
@@ -71,13 +98,19 @@ class Ramp:
         if self.T <= 0.0 or t - self.t0 >= self.T:
             out[:] = self.x1
             return out
-        s = max(0.0, (t - self.t0) / self.T)
+        tau = max(0.0, t - self.t0)
+        if tau < self.T1:                # the brake: v0 falls linearly to 0 over T1
+            np.multiply(self.v0, tau - 0.5 * tau * tau / self.T1, out=out)
+            out += self.x0
+            return out
+        th = self.T - self.T1
+        s = (tau - self.T1) / th
         s2, s3 = s * s, s * s * s
         h00 = 2 * s3 - 3 * s2 + 1
         h10 = s3 - 2 * s2 + s
         h01 = -2 * s3 + 3 * s2
-        np.multiply(self.x0, h00, out=out)
-        out += (h10 * self.T) * self.v0
+        np.multiply(self.xb, h00, out=out)
+        out += (h10 * th) * self.vh
         out += h01 * self.x1
         return out
 
@@ -86,13 +119,16 @@ class Safety:
     """The session's state, advanced once per tick by :meth:`tick`; ``transitions`` records every change."""
 
     def __init__(self, drive_neutral: FloatArray, speeds: FloatArray = DEFAULT_SPEEDS, *,
-                 settle_velocity: FloatArray | None = None, settle_timeout_s: float = 30.0,
-                 disengage_timeout_s: float = 10.0) -> None:
+                 accels: FloatArray | None = None, settle_velocity: FloatArray | None = None,
+                 settle_timeout_s: float = 30.0, disengage_timeout_s: float = 10.0) -> None:
         self.neutral = np.asarray(drive_neutral, dtype=np.float64).copy()
         self.base_neutral = np.zeros(6)
         self.speeds = np.asarray(speeds, dtype=np.float64)
         if self.speeds.shape != (6,) or not np.all(self.speeds > 0):
             raise ValueError("ramp speeds must be 6 positive values")
+        self.accels = DEFAULT_ACCELS.copy() if accels is None else np.asarray(accels, dtype=np.float64)
+        if self.accels.shape != (6,) or not np.all(self.accels > 0):
+            raise ValueError("ramp accelerations must be 6 positive values")
         self.settle_v = (self.speeds * 0.1 if settle_velocity is None else np.asarray(settle_velocity))
         self.settle_timeout_s = settle_timeout_s
         self.disengage_timeout_s = disengage_timeout_s
@@ -138,7 +174,7 @@ class Safety:
                 if base_engaged:
                     self._engaged_once = True
                     self.phase = "ramp"
-                    self.ramp.start(t, pose, np.zeros(6), self.neutral, self.speeds)
+                    self.ramp.start(t, pose, np.zeros(6), self.neutral, self.speeds, self.accels)
                 else:
                     return Mode.ENGAGE
             if self.ramp.done(t):
@@ -164,14 +200,14 @@ class Safety:
             self.phase = "washout"
         else:
             self.phase = "ramp"
-            self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds)
+            self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds, self.accels)
 
     def tick_return(self, t: float, base_ready: bool, pose: FloatArray, velocity: FloatArray) -> Mode:
         if self.phase == "washout":
             slow = bool(np.all(np.abs(velocity) <= self.settle_v))
             if (slow and t - self._t_phase >= 0.2) or t - self._t_phase >= self.settle_timeout_s:
                 self.phase = "ramp"
-                self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds)
+                self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds, self.accels)
             else:
                 return Mode.REST
         if self.phase == "ramp":

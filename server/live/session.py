@@ -76,7 +76,9 @@ class LiveSession:
         self.feed = InputFeed()
         eff = params.apply(self.sim)
         self.guard = EnvelopeGuard.for_simulator(eff, self.dt, cfg.guard_slack)
-        self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds)
+        # ramps brake and move within the drive's own braking (the braking fraction of each acceleration limit)
+        brake = eff.braking_fraction * np.array([lim.acceleration for lim in eff.limits], dtype=np.float64)
+        self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds, accels=brake)
         # the loop never writes itself (a write to a slow pipe or disk would stall a tick): it queues,
         # and a logger thread calls ``log``
         self.log = log or (lambda msg: None)
