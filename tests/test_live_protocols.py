@@ -326,6 +326,38 @@ def test_ramp_from_a_fast_start_brakes_first_and_stays_between_its_ends() -> Non
     assert T < 1.5 * 3.2 / 0.02 * 1.01 + r.T1                         # minutes, not 450 s of creep
 
 
+def test_a_return_continues_the_motion_it_starts_from_as_the_session_samples_it() -> None:
+    """The session's loop: each tick hands Safety the last command sent and its rate, then sends
+    ``ramp.at(t)``. A ramp that started at ``t`` itself repeated the last pose once, a velocity step of v0
+    in one period: the guard saw -12.2 m/s^2 on sway (limit 5.1) when a browser flight's washout timed out
+    at 0.12 m/s. The commands' second differences must stay within the ramp's accelerations, from the
+    moving pose through the switch into the ramp."""
+    dt = 0.01
+    acc = np.array([4.1, 4.1, 4.1, 0.5, 0.5, 0.5])
+    s = Safety(np.zeros(6), period=dt, accels=acc, settle_timeout_s=0.5)
+    v = np.array([0.01, -0.12, 0.0, 0.0, 0.002, 0.0])          # the pose moves on through the washout
+    sent = [np.array([0.0, 0.8, 0.0, 0.0, 0.01, 0.0])]
+    z = np.zeros(6)
+    kw = dict(base_ready=False, base_engaged=True, base_fault=False, guard_tripped=False)
+    s.state = "running"                                           # a flight in progress
+    modes = []
+    for k in range(1, 400):
+        t = k * dt
+        vel = (sent[-1] - sent[-2]) / dt if len(sent) > 1 else z
+        m = s.tick(t, input_fresh=True, stop=k == 1, pose=sent[-1], velocity=vel, **kw)
+        modes.append(m)
+        if m is Mode.RAMP:
+            sent.append(s.ramp.at(t, np.zeros(6)).copy())
+        elif m is Mode.REST:
+            sent.append(sent[-1] + v * dt)                       # the washout, still moving at the timeout
+        else:
+            break
+    assert Mode.REST in modes and Mode.RAMP in modes
+    xs = np.array(sent)
+    a = np.diff(xs, 2, axis=0) / dt**2
+    assert np.all(np.abs(a) <= acc * 1.001), (np.abs(a).max(axis=0), acc)
+
+
 def _guard() -> EnvelopeGuard:
     return EnvelopeGuard(np.full(6, 1.0), np.full(6, 0.5), np.full(6, 2.0), 0.01, slack=1.0)
 
@@ -390,7 +422,7 @@ def test_fgnetfdm_any_values_decode_finite_and_bounded_or_refuse(vals: list[floa
 
 
 def test_safety_walks_parked_engaging_running_returning_parked() -> None:
-    s = Safety(np.zeros(6))
+    s = Safety(np.zeros(6), period=0.01)
     z = np.zeros(6)
     kw = dict(base_fault=False, stop=False, guard_tripped=False, pose=z, velocity=z)
     assert s.tick(0.0, input_fresh=False, base_ready=True, base_engaged=False, **kw) is Mode.IDLE
@@ -410,7 +442,7 @@ def test_safety_walks_parked_engaging_running_returning_parked() -> None:
 
 
 def test_safety_never_engages_outside_ready_and_faults_on_a_base_fault() -> None:
-    s = Safety(np.zeros(6))
+    s = Safety(np.zeros(6), period=0.01)
     z = np.zeros(6)
     kw = dict(stop=False, guard_tripped=False, pose=z, velocity=z)
     for k in range(10):   # base engaged / initialising / fault: never READY, so never Engage

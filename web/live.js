@@ -175,7 +175,7 @@ export class LiveTab {
         `compute p99 ${ms(tm.compute_ms.p99)} ms · ${tm.deadline_misses} missed`
       : "–";
     this.$("live-summary").textContent = st.running
-      ? `${st.state}${st.phase ? ` (${st.phase})` : ""}${st.recording ? ` · recording “${st.recording.name}” ${st.recording.since_s.toFixed(0)} s` : ""}`
+      ? `${st.state}${st.phase ? ` (${st.phase}${st.phase_left_s != null ? `, ≤ ${Math.ceil(st.phase_left_s)} s left` : ""})` : ""}${st.recording ? ` · recording “${st.recording.name}” ${st.recording.since_s.toFixed(0)} s` : ""}`
       : `not engaged${st.state && st.state !== "idle" ? ` · last session ${st.state}` : ""}`;
     const running = !!st.running;
     this.onState?.(st);

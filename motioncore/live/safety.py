@@ -118,10 +118,16 @@ class Ramp:
 class Safety:
     """The session's state, advanced once per tick by :meth:`tick`; ``transitions`` records every change."""
 
-    def __init__(self, drive_neutral: FloatArray, speeds: FloatArray = DEFAULT_SPEEDS, *,
+    def __init__(self, drive_neutral: FloatArray, speeds: FloatArray = DEFAULT_SPEEDS, *, period: float,
                  accels: FloatArray | None = None, settle_velocity: FloatArray | None = None,
                  settle_timeout_s: float = 30.0, disengage_timeout_s: float = 10.0) -> None:
         self.neutral = np.asarray(drive_neutral, dtype=np.float64).copy()
+        if not period > 0.0:
+            raise ValueError("the command period must be positive")
+        # ``pose`` in :meth:`tick` is the command sent one period before ``t``: a ramp starts there, so its
+        # first command is one period along it (started at ``t``, it repeated the last pose: a velocity step
+        # of v0 in one period, 12 m/s^2 from a 0.12 m/s sway after the washout timeout)
+        self.period = float(period)
         self.base_neutral = np.zeros(6)
         self.speeds = np.asarray(speeds, dtype=np.float64)
         if self.speeds.shape != (6,) or not np.all(self.speeds > 0):
@@ -174,7 +180,7 @@ class Safety:
                 if base_engaged:
                     self._engaged_once = True
                     self.phase = "ramp"
-                    self.ramp.start(t, pose, np.zeros(6), self.neutral, self.speeds, self.accels)
+                    self.ramp.start(t - self.period, pose, np.zeros(6), self.neutral, self.speeds, self.accels)
                 else:
                     return Mode.ENGAGE
             if self.ramp.done(t):
@@ -200,14 +206,23 @@ class Safety:
             self.phase = "washout"
         else:
             self.phase = "ramp"
-            self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds, self.accels)
+            self.ramp.start(t - self.period, pose, velocity, self.base_neutral, self.speeds, self.accels)
+
+    def phase_left(self, t: float) -> float | None:
+        """Seconds left at most in the current phase at command time ``t``: the washout until its timeout,
+        a ramp until its end; None in the other phases."""
+        if self.phase == "washout" and self.state == "returning":
+            return max(0.0, self.settle_timeout_s - (t - self._t_phase))
+        if self.phase == "ramp":
+            return max(0.0, self.ramp.T - (t - self.ramp.t0))
+        return None
 
     def tick_return(self, t: float, base_ready: bool, pose: FloatArray, velocity: FloatArray) -> Mode:
         if self.phase == "washout":
             slow = bool(np.all(np.abs(velocity) <= self.settle_v))
             if (slow and t - self._t_phase >= 0.2) or t - self._t_phase >= self.settle_timeout_s:
                 self.phase = "ramp"
-                self.ramp.start(t, pose, velocity, self.base_neutral, self.speeds, self.accels)
+                self.ramp.start(t - self.period, pose, velocity, self.base_neutral, self.speeds, self.accels)
             else:
                 return Mode.REST
         if self.phase == "ramp":

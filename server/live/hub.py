@@ -312,12 +312,13 @@ class LiveHub:
         }
         if s is not None:
             snap = s.snapshot()
-            st.update(state=snap["state"], phase=snap["phase"], mode=snap["mode"], pose=snap["pose"],
+            st.update(state=snap["state"], phase=snap["phase"], phase_left_s=snap["phase_left_s"],
+                      mode=snap["mode"], pose=snap["pose"],
                       guard_events=snap["guard_events"], switching=bool(s.stream.switching),
                       travel={a: round(abs(float(s.cmd[i])) / float(self.limits[i]), 4) for i, a in enumerate(AXES)},
                       timing=self._timing(s), error=repr(s.error) if s.error else None)
         else:
-            st.update(state="idle", phase=None, mode=None, pose=None, guard_events=0, switching=False,
+            st.update(state="idle", phase=None, phase_left_s=None, mode=None, pose=None, guard_events=0, switching=False,
                       travel=None, timing=None, error=None)
         return st
 

@@ -78,7 +78,8 @@ class LiveSession:
         self.guard = EnvelopeGuard.for_simulator(eff, self.dt, cfg.guard_slack)
         # ramps brake and move within the drive's own braking (the braking fraction of each acceleration limit)
         brake = eff.braking_fraction * np.array([lim.acceleration for lim in eff.limits], dtype=np.float64)
-        self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds, accels=brake)
+        self.safety = Safety(np.asarray(self.stream.neutral, dtype=np.float64), cfg.speeds, period=self.dt,
+                             accels=brake)
         # the loop never writes itself (a write to a slow pipe or disk would stall a tick): it queues,
         # and a logger thread calls ``log``
         self.log = log or (lambda msg: None)
@@ -131,7 +132,9 @@ class LiveSession:
         return not self._thread.is_alive()
 
     def snapshot(self) -> dict[str, Any]:
+        left = self.safety.phase_left(self.n_ticks * self.dt)
         return {"state": self.safety.state, "phase": self.safety.phase, "mode": self.mode.value,
+                "phase_left_s": None if left is None else round(left, 1),
                 "pose": dict(zip(AXES, (float(v) for v in self.cmd), strict=True)),
                 "packets_in": self.inp.packets, "packets_out": self.out.packets, "deadline_misses": self.misses,
                 "guard_events": self.guard.n_events}

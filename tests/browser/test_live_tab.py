@@ -232,7 +232,21 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
             # millimetres and the envelope guard, at the hard limit, clamps and parks: the guard's job.
             # What must hold then: it was the guard, on surge travel, and the base parks without a fault.
             assert guarded and page.evaluate("window.__mt.live.state.state") in ("returning", "parked"), guarded
-        wait_js(page, "!window.__mt.live.state.running", timeout=60_000)
+        # the return: the washout until the cab settles (at most its 30 s timeout), then a ramp at the ramp
+        # speeds whose length the state gives (a slow washout can leave the cab metres out, and 20 mm/s
+        # takes 75 s a metre), then the disengage (at most 10 s)
+        wait_js(page, "(s => !s.running || (s.state === 'returning' && s.phase !== 'washout'))(window.__mt.live.state)",
+                timeout=45_000)
+        left = page.evaluate("window.__mt.live.state.running ? window.__mt.live.state.phase_left_s : 0") or 0.0
+        page.screenshot(path=str(ARTIFACTS / "live-returning.png"))
+        wait_js(page, "!window.__mt.live.state.running", timeout=1000 * left + 30_000)
+        # the return is ours, whatever the set left behind: no guard event once it has begun (after the park
+        # click, or after the guard event that began it)
+        evs = page.evaluate("window.__mt.live.events")
+        k2 = max(i for i, e in enumerate(evs) if e["kind"] == "engage")            # this flight's events
+        begun = next(i for i in range(k2, len(evs)) if evs[i]["kind"] in ("park", "guard"))
+        late = [e for e in evs[begun + 1:] if e["kind"] == "guard"]
+        assert not late, late
         # No step check on this flight (the first flight's, across its A->B switch, is above). Left open in
         # the closing note: once, unguarded, this flight's emulator rows showed a second difference 23.9x
         # the acceleration limit, where every command passes the guard's acceleration clamp; unexplained.
@@ -243,6 +257,9 @@ def test_fly_switch_record_tune_and_fly_again(browser, rig: Rig) -> None:  # typ
         ctx.close()
         if h.get("/api/live").json()["state"]["running"]:   # a failure above leaves no session for the next test
             h.post("/api/live/park")
+            t_end = time.monotonic() + T(400_000) / 1000     # the longest return: 30 s washout + a ramp
+            while h.get("/api/live").json()["state"]["running"] and time.monotonic() < t_end:
+                time.sleep(0.5)
     assert "fault" not in (rig.base / "emu.err").read_text()
 
 
