@@ -179,8 +179,7 @@ class Safety:
             if self.phase == "engage":
                 if base_engaged:
                     self._engaged_once = True
-                    self.phase = "ramp"
-                    self.ramp.start(t - self.period, pose, np.zeros(6), self.neutral, self.speeds, self.accels)
+                    self._ramp(t, pose, np.zeros(6), self.neutral)
                 else:
                     return Mode.ENGAGE
             if self.ramp.done(t):
@@ -205,8 +204,12 @@ class Safety:
         if settle:
             self.phase = "washout"
         else:
-            self.phase = "ramp"
-            self.ramp.start(t - self.period, pose, velocity, self.base_neutral, self.speeds, self.accels)
+            self._ramp(t, pose, velocity, self.base_neutral)
+
+    def _ramp(self, t: float, pose: FloatArray, velocity: FloatArray, target: FloatArray) -> None:
+        """Enter the ramp phase: from the last command sent (``pose``, one period before ``t``) to ``target``."""
+        self.phase = "ramp"
+        self.ramp.start(t - self.period, pose, velocity, target, self.speeds, self.accels)
 
     def phase_left(self, t: float) -> float | None:
         """Seconds left at most in the current phase at command time ``t``: the washout until its timeout,
@@ -221,8 +224,7 @@ class Safety:
         if self.phase == "washout":
             slow = bool(np.all(np.abs(velocity) <= self.settle_v))
             if (slow and t - self._t_phase >= 0.2) or t - self._t_phase >= self.settle_timeout_s:
-                self.phase = "ramp"
-                self.ramp.start(t - self.period, pose, velocity, self.base_neutral, self.speeds, self.accels)
+                self._ramp(t, pose, velocity, self.base_neutral)
             else:
                 return Mode.REST
         if self.phase == "ramp":
